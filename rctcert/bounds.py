@@ -1,0 +1,394 @@
+"""The bound constants of the theorems, over the certified region.
+
+Only the configuration q is sampled. At each sampled q the worst case over every other set
+is taken exactly or bounded soundly, and each constant says which (theory.md, "Where
+convexity makes sampling unnecessary"):
+
+* The real robot is ``M = Σ_k s_k M_k + m_p M_p(c)`` with every ``M_k, M_p ⪰ 0``, so M is
+  Loewner-monotone in the scales s_k and the payload mass: λmax(M) and the κ's are largest
+  at the all-upper vertex, λmin(M) smallest at the all-lower vertex. λmax is also convex in
+  the payload position c (``M_p(c) = J(c)ᵀJ(c)`` with J affine in c), so the corners of the
+  offset cube are exact for it.
+* C(q, q̇) is linear in q̇, so ‖C_c‖, ‖Ṁ_c‖ and ‖ΔC‖ are largest at vertices of the velocity
+  box (up to sign: the norms are even in q̇).
+* ‖ΔC‖ over the parameter box: vertex enumeration when ``2**K`` vertices fit the budget,
+  else the triangle inequality over the bodies (sound, and the value reached at an actual
+  vertex is reported beside it).
+* ‖w‖ is bounded by the norm inequality of theory.md, per configuration:
+  ``‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖ ‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d)``.
+
+The engine works on chunks of configurations, so memory stays bounded for 10⁶ samples,
+and keeps one value per sample and constant, from which the running worst case and the
+witness configuration are read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rctcert.problem import Problem
+from rctcert.symbolic import Basis, BodyTerms, christoffel
+from rctcert.vertices import (
+    EXACT,
+    SOUND,
+    box_vertices,
+    contract,
+    spectral_norm,
+    sup_norm_affine,
+    vector_norm,
+)
+
+EXACT_LIMIT = 1024
+"""Matrix norms per configuration that vertex enumeration may cost before the sound bound
+is used instead (parameter vertices times velocity vertices). Vector norms are ~n² times
+cheaper than a spectral norm, so enumerations of vectors get :data:`VECTOR_FACTOR` times more."""
+VECTOR_FACTOR = 64
+
+
+@dataclass(frozen=True)
+class ConstantDef:
+    """What a bound constant is: its symbol, unit, direction and how the sets are handled."""
+
+    name: str
+    symbol: str
+    unit: str
+    kind: str  # "sup" or "inf"
+    meaning: str
+
+
+CONSTANTS: tuple[ConstantDef, ...] = (
+    ConstantDef("M_max", "‖M‖", "kg·m²", "sup", "largest eigenvalue of the real robot's M"),
+    ConstantDef("sigma", "σ", "kg·m²", "inf", "smallest eigenvalue of the real robot's M"),
+    ConstantDef("Minv_max", "‖M⁻¹‖", "1/(kg·m²)", "sup", "1/σ"),
+    ConstantDef("Mc_max", "‖M_c‖", "kg·m²", "sup", "largest eigenvalue of the controller's M_c"),
+    ConstantDef("sigma_c", "σ_c", "kg·m²", "inf", "smallest eigenvalue of M_c"),
+    ConstantDef("Mcinv_max", "‖M_c⁻¹‖", "1/(kg·m²)", "sup", "1/σ_c"),
+    ConstantDef("Cc_max", "‖C_c‖", "kg·m²/s", "sup", "controller's Coriolis matrix, over q̇"),
+    ConstantDef("dC_max", "‖ΔC‖", "kg·m²/s", "sup", "C − C_c over q̇ and the parameters"),
+    ConstantDef("w_max", "‖w‖", "rad/s²", "sup", "residual of eq. (11)"),
+    ConstantDef("Mcdot_max", "‖Ṁ_c‖", "kg·m²/s", "sup", "Σ_k q̇_k ∂M_c/∂q_k over q̇"),
+    ConstantDef("kappa_life", "κ_life", "1", "sup", "‖M_c⁻¹‖‖M‖ at the same q"),
+    ConstantDef("kappa_relax", "κ_relax", "1", "sup", "‖M_c^-½ M M_c^-½‖"),
+)
+CONSTANT_BY_NAME = {c.name: c for c in CONSTANTS}
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One bound constant over the region.
+
+    Attributes:
+        name: Key in the certificate (``M_max``, ``sigma``, ...).
+        value: The value the thresholds use (sup: largest found; inf: smallest found).
+        method: How the sets other than q were handled: ``"exact"`` (nothing but q enters),
+            ``"vertex"`` (exact vertex enumeration), or ``"sound"`` (a proven upper bound for a
+            sup, lower bound for an inf). Over q the value is always sampled.
+        basis: One sentence saying what the method rests on.
+        at: Where the worst case was found: ``q`` (by joint), and the vertex where it applies.
+        per_sample: The per-configuration values, in sample order (not serialised).
+        attained: For ``sound`` bounds, the value reached at an actual vertex at the same q.
+
+    """
+
+    name: str
+    value: float
+    method: str
+    basis: str
+    at: dict[str, Any]
+    per_sample: np.ndarray = field(repr=False)
+    attained: float | None = None
+
+    @property
+    def definition(self) -> ConstantDef:
+        """Symbol, unit and meaning."""
+        return CONSTANT_BY_NAME[self.name]
+
+    def history(self) -> list[tuple[int, float]]:
+        """Running worst case at 1, 2, 4, ... samples and at the last sample."""
+        kind = self.definition.kind
+        acc = (np.maximum if kind == "sup" else np.minimum).accumulate(self.per_sample)
+        counts = [2**k for k in range(int(np.log2(len(acc))) + 1)]
+        if counts[-1] != len(acc):
+            counts.append(len(acc))
+        return [(c, float(acc[c - 1])) for c in counts]
+
+
+@dataclass
+class _Chunk:
+    """Per-configuration values of one chunk (arrays of length N)."""
+
+    values: dict[str, np.ndarray]
+    witness: dict[str, dict[str, np.ndarray]]
+
+
+class BoundEngine:
+    """Computes every bound constant at batches of configurations.
+
+    Args:
+        problem: The resolved spec and robot.
+        basis: The symbolic model's batched evaluator (built from ``problem.robot``).
+        exact_limit: Parameter vertices enumerated exactly before the sound bound is used.
+
+    """
+
+    def __init__(self, problem: Problem, basis: Basis, *, exact_limit: int = EXACT_LIMIT):
+        self.p = problem
+        self.basis = basis
+        self.exact_limit = exact_limit
+        u = problem.spec.uncertainty
+        n = problem.robot.dof
+        self.n = n
+        self.n_bodies = len(basis.body_joints)
+        self.x = float(u.mass_scale)
+        self.m_lo, self.m_hi = (float(v) for v in u.payload_mass)
+        self.has_payload = self.m_hi > 0
+        a = float(u.payload_offset)
+        corners = box_vertices(np.full(3, a)) if a > 0 else np.zeros((1, 3))
+        self.payload_positions = (np.vstack([np.zeros(3), corners, -corners]) if a > 0
+                                  else corners)
+        self.velocity_vertices = box_vertices(problem.qdot_max)
+        self.accel_vertices = box_vertices(problem.qd_ddot_max)
+        self.friction_norm = float(
+            vector_norm(problem.viscous * problem.qdot_max) + vector_norm(problem.coulomb)
+            + u.disturbance
+        )
+        self.qd_dot_norm = float(vector_norm(problem.qd_dot_max))
+        self.radii = np.concatenate([np.full(self.n_bodies, self.x),
+                                     [0.5 * (self.m_hi - self.m_lo)]])
+        self.m_mid = 0.5 * (self.m_hi + self.m_lo)
+        n_vertices = 2 ** int(np.count_nonzero(self.radii > 0))
+        self.params_exact = n_vertices * len(self.velocity_vertices) <= exact_limit
+        self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
+        self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
+        self._constant_mc: np.ndarray | None = None
+        if problem.spec.controller.inertia == "constant":
+            centre = basis.bodies(problem.q_centre[None, :])
+            self._constant_mc = centre.M.sum(axis=1)[0]
+
+    # -- the controller's model ---------------------------------------------------------
+    def _controller(self, nominal_m: np.ndarray, nominal_dm: np.ndarray, nominal_g: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """M_c, ∂M_c/∂q, the Christoffel symbols of C_c, and g_c for a batch."""
+        c = self.p.spec.controller
+        if c.inertia == "nominal":
+            mc, dmc = nominal_m, nominal_dm
+        elif c.inertia == "diagonal":
+            eye = np.eye(self.n)
+            mc = nominal_m * eye
+            dmc = nominal_dm * eye[:, :, None]
+        else:
+            assert self._constant_mc is not None
+            mc = np.broadcast_to(self._constant_mc, nominal_m.shape)
+            dmc = np.zeros_like(nominal_dm)
+        gamma_c = christoffel(nominal_dm) if c.coriolis == "nominal" else np.zeros_like(nominal_dm)
+        gc = nominal_g if c.gravity == "nominal" else np.zeros_like(nominal_g)
+        return mc, dmc, gamma_c, gc
+
+    # -- one chunk ------------------------------------------------------------------------
+    def evaluate(self, qs: np.ndarray) -> _Chunk:
+        """Every constant's per-configuration value at ``qs`` (N, n)."""
+        bt = self.basis.bodies(qs)
+        m0, dm0, g0 = bt.M.sum(axis=1), bt.dM.sum(axis=1), bt.g.sum(axis=1)
+        mc, dmc, gamma_c, gc = self._controller(m0, dm0, g0)
+        vals: dict[str, np.ndarray] = {}
+        wit: dict[str, dict[str, np.ndarray]] = {}
+
+        payloads = ([self.basis.payload(qs, c) for c in self.payload_positions]
+                    if self.has_payload else [])
+
+        # M_max and kappa_relax: all-upper vertex, worst payload position (convex in c).
+        m_up = (1 + self.x) * m0
+        m_hi = [m_up + self.m_hi * pt.M[:, 0] for pt in payloads] or [m_up]
+        lam_max = np.stack([np.linalg.eigvalsh(m)[:, -1] for m in m_hi])
+        vals["M_max"] = lam_max.max(axis=0)
+        wit["M_max"] = {"payload_position": lam_max.argmax(axis=0)}
+
+        # sigma: all-lower vertex. The payload only adds inertia; at m_lo > 0 with an offset
+        # cube its position enters non-convexly, so it is left out there (a sound lower bound).
+        m_lo = (1 - self.x) * m0
+        if self.m_lo > 0 and len(self.payload_positions) == 1:
+            m_lo = m_lo + self.m_lo * payloads[0].M[:, 0]
+        vals["sigma"] = np.linalg.eigvalsh(m_lo)[:, 0]
+        vals["Minv_max"] = 1.0 / vals["sigma"]
+
+        eig_c = np.linalg.eigvalsh(mc)
+        vals["Mc_max"], vals["sigma_c"] = eig_c[:, -1], eig_c[:, 0]
+        vals["Mcinv_max"] = 1.0 / vals["sigma_c"]
+        vals["kappa_life"] = vals["M_max"] / vals["sigma_c"]
+        wit["kappa_life"] = wit["M_max"]
+
+        chol = np.linalg.cholesky(mc)
+        relax = []
+        for m in m_hi:
+            half = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, m), -1, -2))
+            relax.append(np.linalg.eigvalsh(0.5 * (half + np.swapaxes(half, -1, -2)))[:, -1])
+        relax_arr = np.stack(relax)
+        vals["kappa_relax"] = relax_arr.max(axis=0)
+        wit["kappa_relax"] = {"payload_position": relax_arr.argmax(axis=0)}
+
+        # Velocity-vertex constants: C_c, Ṁ_c.
+        v = self.velocity_vertices
+        cc = spectral_norm(contract(gamma_c, v, out_axis=1))
+        vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": cc.argmax(axis=1)}
+        mcdot = np.abs(np.linalg.eigvalsh(contract(dmc, v, out_axis=1)))
+        mcdot = mcdot.max(axis=-1)
+        vals["Mcdot_max"], wit["Mcdot_max"] = mcdot.max(axis=1), {"qdot": mcdot.argmax(axis=1)}
+
+        # ΔC over velocity vertices and the parameter box.
+        dc, dc_att = self._delta_c(bt, gamma_c, payloads, v)
+        vals["dC_max"] = dc.max(axis=(0, 2))
+        flat = dc.transpose(1, 0, 2).reshape(len(qs), -1).argmax(axis=1)
+        wit["dC_max"] = {"payload_position": flat // len(v), "qdot": flat % len(v)}
+        vals["_dC_attained"] = dc_att.max(axis=(0, 2))
+
+        # w: norm inequality per configuration.
+        dma = self._delta_m_accel(bt, m0 - mc, payloads)
+        dg = self._delta_g(bt, g0 - gc, payloads)
+        vals["w_max"] = vals["Minv_max"] * (
+            dma + vals["dC_max"] * self.qd_dot_norm + dg + self.friction_norm
+        )
+        vals["_w_terms"] = np.stack([dma, vals["dC_max"] * self.qd_dot_norm, dg,
+                                     np.full(len(qs), self.friction_norm)], axis=1)
+        return _Chunk(vals, wit)
+
+    def _param_terms(self, body: np.ndarray, payload: np.ndarray | None) -> np.ndarray:
+        """Stack the K body directions and the payload direction on axis 2."""
+        if payload is None:
+            payload = np.zeros_like(body[:, :, :1])
+        return np.concatenate([body, payload], axis=2)
+
+    def _delta_c(self, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerms],
+                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
+        gamma_nom = gamma_k.sum(axis=1)
+        c_k = contract(gamma_k, v, out_axis=1)
+        base0 = contract(gamma_nom - gamma_c, v, out_axis=1)
+        out, att = [], []
+        for pt in payloads or [None]:
+            if pt is None:
+                c_p = None
+                base = base0
+            else:
+                c_p = contract(christoffel(pt.dM[:, 0]), v, out_axis=1)[:, :, None]
+                base = base0 + self.m_mid * c_p[:, :, 0]
+            res = sup_norm_affine(base, self._param_terms(c_k, c_p), self.radii, matrix=True,
+                                  exact_limit=self.exact_limit, per_config=len(v))
+            out.append(res.value)
+            att.append(res.attained)
+        return np.stack(out), np.stack(att)
+
+    def _delta_m_accel(self, bt: BodyTerms, dm_nom: np.ndarray, payloads: list[BodyTerms]
+                       ) -> np.ndarray:
+        """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration."""
+        a = self.accel_vertices
+        mk_a = contract(bt.M, a, out_axis=1)
+        base0 = contract(dm_nom, a, out_axis=1)
+        best = np.zeros(len(bt.M))
+        for pt in payloads or [None]:
+            mp_a = None if pt is None else contract(pt.M[:, 0], a, out_axis=1)[:, :, None]
+            base = base0 if mp_a is None else base0 + self.m_mid * mp_a[:, :, 0]
+            res = sup_norm_affine(base, self._param_terms(mk_a, mp_a), self.radii, matrix=False,
+                                  exact_limit=self.exact_limit * VECTOR_FACTOR,
+                                  per_config=len(a))
+            best = np.maximum(best, res.value.max(axis=1))
+        return best
+
+    def _delta_g(self, bt: BodyTerms, dg_nom: np.ndarray, payloads: list[BodyTerms]) -> np.ndarray:
+        """Sup over parameters of ‖g − g_c‖ (gravity only), per configuration."""
+        best = np.zeros(len(bt.g))
+        for pt in payloads or [None]:
+            gp = np.zeros_like(bt.g[:, :1]) if pt is None else pt.g
+            base = dg_nom if pt is None else dg_nom + self.m_mid * pt.g[:, 0]
+            res = sup_norm_affine(base, np.concatenate([bt.g, gp], axis=1), self.radii,
+                                  matrix=False, exact_limit=self.exact_limit * VECTOR_FACTOR)
+            best = np.maximum(best, res.value)
+        return best
+
+    # -- the whole sample -----------------------------------------------------------------
+    def run(self, qs: np.ndarray, *, chunk: int = 256,
+            progress: Callable[[int, int], None] | None = None) -> dict[str, Bound]:
+        """All bound constants over the samples ``qs`` (N, n), with witnesses."""
+        chunks = list(_chunks(len(qs), chunk))
+        parts: list[_Chunk] = []
+        for done, (lo, hi) in enumerate(chunks, start=1):
+            parts.append(self.evaluate(qs[lo:hi]))
+            if progress is not None:
+                progress(hi, len(qs))
+            del done
+        values = {k: np.concatenate([c.values[k] for c in parts]) for k in parts[0].values}
+        witness = {
+            name: {k: np.concatenate([c.witness[name][k] for c in parts]) for k in w}
+            for name, w in parts[0].witness.items()
+        }
+        self.w_terms = values.pop("_w_terms")
+        self.dC_attained = values.pop("_dC_attained")
+        return {c.name: self._bound(c, values[c.name], witness.get(c.name, {}), qs)
+                for c in CONSTANTS}
+
+    def _bound(self, c: ConstantDef, per_sample: np.ndarray, wit: dict[str, np.ndarray],
+               qs: np.ndarray) -> Bound:
+        idx = int(np.argmax(per_sample) if c.kind == "sup" else np.argmin(per_sample))
+        at: dict[str, Any] = {"sample": idx, "q": _by_joint(self.p.joint_names, qs[idx])}
+        if "qdot" in wit:
+            at["qdot"] = _by_joint(self.p.joint_names, self.velocity_vertices[wit["qdot"][idx]])
+        if "payload_position" in wit and self.has_payload:
+            at["payload_offset"] = self.payload_positions[wit["payload_position"][idx]].tolist()
+        method, basis = self._method(c.name)
+        if c.name in ("M_max", "kappa_life", "kappa_relax") and self.has_payload:
+            at["payload_mass"] = self.m_hi
+        if self.x > 0 and c.name in ("M_max", "kappa_life", "kappa_relax"):
+            at["mass_scale"] = 1 + self.x
+        if self.x > 0 and c.name in ("sigma", "Minv_max"):
+            at["mass_scale"] = 1 - self.x
+        attained = None
+        if c.name == "dC_max" and method == SOUND:
+            attained = float(self.dC_attained[idx])
+        value = float(per_sample[idx])
+        return Bound(c.name, value, method, basis, at, per_sample, attained)
+
+    def _method(self, name: str) -> tuple[str, str]:
+        offset = len(self.payload_positions) > 1
+        pos = (" The payload position is enumerated at the centre and corners of its cube."
+               if offset else "")
+        if name in ("Mc_max", "sigma_c", "Mcinv_max"):
+            return "exact", "The controller's model has no uncertain parameter: exact at each q."
+        if name in ("M_max", "kappa_life", "kappa_relax"):
+            return EXACT, ("M is Loewner-increasing in every mass scale and in the payload mass, "
+                           "so the all-upper vertex is the worst; λmax is convex in the payload "
+                           "position, so the cube's corners are exact." if offset else
+                           "M is Loewner-increasing in every mass scale and in the payload mass, "
+                           "so the all-upper vertex is the worst.")
+        if name in ("sigma", "Minv_max"):
+            if self.m_lo > 0 and offset:
+                return SOUND, ("All mass scales at their lower end; the payload (only adding "
+                               "inertia, but non-convex in its position) is left out: a lower "
+                               "bound on λmin.")
+            return EXACT, "M is Loewner-increasing in every parameter: the all-lower vertex."
+        if name in ("Cc_max", "Mcdot_max"):
+            return EXACT, ("Linear in q̇: exact at the vertices of the velocity box "
+                           f"({len(self.velocity_vertices)} up to sign).")
+        if name == "dC_max":
+            if self.params_exact:
+                return EXACT, ("Bilinear in (q̇, parameters): exact over the vertices of both "
+                               "boxes." + pos)
+            return SOUND, ("Exact over the velocity vertices; over the parameter box, the "
+                           "triangle inequality ‖B‖ + Σ r_k‖C_k‖ (2^K vertices exceed the "
+                           f"budget of {self.exact_limit})." + pos)
+        if name == "w_max":
+            return SOUND, ("Norm inequality per configuration: ‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + "
+                           "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
+                           "(or by the triangle inequality over the parameters)." + pos)
+        raise KeyError(name)  # pragma: no cover
+
+
+def _chunks(total: int, size: int) -> Iterator[tuple[int, int]]:
+    for lo in range(0, total, size):
+        yield lo, min(total, lo + size)
+
+
+def _by_joint(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
+    return {n: float(v) for n, v in zip(names, values, strict=True)}

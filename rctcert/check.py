@@ -1,0 +1,266 @@
+"""``check``: from a spec to a certificate, the whole pipeline as one library call.
+
+    spec -> robot -> samples of q -> bound constants -> thresholds -> verdict -> certificate
+
+Usable from Python (``rctcert.check(load_spec("specs/ur5.toml"))``); the command line only
+parses, calls this, and renders.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rctcert import __version__
+from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
+from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
+from rctcert.problem import Problem, resolve
+from rctcert.samples import sample_region
+from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
+from rctcert.symbolic import Basis
+from rctcert.theorems import (
+    THEOREM_KEYS,
+    Threshold,
+    alpha_from_ultimate_bound,
+    gating,
+    reaching_time,
+    reaching_time_printed,
+    thresholds,
+    ultimate_bound_from_alpha,
+)
+
+Progress = Callable[[str, int, int], None]
+"""Called as ``progress(stage, done, total)`` during long stages."""
+
+
+@dataclass(frozen=True)
+class Result:
+    """What :func:`check` computed, before and beside its certificate.
+
+    Attributes:
+        problem: The resolved spec and robot.
+        samples: The sampled configurations, ``(N, n)``.
+        bounds: The bound constants by name.
+        thresholds: The thresholds by name.
+        certificate: The certificate document.
+        timings: Seconds per stage (not part of the certificate: it is deterministic).
+
+    """
+
+    problem: Problem
+    samples: np.ndarray
+    bounds: Mapping[str, Bound]
+    thresholds: Mapping[str, Threshold]
+    certificate: Certificate
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+
+def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EXACT_LIMIT,
+          command: str | None = None) -> Result:
+    """Certify (or compute the thresholds of) the gains described by ``spec``.
+
+    Args:
+        spec: A validated spec (:func:`rctcert.spec.load_spec`).
+        progress: Optional callback for long stages.
+        exact_limit: Parameter vertices enumerated per configuration before the sound
+            triangle bound is used.
+        command: The command line to record in the certificate.
+
+    Raises:
+        InputError: The spec or the URDF is invalid (a failed certificate is not an error).
+
+    """
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    problem = resolve(spec)
+    robot = problem.robot
+    basis = Basis(robot.model, robot.payload_joint, robot.payload_placement)
+    timings["set-up"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    s = spec.sampling
+    qs = sample_region(problem.q_min, problem.q_max, s.samples, seed=s.seed, method=s.method)
+    engine = BoundEngine(problem, basis, exact_limit=exact_limit)
+    report = None if progress is None else (lambda done, total: progress("bounds", done, total))
+    bounds = engine.run(qs, progress=report)
+    timings["bounds"] = time.perf_counter() - t0
+
+    values = {name: b.value for name, b in bounds.items()}
+    c = spec.controller
+    sigma = values["sigma"]
+    if c.alpha is not None:
+        alpha, ultimate = c.alpha, ultimate_bound_from_alpha(c.alpha, sigma)
+    else:
+        ultimate = c.ultimate_bound if c.ultimate_bound is not None else DEFAULT_ULTIMATE_BOUND
+        alpha = alpha_from_ultimate_bound(ultimate, sigma)
+    ths = thresholds(values, mu=c.mu, alpha=alpha, n=robot.dof)
+    gate = gating(c.theorem, ths)
+    if c.kv is None:
+        verdict, margin = "no-gains", None
+    else:
+        margin = c.kv / ths[gate].value
+        verdict = "pass" if c.kv > ths[gate].value else "fail"
+
+    data = {
+        "schema": SCHEMA,
+        "created": timestamp(),
+        "verdict": verdict,
+        "gating_theorem": gate,
+        "margin": margin,
+        "summary": _summary(verdict, gate, ths, c.kv, margin),
+        "basis": _basis(bounds, s.samples, s.method, engine.exact_limit),
+        "robot": {
+            "name": robot.name,
+            "urdf": robot.urdf.path,
+            "urdf_sha256": robot.urdf.sha256,
+            "dof": robot.dof,
+            "joints": list(robot.joint_names),
+            "locked": list(robot.locked),
+            "payload_frame": robot.payload_frame,
+            "inertial_bodies": list(basis.body_names),
+        },
+        "spec": {"path": spec.source, "sha256": spec.sha256, "resolved": problem.resolved()},
+        "sampling": {
+            "samples": s.samples,
+            "seed": s.seed,
+            "method": "scrambled Sobol" if s.method == "sobol" else "iid uniform",
+            "over": "joint positions q in the region box; every other set is handled per "
+                    "configuration (see bounds.*.method)",
+        },
+        "bounds": {name: _bound_entry(b) for name, b in bounds.items()},
+        "w_terms": _w_terms(engine, bounds["w_max"]),
+        "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
+        "comparison": _comparison(ths),
+        "gains": {
+            "kv": c.kv,
+            "mu": c.mu,
+            "kp": None if c.kv is None else c.mu * c.kv,
+            "alpha": alpha,
+            "ultimate_bound": ultimate,
+        },
+        "reaching_time": _reaching(alpha, c.mu, values["M_max"], ultimate),
+        "audit": _audit(ths, alpha, c.mu, values["M_max"], ultimate),
+        "versions": versions(),
+        "command": command,
+    }
+    data["versions"]["rctcert"] = __version__
+    return Result(problem, qs, bounds, ths, Certificate(data), timings)
+
+
+def _bound_entry(b: Bound) -> dict[str, Any]:
+    d = b.definition
+    entry: dict[str, Any] = {
+        "value": b.value,
+        "symbol": d.symbol,
+        "unit": d.unit,
+        "kind": d.kind,
+        "at": b.at,
+        "method": b.method,
+        "over_q": "sampled",
+        "basis": b.basis,
+    }
+    if b.attained is not None:
+        entry["attained"] = b.attained
+    entry["history"] = [[n, v] for n, v in b.history()]
+    return entry
+
+
+def _threshold_entry(t: Threshold) -> dict[str, Any]:
+    return {
+        "value": t.value,
+        "title": t.title,
+        "formula": t.formula,
+        "terms": dict(t.terms),
+        "dominant": t.dominant,
+        "printed": t.printed,
+        "unit": "1/s",
+    }
+
+
+def _w_terms(engine: BoundEngine, w: Bound) -> dict[str, float]:
+    """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
+    i = int(w.at["sample"])
+    names = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
+    return {k: float(v) for k, v in zip(names, engine.w_terms[i], strict=True)}
+
+
+def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
+    vals = {k: ths[k].value for k in THEOREM_KEYS.values()}
+    lowest = min(vals, key=lambda k: vals[k])
+    return {
+        "lowest": lowest,
+        "values": vals,
+        "ratio_to_lowest": {k: v / vals[lowest] for k, v in vals.items()},
+        "note": (f"{lowest} gives the lowest threshold for this robot; "
+                 + ", ".join(f"{k} is {v / vals[lowest]:.3g}x" for k, v in vals.items()
+                             if k != lowest) + "."),
+    }
+
+
+def _summary(verdict: str, gate: str, ths: Mapping[str, Threshold], kv: float | None,
+             margin: float | None) -> str:
+    th = ths[gate].value
+    if verdict == "no-gains":
+        return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate})."
+    word = "exceeds" if verdict == "pass" else "does not exceed"
+    return (f"k_v = {kv:.4g} 1/s {word} {gate} = {th:.4g} 1/s "
+            f"(margin k_v/threshold = {margin:.3g}).")
+
+
+def _basis(bounds: Mapping[str, Bound], samples: int, method: str, exact_limit: int) -> dict:
+    groups: dict[str, list[str]] = {}
+    for name, b in bounds.items():
+        groups.setdefault(b.method, []).append(name)
+    return {
+        "statement": (
+            f"Every bound is the worst case over {samples} sampled configurations "
+            f"({'scrambled Sobol' if method == 'sobol' else 'iid uniform'}): a sampled "
+            "estimate of the sup over the region, not a proof over q. At each configuration "
+            "the velocity, trajectory, parameter and disturbance sets are handled exactly "
+            "(vertex enumeration, or nothing uncertain) or by a sound bound, as listed."),
+        "methods": groups,
+        "vertex_budget": exact_limit,
+    }
+
+
+def _reaching(alpha: float, mu: float, m_max: float, ultimate: float) -> dict[str, Any]:
+    rows = [{"s0_norm": k * ultimate, "T_b": reaching_time(alpha, mu, m_max, k * ultimate)}
+            for k in (2.0, 10.0, 100.0)]
+    return {
+        "formula": "T_b = max(0, ln(α√‖M‖ ‖s(0)‖)/μ)  (s, theory.md; ‖s(0)‖ in rad/s)",
+        "table": rows,
+    }
+
+
+def _audit(ths: Mapping[str, Threshold], alpha: float, mu: float, m_max: float,
+           ultimate: float) -> list[dict[str, Any]]:
+    s0 = 10.0 * ultimate
+    return [
+        {
+            "quantity": "k_life",
+            "consistent": ths["k_life"].value,
+            "printed": ths["k_life_printed"].value,
+            "note": "eq. (24) adds ‖ΔC‖ (kg·m²/s) to terms in 1/s; the consistent term is "
+                    "‖ΔC‖‖M^-½‖/√σ (theory.md, Lemma 1).",
+        },
+        {
+            "quantity": "k_1",
+            "consistent": ths["k_1"].value,
+            "printed": ths["k_1_printed"].value,
+            "note": "eq. (31), same term as eq. (24).",
+        },
+        {
+            "quantity": f"T_b at ‖s(0)‖ = {s0:.3g} rad/s",
+            "consistent": reaching_time(alpha, mu, m_max, s0),
+            "printed": reaching_time_printed(alpha, mu, m_max, s0),
+            "note": "eq. (70) ‖M^½s(0)‖/(μα²) is not a time; the consistent form follows from "
+                    "V̇ ≤ −2μV outside the ball (theory.md, Lemma 2).",
+        },
+    ]
+
+
+__all__ = ["Result", "check"]

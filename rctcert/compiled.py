@@ -1,0 +1,174 @@
+"""Evaluate a CasADi function on a whole batch of inputs, fast.
+
+CasADi's Python calls convert data at several microseconds per call, and converting a
+large sparse result to numpy costs more than the evaluation itself. So the function is
+generated as C once, a small batch loop (OpenMP over the rows) is compiled beside it, and
+the shared library is called through ctypes on numpy buffers. The library is cached by the
+hash of its source, so a model is compiled once per machine.
+
+Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), the same function runs in
+CasADi's own virtual machine: identical results, slower.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
+_OPENMP = ("-fopenmp",)
+
+_BATCH_LOOP = r"""
+#include <stdlib.h>
+#include <string.h>
+
+static const casadi_int rct_out_rows[] = {%(out_rows)s};
+
+int rct_batch(const casadi_real* in, casadi_real* out, long n_rows) {
+  const casadi_int n_in = %(n_in)d, n_out = %(n_out)d;
+  const casadi_int in_off[] = {%(in_off)s};
+  const casadi_int nnz_off[] = {%(nnz_off)s};   /* n_out + 1 entries */
+  const casadi_int dense_off[] = {%(dense_off)s};
+  const long in_width = %(in_width)d, out_width = %(out_width)d, nnz_total = %(nnz_total)d;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  %(name)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  int failed = 0;
+  #pragma omp parallel reduction(|:failed)
+  {
+    const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > n_in ? sz_arg : n_in));
+    casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > n_out ? sz_res : n_out));
+    casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+    casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+    casadi_real* nz = malloc(sizeof(casadi_real) * (nnz_total > 0 ? nnz_total : 1));
+    long r;
+    #pragma omp for schedule(static)
+    for (r = 0; r < n_rows; ++r) {
+      casadi_int k, j;
+      casadi_real* row = out + r * out_width;
+      for (k = 0; k < n_in; ++k) arg[k] = in + r * in_width + in_off[k];
+      for (k = 0; k < n_out; ++k) res[k] = nz + nnz_off[k];
+      failed |= %(name)s(arg, res, iw, w, 0);
+      memset(row, 0, sizeof(casadi_real) * out_width);
+      for (k = 0; k < n_out; ++k)
+        for (j = nnz_off[k]; j < nnz_off[k + 1]; ++j) row[dense_off[k] + rct_out_rows[j]] = nz[j];
+    }
+    free(arg); free(res); free(iw); free(w); free(nz);
+  }
+  return failed;
+}
+"""
+
+
+def cache_dir() -> Path:
+    """Where compiled models are kept: ``$RCTCERT_CACHE`` or ``~/.cache/rctcert``."""
+    root = os.environ.get("RCTCERT_CACHE") or Path.home() / ".cache" / "rctcert"
+    return Path(root) / "compiled"
+
+
+def _compiler() -> str | None:
+    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
+        return None
+    return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+
+
+class BatchFunction:
+    """A CasADi function evaluated row by row over numpy batches.
+
+    Every input and output is a column vector; each output's sparsity is scattered back
+    into a dense ``(N, rows)`` array.
+
+    Attributes:
+        compiled: True when generated C is used, False in CasADi's virtual machine.
+
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self._in_sizes = [fn.size1_in(i) * fn.size2_in(i) for i in range(fn.n_in())]
+        self._out_sp = [fn.sparsity_out(i) for i in range(fn.n_out())]
+        if any(sp.size2() != 1 for sp in self._out_sp):
+            raise ValueError(f"{fn.name()}: BatchFunction needs column-vector outputs")
+        self._lib = self._build()
+        self.compiled = self._lib is not None
+
+    def _source(self) -> str:
+        gen = ca.CodeGenerator(f"{self.fn.name()}.c", {"with_header": False})
+        gen.add(self.fn)
+        code = gen.dump()
+        in_off = np.concatenate([[0], np.cumsum(self._in_sizes)[:-1]]).astype(int)
+        nnz_off = np.concatenate([[0], np.cumsum([sp.nnz() for sp in self._out_sp])]).astype(int)
+        dense = [sp.size1() for sp in self._out_sp]
+        dense_off = np.concatenate([[0], np.cumsum(dense)[:-1]]).astype(int)
+        rows = np.concatenate([sp.row() for sp in self._out_sp] + [np.zeros(0, int)])
+        return code + _BATCH_LOOP % {
+            "name": self.fn.name(),
+            "n_in": len(self._in_sizes),
+            "n_out": len(dense),
+            "in_off": ", ".join(map(str, in_off)),
+            "nnz_off": ", ".join(map(str, nnz_off)),
+            "dense_off": ", ".join(map(str, dense_off)),
+            "out_rows": ", ".join(map(str, rows.astype(int))) or "0",
+            "in_width": sum(self._in_sizes),
+            "out_width": sum(dense),
+            "nnz_total": int(nnz_off[-1]),
+        }
+
+    def _build(self) -> ctypes.CDLL | None:
+        cc = _compiler()
+        if cc is None:
+            return None
+        source = self._source()
+        digest = hashlib.sha256((source + " ".join(_FLAGS + _OPENMP)).encode()).hexdigest()[:24]
+        target = cache_dir() / f"{self.fn.name()}-{digest}.so"
+        if not target.exists():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory() as tmp:
+                src = Path(tmp) / "fn.c"
+                src.write_text(source)
+                out = Path(tmp) / "fn.so"
+                for extra in (_OPENMP, ()):
+                    cmd = [cc, *_FLAGS, *extra, str(src), "-o", str(out), "-lm"]
+                    if subprocess.run(cmd, capture_output=True).returncode == 0:
+                        break
+                else:
+                    return None
+                tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
+                shutil.copy(out, tmp_target)
+                os.replace(tmp_target, target)  # atomic: concurrent runs never see half a file
+        lib = ctypes.CDLL(str(target))
+        lib.rct_batch.restype = ctypes.c_int
+        lib.rct_batch.argtypes = [
+            np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS"),
+            np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS"),
+            ctypes.c_long,
+        ]
+        return lib
+
+    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        """Evaluate on ``inputs``, each of shape ``(N, size_of_input)``.
+
+        Returns:
+            One dense array per output, of shape ``(N, rows)``.
+
+        """
+        rows = [np.ascontiguousarray(np.asarray(x, float).reshape(len(x), -1)) for x in inputs]
+        size = rows[0].shape[0]
+        if self._lib is not None:
+            packed = np.ascontiguousarray(np.hstack(rows))
+            widths = [sp.size1() for sp in self._out_sp]
+            flat = np.empty((size, sum(widths)))
+            if self._lib.rct_batch(packed, flat, size) != 0:
+                raise FloatingPointError(f"{self.fn.name()}: generated code reported an error")
+            return np.split(flat, np.cumsum(widths)[:-1], axis=1)
+        mapped = self.fn.map(size, "serial")
+        res = mapped(*[x.T for x in rows])
+        res = res if isinstance(res, (list, tuple)) else [res]
+        return [np.asarray(ca.densify(val)).T for val in res]

@@ -1,0 +1,157 @@
+"""A spec resolved against its robot: every per-joint value an array, every value sourced.
+
+The spec (:mod:`rctcert.spec`) is validated on its own; here it meets the URDF. Scalars
+broadcast, lists are checked against the joint count, missing values come from the URDF,
+and each resolved value records where it came from (flag > spec file > URDF > default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from rctcert.errors import InputError
+from rctcert.robot import Robot, joint_limits, load_robot, open_robot
+from rctcert.spec import Spec, resolve_joint_values
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Everything one certification needs, in SI units, one entry per unlocked joint.
+
+    Attributes:
+        spec: The validated spec it was resolved from.
+        robot: The loaded robot.
+        q_min, q_max: Certified region of joint positions (rad or m).
+        qdot_max: Bound on |q̇_i| in the region (rad/s).
+        qd_dot_max: Bound on the desired velocity |q̇_d,i| (rad/s).
+        qd_ddot_max: Bound on the desired acceleration |q̈_d,i| (rad/s²).
+        viscous: Per-joint viscous friction bound (N·m·s/rad).
+        coulomb: Per-joint Coulomb friction bound (N·m).
+        sources: Where each resolved value came from: key path -> spec|flag|default|urdf.
+
+    """
+
+    spec: Spec
+    robot: Robot
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qdot_max: np.ndarray
+    qd_dot_max: np.ndarray
+    qd_ddot_max: np.ndarray
+    viscous: np.ndarray
+    coulomb: np.ndarray
+    sources: MappingProxyType[str, str] = field(repr=False)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Unlocked joints, in model order."""
+        return self.robot.joint_names
+
+    @property
+    def q_centre(self) -> np.ndarray:
+        """Centre of the region (the ``constant`` controller inertia is M there)."""
+        return 0.5 * (self.q_min + self.q_max)
+
+    def resolved(self) -> dict[str, Any]:
+        """Every resolved value with its source, for the certificate."""
+        u, c, s = self.spec.uncertainty, self.spec.controller, self.spec.sampling
+
+        def entry(key: str, value: Any) -> dict[str, Any]:
+            if isinstance(value, np.ndarray):
+                value = value.tolist()
+            return {"value": value, "source": self.sources.get(key, "default")}
+
+        return {
+            "robot": entry("robot", self.spec.robot),
+            "lock_joints": entry("lock_joints", list(self.robot.locked)),
+            "region.q_min": entry("region.q_min", self.q_min),
+            "region.q_max": entry("region.q_max", self.q_max),
+            "region.qdot_max": entry("region.qdot_max", self.qdot_max),
+            "trajectory.qdot_max": entry("trajectory.qdot_max", self.qd_dot_max),
+            "trajectory.qddot_max": entry("trajectory.qddot_max", self.qd_ddot_max),
+            "uncertainty.mass_scale": entry("uncertainty.mass_scale", u.mass_scale),
+            "uncertainty.payload_mass": entry("uncertainty.payload_mass", list(u.payload_mass)),
+            "uncertainty.payload_frame": entry("uncertainty.payload_frame",
+                                               self.robot.payload_frame),
+            "uncertainty.payload_offset": entry("uncertainty.payload_offset", u.payload_offset),
+            "uncertainty.viscous_friction": entry("uncertainty.viscous_friction", self.viscous),
+            "uncertainty.coulomb_friction": entry("uncertainty.coulomb_friction", self.coulomb),
+            "uncertainty.disturbance": entry("uncertainty.disturbance", u.disturbance),
+            "controller.inertia": entry("controller.inertia", c.inertia),
+            "controller.coriolis": entry("controller.coriolis", c.coriolis),
+            "controller.gravity": entry("controller.gravity", c.gravity),
+            "controller.kv": entry("controller.kv", c.kv),
+            "controller.mu": entry("controller.mu", c.mu),
+            "controller.ultimate_bound": entry("controller.ultimate_bound", c.ultimate_bound),
+            "controller.alpha": entry("controller.alpha", c.alpha),
+            "controller.theorem": entry("controller.theorem", c.theorem),
+            "sampling.samples": entry("sampling.samples", s.samples),
+            "sampling.seed": entry("sampling.seed", s.seed),
+            "sampling.method": entry("sampling.method", s.method),
+        }
+
+
+def resolve(spec: Spec) -> Problem:
+    """Open and load the spec's robot and resolve every per-joint value against it."""
+    src = spec.source
+    robot_src = open_robot(spec.robot, base_dir=spec.base_dir, lock_joints=spec.lock_joints,
+                           source=src)
+    names = [j.name for j in robot_src.movable]
+    limits = joint_limits(robot_src.movable)
+    sources = dict(spec.sources)
+    if not spec.lock_joints and robot_src.locked:
+        sources["lock_joints"] = "default"
+
+    def per_joint(key: str, value: Any, default: np.ndarray | None) -> np.ndarray:
+        arr, origin = resolve_joint_values(value, key=key, joint_names=names,
+                                           default=None if default is None else list(default),
+                                           source=src)
+        if origin == "urdf":
+            sources[key] = "urdf"
+        return arr
+
+    q_min = per_joint("region.q_min", spec.region.q_min, limits["lower"])
+    q_max = per_joint("region.q_max", spec.region.q_max, limits["upper"])
+    bad = np.flatnonzero(~(q_min < q_max))
+    if len(bad):
+        j = bad[0]
+        raise InputError(
+            f"the region of joint {names[j]!r} is empty: q_min = {q_min[j]} is not below "
+            f"q_max = {q_max[j]}. Give q_min < q_max for every joint.",
+            source=src, where="[region].q_min / q_max",
+        )
+    qdot_max = per_joint("region.qdot_max", spec.region.qdot_max, limits["velocity"])
+    _positive(qdot_max, names, "[region].qdot_max", src, strict=False)
+    if spec.trajectory.qdot_max is None:
+        qd_dot_max = qdot_max.copy()
+        sources["trajectory.qdot_max"] = "region.qdot_max"
+    else:
+        qd_dot_max = per_joint("trajectory.qdot_max", spec.trajectory.qdot_max, None)
+    _positive(qd_dot_max, names, "[trajectory].qdot_max", src, strict=False)
+    qd_ddot_max = per_joint("trajectory.qddot_max", spec.trajectory.qddot_max, None)
+    _positive(qd_ddot_max, names, "[trajectory].qddot_max", src, strict=False)
+    viscous = per_joint("uncertainty.viscous_friction", spec.uncertainty.viscous_friction, None)
+    coulomb = per_joint("uncertainty.coulomb_friction", spec.uncertainty.coulomb_friction, None)
+    _positive(viscous, names, "[uncertainty].viscous_friction", src, strict=False)
+    _positive(coulomb, names, "[uncertainty].coulomb_friction", src, strict=False)
+
+    robot = load_robot(robot_src, q_min, q_max, payload_frame=spec.uncertainty.payload_frame,
+                       source=src)
+    if spec.uncertainty.payload_frame is None:
+        sources["uncertainty.payload_frame"] = "default"
+    return Problem(spec, robot, q_min, q_max, qdot_max, qd_dot_max, qd_ddot_max, viscous,
+                   coulomb, MappingProxyType(sources))
+
+
+def _positive(values: np.ndarray, names: list[str], key: str, source: str, *, strict: bool) -> None:
+    bad = np.flatnonzero(~(values > 0) if strict else ~(values >= 0))
+    if len(bad):
+        j = bad[0]
+        raise InputError(
+            f"{key} for joint {names[j]!r} is {values[j]}; it must be "
+            f"{'positive' if strict else 'zero or positive'}.", source=source, where=key,
+        )

@@ -1,0 +1,230 @@
+"""The robot: a validated URDF, loaded by pinocchio as a fixed-base model.
+
+Loading goes in four steps, because pinocchio can crash, hang or accept nonsense on a bad
+file: :func:`rctcert.urdf.read_urdf` validates the XML first; the joint ranges of the
+certified region are written into a normalised URDF (continuous joints become revolute, so
+that every joint has one coordinate); :func:`rctcert.sandbox.probe_load` loads it in a
+child process that may crash without taking us down; only then is it loaded here, the
+locked joints removed (a reduced model), and the result checked again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rctcert import catalog
+from rctcert.errors import InputError
+from rctcert.sandbox import probe_load
+from rctcert.urdf import JointInfo, UrdfInfo, normalized_urdf, read_urdf
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A loaded robot and what the certificate needs to know about it.
+
+    Attributes:
+        name: Bundled name, or the URDF file's stem.
+        urdf: The validated URDF (path, text, sha256, joints).
+        model: pinocchio model of the unlocked joints (locked ones merged into their parents),
+            with the certified region's joint ranges.
+        joint_names: The unlocked joints, in the model's order (depth-first from the root).
+        locked: Joints held at their neutral value.
+        payload_frame: Frame the payload is attached to.
+        payload_joint: pinocchio index of the joint that frame moves with.
+        payload_placement: Placement of the payload frame in that joint's frame.
+
+    """
+
+    name: str
+    urdf: UrdfInfo
+    model: pin.Model
+    joint_names: tuple[str, ...]
+    locked: tuple[str, ...]
+    payload_frame: str
+    payload_joint: int
+    payload_placement: pin.SE3
+
+    @property
+    def dof(self) -> int:
+        """Number of unlocked joints."""
+        return int(self.model.nv)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) from pinocchio, kg·m² (reference for tests; the engine uses the mirror)."""
+        data = self.model.createData()
+        m = pin.crba(self.model, data, np.asarray(q, dtype=float))
+        return np.triu(m) + np.triu(m, 1).T
+
+
+@dataclass(frozen=True)
+class RobotSource:
+    """Where a robot comes from, before it is loaded.
+
+    Attributes:
+        name: Bundled name or file stem.
+        urdf: The validated URDF.
+        movable: Non-fixed joints of the URDF in model order, locked ones removed.
+        locked: Joint names to lock.
+        default_payload_frame: The catalogue's payload frame for a bundled robot.
+
+    """
+
+    name: str
+    urdf: UrdfInfo
+    movable: tuple[JointInfo, ...]
+    locked: tuple[str, ...]
+    default_payload_frame: str | None
+
+
+def open_robot(robot: str, *, base_dir: Path, lock_joints: Sequence[str], source: str,
+               default_lock: bool = True) -> RobotSource:
+    """Find and validate a robot's URDF; nothing is loaded into pinocchio yet.
+
+    Args:
+        robot: A bundled name (see ``rctcert robots``) or a URDF path.
+        base_dir: Directory a relative URDF path is resolved against.
+        lock_joints: Joints to hold at their neutral value. Empty means the catalogue's
+            default for a bundled robot when ``default_lock`` is true.
+        source: The spec file (for messages).
+        default_lock: Apply the catalogue's default lock list when ``lock_joints`` is empty.
+
+    """
+    looks_like_path = robot.endswith((".urdf", ".xml")) or "/" in robot or "\\" in robot
+    default_frame: str | None = None
+    if looks_like_path:
+        path = (base_dir / robot).resolve()
+        name = Path(robot).stem
+    else:
+        entry = catalog.bundled(robot)
+        path, name, default_frame = entry.urdf_path(), entry.name, entry.payload_frame
+        if not lock_joints and default_lock:
+            lock_joints = entry.lock_joints
+    info = read_urdf(path)
+    movable = info.movable()
+    names = [j.name for j in movable]
+    for joint in lock_joints:
+        if joint not in names:
+            raise InputError(
+                f"lock_joints names {joint!r}, which is not a movable joint of {info.path}. "
+                f"The movable joints are: {', '.join(names)}.",
+                source=source, where="lock_joints",
+            )
+    kept = tuple(j for j in movable if j.name not in set(lock_joints))
+    if not kept:
+        raise InputError(
+            f"lock_joints locks every movable joint of {info.path}: nothing is left to control. "
+            "Unlock at least one joint.", source=source, where="lock_joints",
+        )
+    return RobotSource(name, info, kept, tuple(lock_joints), default_frame)
+
+
+def load_robot(
+    src: RobotSource,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    *,
+    payload_frame: str | None,
+    source: str,
+    sample_q: Callable[[int], np.ndarray] | None = None,
+) -> Robot:
+    """Load the validated URDF into pinocchio, with the region's joint ranges written in.
+
+    Args:
+        src: From :func:`open_robot`.
+        q_min: Lower end of the certified region, one entry per unlocked joint (rad or m).
+        q_max: Upper end of the certified region.
+        payload_frame: Frame name for the payload, or None for the default (the catalogue's,
+            else the last link of the model).
+        source: The spec file (for messages).
+        sample_q: Draws configurations in the region for the post-load check; default a
+            fixed-seed uniform draw.
+
+    """
+    ranges: dict[str, tuple[float, float]] = {
+        j.name: (float(lo), float(hi)) for j, lo, hi in zip(src.movable, q_min, q_max, strict=True)
+    }
+    for joint in src.urdf.joints:
+        if joint.name in src.locked and joint.type == "continuous":
+            ranges[joint.name] = (-math.pi, math.pi)
+    text = normalized_urdf(src.urdf, ranges)
+    probe = probe_load(text, source=src.urdf.path)
+    expected = [j.name for j in src.urdf.movable()]
+    if list(probe.joint_names) != expected:  # pragma: no cover - guards our own tree walk
+        raise InputError(
+            f"pinocchio orders the joints as {list(probe.joint_names)} but rctcert read "
+            f"{expected}; please report this URDF.", source=src.urdf.path,
+        )
+    full = pin.buildModelFromXML(text)
+    lock_ids = [full.getJointId(j) for j in src.locked]
+    model = pin.buildReducedModel(full, lock_ids, pin.neutral(full)) if lock_ids else full
+    frame = _payload_frame(model, payload_frame or src.default_payload_frame, source)
+    robot = Robot(
+        name=src.name,
+        urdf=src.urdf,
+        model=model,
+        joint_names=tuple(model.names[1:]),
+        locked=src.locked,
+        payload_frame=model.frames[frame].name,
+        payload_joint=int(model.frames[frame].parentJoint),
+        payload_placement=model.frames[frame].placement,
+    )
+    _check_loaded(robot, q_min, q_max, sample_q)
+    return robot
+
+
+def _payload_frame(model: pin.Model, name: str | None, source: str) -> int:
+    bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
+    if name is None:
+        return bodies[-1]
+    if not model.existFrame(name):
+        links = ", ".join(model.frames[i].name for i in bodies)
+        raise InputError(
+            f"payload_frame {name!r} is not a frame of the model. Its links are: {links}.",
+            source=source, where="[uncertainty].payload_frame",
+        )
+    return int(model.getFrameId(name))
+
+
+def _check_loaded(robot: Robot, q_min: np.ndarray, q_max: np.ndarray,
+                  sample_q: Callable[[int], np.ndarray] | None) -> None:
+    """After loading: M finite and positive definite at configurations of the region."""
+    if sample_q is None:
+        rng = np.random.default_rng(0)
+        qs = rng.uniform(q_min, q_max, size=(16, len(q_min)))
+    else:
+        qs = sample_q(16)
+    for q in qs:
+        m = robot.mass_matrix(q)
+        ok = np.all(np.isfinite(m))
+        if ok:
+            try:
+                np.linalg.cholesky(m)
+            except np.linalg.LinAlgError:
+                ok = False
+        if not ok:
+            raise InputError(
+                f"the inertia matrix of {robot.name} is not positive definite at "
+                f"q = {np.round(q, 4).tolist()} (joints {', '.join(robot.joint_names)}). "
+                "A joint whose subtree carries no mass or inertia makes M singular: give the "
+                "links after it an <inertial> with positive mass and inertia, or lock it.",
+                source=robot.urdf.path,
+            )
+
+
+def joint_limits(joints: Sequence[JointInfo]) -> Mapping[str, np.ndarray]:
+    """URDF lower, upper and velocity limits of ``joints`` (NaN where the URDF has none)."""
+
+    def arr(values: Sequence[float | None]) -> np.ndarray:
+        return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+    return {
+        "lower": arr([j.lower for j in joints]),
+        "upper": arr([j.upper for j in joints]),
+        "velocity": arr([j.velocity for j in joints]),
+    }

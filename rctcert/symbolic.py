@@ -1,0 +1,237 @@
+"""CasADi mirror of a loaded pinocchio model, split by inertial parameter.
+
+pinocchio's PyPI build has no CasADi scalar type, so the kinematics are rebuilt here from
+the pinocchio model itself (joint order, placements, motion subspaces, inertias, gravity):
+pinocchio stays the one source of the model, and ``tests/test_symbolic.py`` checks the
+mirror against it.
+
+The real robot's inertia matrix is linear in its inertial parameters. rctcert scales each
+body's mass and inertia by its own factor and adds a point payload, so it needs
+
+    M(q, s, m_p, c) = sum_k s_k M_k(q) + m_p M_p(q, c)
+
+and the same split for ∂M/∂q (for the Christoffel matrix, eqs. 2-3 of the paper) and for
+the gravity torque g. :class:`Basis` evaluates those terms for a whole batch of
+configurations at once, so that every parameter vertex reuses one evaluation per q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from rctcert.compiled import BatchFunction
+
+_SNAP = 1e-10  # placement entries this close to 0 or ±1 are snapped (URDF round-off)
+
+
+def _snap(a: np.ndarray) -> np.ndarray:
+    """Snap round-off in rotation matrices (pi/2 written as 1.5707963, etc.)."""
+    out = np.array(a, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        out[np.abs(out - target) < _SNAP] = target
+    return out
+
+
+def _skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]),
+        ca.horzcat(v[2], 0, -v[0]),
+        ca.horzcat(-v[1], v[0], 0),
+    )
+
+
+@dataclass(frozen=True)
+class _Joint:
+    parent: int  # pinocchio joint index of the parent (0 = universe)
+    rotation: np.ndarray  # parent joint frame -> this joint frame, at q = 0
+    translation: np.ndarray
+    axis: np.ndarray  # unit vector in the joint frame
+    revolute: bool  # else prismatic
+
+
+def _joints(model: pin.Model) -> list[_Joint]:
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    joints = []
+    for i in range(1, model.njoints):
+        s = np.asarray(data.joints[i].S).reshape(6)
+        lin, ang = s[:3], s[3:]
+        if np.linalg.norm(ang) > 0 and np.linalg.norm(lin) == 0:
+            axis, revolute = ang, True
+        elif np.linalg.norm(ang) == 0 and np.linalg.norm(lin) > 0:
+            axis, revolute = lin, False
+        else:  # pragma: no cover - helical or multi-dof joints are refused on load
+            raise ValueError(f"joint {model.names[i]!r}: only 1-dof revolute/prismatic joints")
+        placement = model.jointPlacements[i]
+        joints.append(
+            _Joint(
+                parent=model.parents[i],
+                rotation=_snap(placement.rotation),
+                translation=np.array(placement.translation, dtype=float),
+                axis=axis / np.linalg.norm(axis),
+                revolute=revolute,
+            )
+        )
+    return joints
+
+
+def _forward_kinematics(
+    model: pin.Model, q: ca.SX
+) -> tuple[list[ca.SX], list[ca.SX], list[list[tuple[int, ca.SX]]]]:
+    """World rotation, position and world angular-velocity Jacobian columns of each joint.
+
+    Returns lists indexed by pinocchio joint index (entry 0 is the universe).
+    """
+    rot: list[ca.SX] = [ca.SX.eye(3)]
+    pos: list[ca.SX] = [ca.SX.zeros(3, 1)]
+    ang_cols: list[list[tuple[int, ca.SX]]] = [[]]  # (velocity index, world axis) per joint
+    for i, j in enumerate(_joints(model), start=1):
+        r_parent, p_parent = rot[j.parent], pos[j.parent]
+        r0 = ca.mtimes(r_parent, ca.DM(j.rotation))
+        p0 = p_parent + ca.mtimes(r_parent, ca.DM(j.translation))
+        qi = q[model.joints[i].idx_q]
+        axis = ca.DM(j.axis)
+        cols = list(ang_cols[j.parent])
+        if j.revolute:
+            k = _skew(axis)
+            r_joint = ca.SX.eye(3) + ca.sin(qi) * k + (1 - ca.cos(qi)) * ca.mtimes(k, k)
+            rot.append(ca.mtimes(r0, r_joint))
+            pos.append(p0)
+            cols.append((model.joints[i].idx_v, ca.mtimes(r0, axis)))
+        else:
+            rot.append(r0)
+            pos.append(p0 + ca.mtimes(r0, axis) * qi)
+        ang_cols.append(cols)
+    return rot, pos, ang_cols
+
+
+def _angular_jacobian(n: int, cols: list[tuple[int, ca.SX]]) -> ca.SX:
+    jac = ca.SX.zeros(3, n)
+    for idx, axis in cols:
+        jac[:, idx] = axis
+    return jac
+
+
+def _flatten(mat: ca.SX) -> ca.SX:
+    """Row-major flattening, so that numpy's reshape(n, n) reads it back."""
+    return ca.reshape(mat.T, mat.numel(), 1)
+
+
+def _outputs(m_k: ca.SX, g_k: ca.SX, q: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """M, ∂M/∂q (entry [i, j, k] = ∂M_ij/∂q_k, row-major) and g, as flat columns."""
+    m_flat = _flatten(m_k)
+    dm = ca.jacobian(m_flat, q)  # (n*n) x n, row (i*n + j), column k
+    return m_flat, _flatten(dm), g_k
+
+
+@dataclass(frozen=True)
+class BodyTerms:
+    """The per-configuration basis of one batch, as numpy arrays (SI units).
+
+    Attributes:
+        M: ``(N, nb, n, n)`` inertia contribution of each inertial body, kg·m².
+        dM: ``(N, nb, n, n, n)``, ``dM[..., i, j, k] = ∂M_ij/∂q_k``, kg·m²/rad.
+        g: ``(N, nb, n)`` gravity torque of each body, N·m.
+
+    """
+
+    M: np.ndarray
+    dM: np.ndarray
+    g: np.ndarray
+
+
+class Basis:
+    """Batched evaluation of the per-body and payload terms of M, ∂M/∂q and g.
+
+    Args:
+        model: A fixed-base pinocchio model with ``nq == nv`` (revolute and prismatic joints).
+        payload_joint: pinocchio index of the joint the payload frame is attached to.
+        payload_placement: Placement of the payload frame in that joint's frame.
+
+    """
+
+    def __init__(self, model: pin.Model, payload_joint: int, payload_placement: pin.SE3):
+        n = model.nv
+        self.n = n
+        q = ca.SX.sym("q", n)
+        rot, pos, ang_cols = _forward_kinematics(model, q)
+        gravity = ca.DM(np.asarray(model.gravity.linear, dtype=float))
+
+        bodies = [
+            i for i in range(1, model.njoints) if model.inertias[i].mass > 0
+            or np.any(np.asarray(model.inertias[i].inertia) != 0)
+        ]
+        self.body_joints: tuple[int, ...] = tuple(bodies)
+        self.body_names: tuple[str, ...] = tuple(model.names[i] for i in bodies)
+
+        m_out, dm_out, g_out = [], [], []
+        for i in bodies:
+            inertia = model.inertias[i]
+            mass = float(inertia.mass)
+            com = pos[i] + ca.mtimes(rot[i], ca.DM(np.asarray(inertia.lever, dtype=float)))
+            jv = ca.jacobian(com, q)
+            jw = _angular_jacobian(n, ang_cols[i])
+            i_world = ca.mtimes([rot[i], ca.DM(np.asarray(inertia.inertia)), rot[i].T])
+            m_k = mass * ca.mtimes(jv.T, jv) + ca.mtimes([jw.T, i_world, jw])
+            g_k = -mass * ca.mtimes(jv.T, gravity)
+            for out, val in zip((m_out, dm_out, g_out), _outputs(m_k, g_k, q), strict=True):
+                out.append(val)
+        outputs = [ca.vertcat(*m_out), ca.vertcat(*dm_out), ca.vertcat(*g_out)]
+        bodies_fn = ca.Function("rct_bodies", [q], outputs, {"cse": True})
+        self._bodies = BatchFunction(bodies_fn)
+
+        # A unit point mass at offset c (payload frame coordinates) from the payload frame.
+        c = ca.SX.sym("c", 3)
+        r_j, p_j = rot[payload_joint], pos[payload_joint]
+        frame_rot = ca.mtimes(r_j, ca.DM(_snap(payload_placement.rotation)))
+        frame_pos = p_j + ca.mtimes(r_j, ca.DM(np.asarray(payload_placement.translation)))
+        point = frame_pos + ca.mtimes(frame_rot, c)
+        jv = ca.jacobian(point, q)
+        m_p = ca.mtimes(jv.T, jv)
+        g_p = -ca.mtimes(jv.T, gravity)
+        payload_fn = ca.Function("rct_payload", [q, c], list(_outputs(m_p, g_p, q)), {"cse": True})
+        self._payload = BatchFunction(payload_fn)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether generated C (rather than CasADi's virtual machine) evaluates the model."""
+        return self._bodies.compiled and self._payload.compiled
+
+    def bodies(self, qs: np.ndarray) -> BodyTerms:
+        """Evaluate every inertial body's terms at configurations ``qs`` of shape (N, n)."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        size, n, nb = qs.shape[0], self.n, len(self.body_joints)
+        m_all, dm_all, g_all = self._bodies(qs)
+        return BodyTerms(
+            M=m_all.reshape(size, nb, n, n),
+            dM=dm_all.reshape(size, nb, n, n, n),
+            g=g_all.reshape(size, nb, n),
+        )
+
+    def payload(self, qs: np.ndarray, offset: np.ndarray) -> BodyTerms:
+        """Terms of a 1 kg point mass at ``offset`` (m, payload frame) for configurations ``qs``.
+
+        The returned arrays have a body axis of length 1, like :meth:`bodies`.
+        """
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        size, n = qs.shape[0], self.n
+        cs = np.broadcast_to(np.asarray(offset, dtype=float).reshape(1, 3), (size, 3))
+        m_p, dm_p, g_p = self._payload(qs, cs)
+        return BodyTerms(
+            M=m_p.reshape(size, 1, n, n),
+            dM=dm_p.reshape(size, 1, n, n, n),
+            g=g_p.reshape(size, 1, n),
+        )
+
+
+def christoffel(dM: np.ndarray) -> np.ndarray:
+    """Christoffel symbols of the first kind from ∂M/∂q (eq. 3), batched.
+
+    ``gamma[..., i, j, k] = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_kj)``, so that the Coriolis
+    matrix of eq. (2) is ``C[..., i, j] = Σ_k gamma[..., i, j, k] q̇_k``.
+    """
+    return 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.moveaxis(dM, -1, -3).swapaxes(-1, -2))

@@ -1,0 +1,796 @@
+"""Validate a URDF file ourselves, before pinocchio ever sees it.
+
+pinocchio is not safe on bad input: a kinematic cycle or a chain of a few thousand links
+crashes it, a FIFO hangs it, a few hundred degrees of freedom exhaust memory in
+``createData()``, and it silently accepts negative or unparseable masses, reversed or
+zero-width limits, zero axes and xacro leftovers. :func:`read_urdf` checks all of that
+with the standard library XML parser and raises :class:`~rctcert.errors.InputError` with
+a message that names the element, the bad value and the fix.
+
+:func:`normalized_urdf` then writes the certified joint ranges into the URDF text and
+turns continuous joints into revolute ones, so that the pinocchio model has ``nq == nv``
+and carries the certified region.
+
+Units are SI throughout: metres, radians, kilograms, kg m^2, seconds, newtons and N m.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import stat
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from rctcert.errors import InputError
+
+MAX_FILE_BYTES = 20 * 1024 * 1024
+"""Largest URDF file read (bytes). Real arm descriptions are well below 1 MB."""
+
+MAX_LINKS = 1000
+"""Most ``<link>`` elements accepted."""
+
+MAX_MOVABLE_JOINTS = 32
+"""Most movable (non-fixed) joints accepted: the certificate enumerates the 2^n vertices
+of the joint-velocity box, so n must stay small."""
+
+INERTIA_RTOL = 1e-9
+"""Relative tolerance of the inertia checks: a principal moment may be negative by, and
+may exceed the sum of the other two by, at most ``INERTIA_RTOL * trace``."""
+
+AXIS_MIN_NORM = 1e-9
+"""An ``<axis xyz>`` with a Euclidean norm below this is treated as zero."""
+
+ACCEPTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+"""URDF joint types rctcert accepts."""
+
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity)", re.I)
+_XACRO_SUBST = re.compile(r"\$\{|\$\(")
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One ``<joint>`` of the URDF, after validation.
+
+    Attributes:
+        name: The joint name.
+        type: ``"revolute"``, ``"continuous"``, ``"prismatic"`` or ``"fixed"``.
+        parent: Name of the parent link.
+        child: Name of the child link.
+        axis: The ``<axis xyz>`` as given in the file (not normalised; default
+            ``(1, 0, 0)`` when absent, as the URDF specification says); ``None`` for a
+            fixed joint.
+        lower: Lower position limit in rad (revolute) or m (prismatic); ``None`` when the
+            URDF gives no usable range (a continuous joint, a fixed joint, or the
+            ``lower == upper == 0`` placeholder).
+        upper: Upper position limit in rad or m; ``None`` exactly when ``lower`` is.
+        velocity: Velocity limit in rad/s or m/s; ``None`` when absent or 0 (a
+            placeholder: the spec must then give ``region.qdot_max``).
+        effort: Effort limit in N m (revolute, continuous) or N (prismatic); ``None`` when
+            absent or 0 (a placeholder, like a zero velocity).
+
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    axis: tuple[float, float, float] | None
+    lower: float | None
+    upper: float | None
+    velocity: float | None
+    effort: float | None
+
+
+@dataclass(frozen=True)
+class UrdfInfo:
+    """A validated URDF file.
+
+    Attributes:
+        path: The path as given, as a string, for messages.
+        name: The ``<robot name>``.
+        sha256: Hex SHA-256 of the file bytes.
+        text: The file text (UTF-8 decoded).
+        root_link: The one link that is the child of no joint.
+        links: All ``<link>`` names, in file order.
+        joints: All ``<joint>`` children of ``<robot>``, in file order.
+
+    """
+
+    path: str
+    name: str
+    sha256: str
+    text: str
+    root_link: str
+    links: tuple[str, ...]
+    joints: tuple[JointInfo, ...]
+
+    def movable(self) -> tuple[JointInfo, ...]:
+        """Return the movable joints in pinocchio's order.
+
+        That is a depth-first, pre-order walk of the kinematic tree from the root link.
+        The child joints of a link are visited in ascending order of joint name (not file
+        order): urdfdom, which pinocchio parses with, keeps joints in a ``std::map`` keyed
+        by name. For a serial chain both orders coincide.
+
+        Returns:
+            The non-fixed joints, in the order of pinocchio's ``model.names[1:]``.
+
+        """
+        children: dict[str, list[JointInfo]] = {}
+        for joint in self.joints:
+            children.setdefault(joint.parent, []).append(joint)
+        order: list[JointInfo] = []
+        stack = sorted(children.get(self.root_link, []), key=lambda j: j.name, reverse=True)
+        while stack:
+            joint = stack.pop()
+            if joint.type != "fixed":
+                order.append(joint)
+            stack.extend(sorted(children.get(joint.child, []), key=lambda j: j.name, reverse=True))
+        return tuple(order)
+
+
+def read_urdf(path: str | os.PathLike[str]) -> UrdfInfo:
+    """Read and validate a URDF file.
+
+    Checks the file itself (exists, regular file, at most :data:`MAX_FILE_BYTES`, UTF-8),
+    strict XML, no xacro leftovers, unique names, a tree of at most :data:`MAX_LINKS`
+    links and :data:`MAX_MOVABLE_JOINTS` movable joints, joint types, axes, origins,
+    limits and physically consistent inertias.
+
+    Args:
+        path: The URDF file.
+
+    Returns:
+        The validated file contents.
+
+    Raises:
+        InputError: The file is missing, unreadable or not a URDF rctcert can use; the
+            message names the element, the bad value and the fix.
+
+    """
+    source = os.fspath(path)
+    data = _read_bytes(source)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"the file is not UTF-8 text (byte {exc.start} is {data[exc.start:exc.start + 1]!r}); "
+            "save the URDF as UTF-8",
+            source=source,
+        ) from None
+    root = _parse_xml(data, text, source)
+    return _Validator(root, source).run(text=text, sha256=hashlib.sha256(data).hexdigest())
+
+
+def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]]) -> str:
+    """URDF text for pinocchio with the certified joint ranges written in.
+
+    Every continuous joint becomes a revolute joint whose ``<limit>`` holds the range
+    from ``ranges`` (and the velocity and effort limits from the file, 0 when absent), so
+    that pinocchio models it with one coordinate (``nq == nv``) instead of (cos, sin).
+    The ``lower``/``upper`` of every other joint named in ``ranges`` are overwritten.
+
+    Args:
+        info: A file validated by :func:`read_urdf`.
+        ranges: Joint name to ``(lower, upper)`` in rad or m. Must cover every continuous
+            joint; may name only movable joints.
+
+    Returns:
+        The rewritten URDF text (comments dropped).
+
+    Raises:
+        InputError: A continuous joint has no range, a range names an unknown or fixed
+            joint, or a range is not finite with ``lower < upper``.
+
+    """
+    by_name = {j.name: j for j in info.joints}
+    for name, rng in ranges.items():
+        where = f"[region].q_min / q_max for joint '{name}'"
+        joint = by_name.get(name)
+        if joint is None:
+            raise InputError(
+                f"{info.path} has no joint '{name}'; the movable joints are "
+                f"{_names(info.movable())}: fix the joint name",
+                source=info.path,
+                where=where,
+            )
+        if joint.type == "fixed":
+            raise InputError(
+                f"joint '{name}' is fixed and has no range; remove it from the region",
+                source=info.path,
+                where=where,
+            )
+        try:
+            lo, hi = (float(v) for v in rng)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"range {rng!r} is not a pair of numbers; give [lower, upper] in rad or m",
+                source=info.path,
+                where=where,
+            ) from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise InputError(
+                f"range ({lo!r}, {hi!r}) must be finite with lower < upper; give "
+                "q_min < q_max in rad or m",
+                source=info.path,
+                where=where,
+            )
+    for joint in info.joints:
+        if joint.type == "continuous" and joint.name not in ranges:
+            raise InputError(
+                f"joint '{joint.name}' is continuous and has no position range in the "
+                "URDF; give its range in the spec with [region].q_min / q_max",
+                source=info.path,
+                where="[region].q_min / q_max",
+            )
+
+    root = ET.fromstring(info.text.encode("utf-8"))
+    for elem in root.findall("joint"):
+        name = elem.get("name", "")
+        if name not in ranges:
+            continue
+        lo, hi = (float(v) for v in ranges[name])
+        joint = by_name[name]
+        if joint.type == "continuous":
+            elem.set("type", "revolute")
+        limit = elem.find("limit")
+        if limit is None:
+            limit = ET.SubElement(elem, "limit")
+        limit.set("lower", repr(lo))
+        limit.set("upper", repr(hi))
+        limit.set("velocity", repr(joint.velocity if joint.velocity is not None else 0.0))
+        limit.set("effort", repr(joint.effort if joint.effort is not None else 0.0))
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _names(joints: tuple[JointInfo, ...]) -> str:
+    return ", ".join(repr(j.name) for j in joints) or "(none)"
+
+
+def _read_bytes(source: str) -> bytes:
+    """Read a regular file of bounded size, without ever blocking on a FIFO or device."""
+    try:
+        st = os.stat(source)
+    except FileNotFoundError:
+        raise InputError(
+            "no such file; check the path",
+            source=source,
+        ) from None
+    except OSError as exc:
+        raise InputError(f"cannot access the file ({exc.strerror}); check the path and its "
+                         "permissions", source=source) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError("is a directory, not a file; give the path of the .urdf file inside it",
+                         source=source)
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError("is not a regular file (a FIFO, socket or device); give the path of "
+                         "an ordinary .urdf file", source=source)
+    if st.st_size > MAX_FILE_BYTES:
+        raise InputError(
+            f"the file is {st.st_size} bytes, more than the {MAX_FILE_BYTES} byte limit; a "
+            "robot arm description is far smaller: remove embedded meshes or give the "
+            "arm's own URDF",
+            source=source,
+        )
+    try:
+        # O_NONBLOCK: should the path be swapped for a FIFO after the stat, open() does
+        # not wait for a writer; the fstat below then refuses it.
+        fd = os.open(source, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise InputError(f"cannot open the file ({exc.strerror}); check its permissions",
+                         source=source) from None
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise InputError("is not a regular file; give the path of an ordinary .urdf file",
+                             source=source)
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(f"the file is larger than the {MAX_FILE_BYTES} byte limit",
+                         source=source)
+    return data
+
+
+class _NoDoctypeBuilder(ET.TreeBuilder):
+    """An ElementTree builder that refuses a ``<!DOCTYPE>`` (and so entity declarations)."""
+
+    def __init__(self, source: str) -> None:
+        super().__init__()
+        self._source = source
+
+    def doctype(self, name: str, pubid: str | None, system: str | None) -> None:
+        """Refuse the document type declaration."""
+        raise InputError(
+            f"the file has a <!DOCTYPE {name}> declaration; URDF does not use a DTD or XML "
+            "entities: remove the <!DOCTYPE ...> and write the values out",
+            source=self._source,
+            where="<!DOCTYPE>",
+        )
+
+
+def _parse_xml(data: bytes, text: str, source: str) -> ET.Element:
+    """Parse strictly; a DTD (and with it entity expansion) is refused."""
+    parser = ET.XMLParser(target=_NoDoctypeBuilder(source))
+    try:
+        parser.feed(data)
+        root = parser.close()
+    except ET.ParseError as exc:
+        line, col = exc.position
+        reason = str(exc).split(":")[0]
+        if "unbound prefix" in reason and "xacro:" in text:
+            raise InputError(
+                f"the file uses xacro tags (XML error at line {line}, column {col + 1}: "
+                f"{reason}); this is a xacro source, not a URDF: run xacro first: "
+                "`xacro robot.urdf.xacro > robot.urdf`",
+                source=source,
+                where=f"line {line}",
+            ) from None
+        if "junk after document element" in reason:
+            hint = ("the file has more than one root element (two <robot> elements?): "
+                    "a URDF has exactly one <robot>")
+        else:
+            hint = "fix the XML syntax"
+        raise InputError(
+            f"not well-formed XML ({reason}); {hint}",
+            source=source,
+            where=f"line {line}, column {col + 1}",
+        ) from None
+    return root
+
+
+def _describe(elem: ET.Element, parents: Mapping[ET.Element, ET.Element]) -> str:
+    """Name an element for messages, e.g. ``joint 'elbow' <axis>``."""
+    path: list[str] = []
+    node: ET.Element | None = elem
+    while node is not None:
+        tag = str(node.tag)
+        name = node.get("name")
+        if tag in ("link", "joint") and name is not None:
+            return " ".join([f"{tag} '{name}'", "/".join(reversed(path))]).strip()
+        path.append(f"<{tag}>")
+        node = parents.get(node)
+    return path[0]
+
+
+def _is_xacro_name(name: str) -> bool:
+    """Whether an ElementTree tag or attribute name is in a xacro namespace."""
+    return name.startswith("{") and "xacro" in name[1:name.find("}")].lower()
+
+
+class _Validator:
+    """The checks of :func:`read_urdf`, on a parsed tree."""
+
+    def __init__(self, root: ET.Element, source: str) -> None:
+        self.root = root
+        self.source = source
+
+    def fail(self, message: str, where: str | None = None) -> InputError:
+        return InputError(message, source=self.source, where=where)
+
+    def run(self, *, text: str, sha256: str) -> UrdfInfo:
+        root = self.root
+        if root.tag != "robot":
+            raise self.fail(
+                f"the root element is <{root.tag}>, not <robot>; this is not a URDF file: "
+                "give a URDF whose top element is <robot name=\"...\">",
+                where=f"<{root.tag}>",
+            )
+        self.check_xacro()
+        robot_name = root.get("name", "")
+        if not robot_name.strip():
+            raise self.fail("the <robot> element has no name; add name=\"...\"",
+                            where="<robot>")
+
+        link_elems = root.findall("link")
+        joint_elems = root.findall("joint")
+        if not link_elems:
+            raise self.fail("the <robot> has no <link> elements; add the robot's links",
+                            where="<robot>")
+        if len(link_elems) > MAX_LINKS:
+            raise self.fail(
+                f"the robot has {len(link_elems)} links, more than the {MAX_LINKS} rctcert "
+                "accepts; give the URDF of the arm alone (a smaller model)",
+                where="<robot>",
+            )
+        links = self.link_names(link_elems)
+        link_set = set(links)
+        joints = [self.joint(i, e, link_set) for i, e in enumerate(joint_elems, start=1)]
+        self.unique_joint_names(joints)
+        root_link = self.check_tree(links, joints)
+        movable = [j for j in joints if j.type != "fixed"]
+        if not movable:
+            raise self.fail(
+                "the robot has no movable joint (every joint is fixed); give a URDF with "
+                "at least one revolute, continuous or prismatic joint",
+                where="<robot>",
+            )
+        if len(movable) > MAX_MOVABLE_JOINTS:
+            raise self.fail(
+                f"the robot has {len(movable)} movable joints, more than the "
+                f"{MAX_MOVABLE_JOINTS} rctcert accepts: the certificate enumerates the 2^n "
+                "vertices of the joint-velocity box. Use a smaller model (the arm alone), "
+                "or lock the joints you do not need by setting type=\"fixed\" on them in "
+                "the URDF (lock_joints in the spec cannot help here: this limit applies to "
+                "the file)",
+                where="<robot>",
+            )
+        for elem in link_elems:
+            self.check_link(elem)
+        return UrdfInfo(
+            path=self.source,
+            name=robot_name,
+            sha256=sha256,
+            text=text,
+            root_link=root_link,
+            links=tuple(links),
+            joints=tuple(joints),
+        )
+
+    # -- whole-document checks -------------------------------------------------------
+
+    def check_xacro(self) -> None:
+        run_xacro = "this is a xacro source, not a URDF: run xacro first: " \
+                    "`xacro robot.urdf.xacro > robot.urdf`"
+        parents = {child: parent for parent in self.root.iter() for child in parent}
+        for elem in self.root.iter():
+            if not isinstance(elem.tag, str):
+                continue
+            if _is_xacro_name(elem.tag):
+                local = elem.tag.split("}", 1)[1]
+                raise self.fail(f"found the xacro element <xacro:{local}>; {run_xacro}",
+                                where=f"<xacro:{local}>")
+            for key, value in elem.attrib.items():
+                if _is_xacro_name(key):
+                    local = key.split("}", 1)[1]
+                    where = _describe(elem, parents)
+                    raise self.fail(
+                        f"found the xacro attribute xacro:{local}=\"{value}\"; {run_xacro}",
+                        where=where,
+                    )
+                if _XACRO_SUBST.search(value):
+                    raise self.fail(
+                        f"the attribute {key}=\"{value}\" holds an unexpanded xacro "
+                        f"expression; {run_xacro}",
+                        where=_describe(elem, parents),
+                    )
+
+    def link_names(self, link_elems: list[ET.Element]) -> list[str]:
+        names: list[str] = []
+        seen: set[str] = set()
+        for i, elem in enumerate(link_elems, start=1):
+            name = elem.get("name")
+            if name is None or not name.strip():
+                raise self.fail(f"<link> number {i} in the file has no name; add name=\"...\"",
+                                where=f"<link> #{i}")
+            if name in seen:
+                raise self.fail(
+                    f"two links are called '{name}'; link names must be unique: rename one",
+                    where=f"link '{name}'",
+                )
+            seen.add(name)
+            names.append(name)
+        return names
+
+    def unique_joint_names(self, joints: list[JointInfo]) -> None:
+        seen: set[str] = set()
+        for joint in joints:
+            if joint.name in seen:
+                raise self.fail(
+                    f"two joints are called '{joint.name}'; joint names must be unique: "
+                    "rename one",
+                    where=f"joint '{joint.name}'",
+                )
+            seen.add(joint.name)
+
+    def check_tree(self, links: list[str], joints: list[JointInfo]) -> str:
+        """Check the links form one tree, iteratively; return the root link."""
+        parent_joint: dict[str, JointInfo] = {}
+        for joint in joints:
+            if joint.parent == joint.child:
+                raise self.fail(
+                    f"joint '{joint.name}' has link '{joint.child}' as both parent and "
+                    "child; remove the cycle: a joint connects two different links",
+                    where=f"joint '{joint.name}'",
+                )
+            other = parent_joint.get(joint.child)
+            if other is not None:
+                raise self.fail(
+                    f"link '{joint.child}' is the child of two joints, '{other.name}' "
+                    f"(parent '{other.parent}') and '{joint.name}' (parent '{joint.parent}'), "
+                    "which closes a kinematic loop that URDF (a tree) cannot describe: remove "
+                    f"the cycle: link '{joint.child}' is the child of both '{other.name}' and "
+                    f"'{joint.name}', so delete one of the two joints",
+                    where=f"link '{joint.child}'",
+                )
+            parent_joint[joint.child] = joint
+        roots = [name for name in links if name not in parent_joint]
+        if len(roots) > 1:
+            shown = ", ".join(repr(r) for r in roots[:10]) + (" ..." if len(roots) > 10 else "")
+            raise self.fail(
+                f"{len(roots)} links are the child of no joint ({shown}); a URDF has exactly "
+                "one root link: connect the others to the tree with joints or remove them",
+                where=f"link '{roots[1]}'",
+            )
+        children: dict[str, list[str]] = {}
+        for joint in joints:
+            children.setdefault(joint.parent, []).append(joint.child)
+        reached: set[str] = set()
+        if roots:
+            stack = [roots[0]]
+            while stack:
+                link = stack.pop()
+                reached.add(link)
+                stack.extend(children.get(link, ()))
+        if len(reached) == len(links):
+            return roots[0]
+        # Every unreached link has exactly one parent, so walking up from one must repeat.
+        start = next(name for name in links if name not in reached)
+        path = [start]
+        on_path = {start: 0}
+        while True:
+            up = parent_joint[path[-1]].parent
+            if up in on_path:
+                cycle = path[on_path[up]:][::-1]
+                break
+            on_path[up] = len(path)
+            path.append(up)
+        loop = " -> ".join(repr(c) for c in [*cycle, cycle[0]])
+        cycle_joints = ", ".join(repr(parent_joint[c].name) for c in cycle)
+        raise self.fail(
+            f"the joints {cycle_joints} form a kinematic cycle ({loop}); a URDF is a tree: "
+            f"remove the cycle by deleting one of these joints"
+            + ("" if roots else ", and keep one link (the base) that is the child of no joint"),
+            where=f"link '{cycle[0]}'",
+        )
+
+    # -- joints ------------------------------------------------------------------------
+
+    def joint(self, index: int, elem: ET.Element, links: set[str]) -> JointInfo:
+        name = elem.get("name")
+        if name is None or not name.strip():
+            raise self.fail(f"<joint> number {index} in the file has no name; add name=\"...\"",
+                            where=f"<joint> #{index}")
+        where = f"joint '{name}'"
+        jtype = elem.get("type")
+        if jtype is None:
+            raise self.fail(
+                "the joint has no type; add type=\"revolute\", \"continuous\", "
+                "\"prismatic\" or \"fixed\"",
+                where=where,
+            )
+        if jtype in ("floating", "planar"):
+            raise self.fail(
+                f"the joint has type=\"{jtype}\"; rctcert certifies fixed-base arms: remove "
+                "that joint (and the world link it hangs from), or fix it with "
+                "type=\"fixed\"",
+                where=where,
+            )
+        if jtype not in ACCEPTED_JOINT_TYPES:
+            raise self.fail(
+                f"unknown joint type=\"{jtype}\"; use one of "
+                f"{', '.join(ACCEPTED_JOINT_TYPES)}",
+                where=where,
+            )
+        parent = self.link_ref(elem, "parent", where, links)
+        child = self.link_ref(elem, "child", where, links)
+        for origin in self.children(elem, "origin", where, at_most_one=True):
+            self.origin(origin, f"{where} <origin>")
+
+        axis: tuple[float, float, float] | None = None
+        if jtype != "fixed":
+            axis = (1.0, 0.0, 0.0)
+            raw_axis = "1 0 0"
+            for axis_elem in self.children(elem, "axis", where, at_most_one=True):
+                if axis_elem.get("xyz") is not None:
+                    raw_axis = axis_elem.get("xyz", "")
+                    axis = self.vector(axis_elem, "xyz", f"{where} <axis>")
+            if math.hypot(*axis) < AXIS_MIN_NORM:
+                raise self.fail(
+                    f"the axis xyz=\"{raw_axis}\" is zero; give a nonzero "
+                    "direction, e.g. xyz=\"0 0 1\"",
+                    where=f"{where} <axis>",
+                )
+
+        lower = upper = velocity = effort = None
+        limits = self.children(elem, "limit", where, at_most_one=True)
+        if not limits and jtype in ("revolute", "prismatic"):
+            unit = "rad" if jtype == "revolute" else "m"
+            raise self.fail(
+                f"the {jtype} joint has no <limit>, which the URDF specification requires; "
+                f"add <limit lower=\"...\" upper=\"...\" velocity=\"...\" effort=\"...\"/> "
+                f"(lower/upper in {unit})",
+                where=where,
+            )
+        if limits and jtype != "fixed":
+            lwhere = f"{where} <limit>"
+            limit = limits[0]
+            lo = self.number(limit, "lower", lwhere, default=0.0)
+            hi = self.number(limit, "upper", lwhere, default=0.0)
+            vel = self.number(limit, "velocity", lwhere)
+            eff = self.number(limit, "effort", lwhere)
+            if vel < 0:
+                raise self.fail(
+                    f"velocity=\"{limit.get('velocity')}\" is negative; give the velocity "
+                    "limit as a positive number (rad/s or m/s)",
+                    where=lwhere,
+                )
+            if eff < 0:
+                raise self.fail(
+                    f"effort=\"{limit.get('effort')}\" is negative; give the effort limit "
+                    "as a positive number (N m or N)",
+                    where=lwhere,
+                )
+            velocity = vel if vel > 0 else None
+            effort = eff if eff > 0 else None
+            if jtype != "continuous":
+                if lo > hi:
+                    raise self.fail(
+                        f"lower=\"{limit.get('lower')}\" is greater than "
+                        f"upper=\"{limit.get('upper')}\"; swap them so that lower <= upper",
+                        where=lwhere,
+                    )
+                if lo == hi and lo != 0.0:
+                    raise self.fail(
+                        f"lower = upper = {limit.get('lower')} is a zero-width range; if the "
+                        "joint does not move, lock it (lock_joints in the spec, or "
+                        "type=\"fixed\"), else give lower < upper",
+                        where=lwhere,
+                    )
+                if lo < hi:
+                    lower, upper = lo, hi
+        return JointInfo(name=name, type=jtype, parent=parent, child=child, axis=axis,
+                         lower=lower, upper=upper, velocity=velocity, effort=effort)
+
+    def link_ref(self, elem: ET.Element, tag: str, where: str, links: set[str]) -> str:
+        found = self.children(elem, tag, where, at_most_one=True)
+        if not found:
+            raise self.fail(f"the joint has no <{tag} link=\"...\"/>; add it", where=where)
+        name = found[0].get("link")
+        if name is None or not name.strip():
+            raise self.fail(f"<{tag}> has no link attribute; add link=\"...\"",
+                            where=f"{where} <{tag}>")
+        if name not in links:
+            raise self.fail(
+                f"<{tag} link=\"{name}\"> names a link that does not exist; add "
+                f"<link name=\"{name}\"/> or fix the name",
+                where=f"{where} <{tag}>",
+            )
+        return name
+
+    # -- links -------------------------------------------------------------------------
+
+    def check_link(self, elem: ET.Element) -> None:
+        name = elem.get("name")
+        where = f"link '{name}'"
+        for sub in ("visual", "collision"):
+            for part in elem.findall(sub):
+                for origin in part.findall("origin"):
+                    self.origin(origin, f"{where} <{sub}>/<origin>")
+        inertials = self.children(elem, "inertial", where, at_most_one=True)
+        if not inertials:
+            return
+        inertial = inertials[0]
+        iwhere = f"{where} <inertial>"
+        for origin in self.children(inertial, "origin", iwhere, at_most_one=True):
+            self.origin(origin, f"{iwhere}/<origin>")
+        masses = self.children(inertial, "mass", iwhere, at_most_one=True)
+        if not masses:
+            raise self.fail(
+                "the <inertial> has no <mass>; add <mass value=\"...\"/> in kilograms "
+                "(or remove the <inertial> of a massless frame)",
+                where=iwhere,
+            )
+        mwhere = f"{iwhere}/<mass>"
+        raw_mass = masses[0].get("value")
+        mass = self.number(masses[0], "value", mwhere, fix="give a positive mass in kilograms")
+        if mass < 0:
+            raise self.fail(f"the mass value=\"{raw_mass}\" is negative; give a positive mass "
+                            "in kilograms", where=mwhere)
+        inertias = self.children(inertial, "inertia", iwhere, at_most_one=True)
+        if not inertias:
+            raise self.fail(
+                "the <inertial> has no <inertia>; add <inertia ixx=\"...\" ixy=\"...\" "
+                "ixz=\"...\" iyy=\"...\" iyz=\"...\" izz=\"...\"/> in kg m^2",
+                where=iwhere,
+            )
+        iner = inertias[0]
+        vwhere = f"{iwhere}/<inertia>"
+        ixx, ixy, ixz, iyy, iyz, izz = (
+            self.number(iner, k, vwhere, fix="give the inertia about the centre of mass in "
+                        "kg m^2") for k in _INERTIA_KEYS
+        )
+        shown = " ".join(f"{k}={iner.get(k)}" for k in _INERTIA_KEYS)
+        if mass == 0:
+            if any(v != 0 for v in (ixx, ixy, ixz, iyy, iyz, izz)):
+                raise self.fail(
+                    f"the mass is 0 but the inertia is not ({shown}); give the link's "
+                    "positive mass in kilograms, or set all six inertia values to 0 for a "
+                    "massless frame",
+                    where=mwhere,
+                )
+            return
+        matrix = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        moments = np.linalg.eigvalsh(matrix)
+        tol = INERTIA_RTOL * max(abs(ixx + iyy + izz), 0.0)
+        moments_txt = ", ".join(f"{m:.6g}" for m in moments)
+        if moments[0] < -tol:
+            raise self.fail(
+                f"the inertia ({shown}) is not positive semi-definite: its principal "
+                f"moments are {moments_txt} kg m^2; give the inertia tensor about the "
+                "centre of mass in kg m^2 (check the diagonal is positive and the "
+                "products ixy, ixz, iyz are not too large)",
+                where=vwhere,
+            )
+        total = float(moments.sum())
+        for m in moments:
+            if m > total - m + tol:
+                raise self.fail(
+                    f"the inertia ({shown}) is not physically possible: its principal "
+                    f"moments {moments_txt} kg m^2 break the triangle inequality (a "
+                    f"principal moment {m:.6g} exceeds the sum of the other two, tolerance "
+                    f"{INERTIA_RTOL:g} x trace); give the inertia about the centre of mass, "
+                    "not about the joint or another point",
+                    where=vwhere,
+                )
+
+    # -- small parsers -----------------------------------------------------------------
+
+    def children(self, elem: ET.Element, tag: str, where: str, *,
+                 at_most_one: bool) -> list[ET.Element]:
+        found = elem.findall(tag)
+        if at_most_one and len(found) > 1:
+            raise self.fail(
+                f"has {len(found)} <{tag}> elements; keep exactly one (pinocchio would "
+                "silently use the first)",
+                where=where,
+            )
+        return found
+
+    def number(self, elem: ET.Element, key: str, where: str, *,
+               default: float | None = None, fix: str | None = None) -> float:
+        raw = elem.get(key)
+        if raw is None:
+            if default is not None:
+                return default
+            raise self.fail(f"the attribute {key}=\"...\" is missing; add it"
+                            + (f": {fix}" if fix else ""), where=where)
+        value = _parse_float(raw)
+        if value is None or not math.isfinite(value):
+            raise self.fail(
+                f"{key}=\"{raw}\" is not a finite number; "
+                + (fix if fix else "give a plain decimal number such as 0.25"),
+                where=where,
+            )
+        return value
+
+    def vector(self, elem: ET.Element, key: str, where: str) -> tuple[float, float, float]:
+        raw = elem.get(key, "")
+        parts = raw.split()
+        values = [_parse_float(p) for p in parts]
+        if len(parts) != 3 or any(v is None or not math.isfinite(v) for v in values):
+            raise self.fail(
+                f"{key}=\"{raw}\" is not three finite numbers; give three numbers separated "
+                "by spaces, e.g. \"0 0 1\"",
+                where=where,
+            )
+        x, y, z = (float(v) for v in values if v is not None)
+        return (x, y, z)
+
+    def origin(self, elem: ET.Element, where: str) -> None:
+        for key in ("xyz", "rpy"):
+            if elem.get(key) is not None:
+                self.vector(elem, key, where)
+
+
+def _parse_float(raw: str) -> float | None:
+    """Parse a strict decimal number (no Python-only forms like ``1_000``); None if not one."""
+    raw = raw.strip()
+    if not _NUMBER.fullmatch(raw):
+        return None
+    return float(raw)

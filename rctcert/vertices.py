@@ -1,0 +1,140 @@
+"""Worst cases over boxes: vertex enumeration, and a sound bound where that is too costly.
+
+For a fixed configuration every quantity rctcert bounds is a norm (a convex function) of
+something affine in the uncertain parameters and linear in a velocity or acceleration. A
+convex function of an affine map takes its maximum over a box at a vertex, so enumerating
+the vertices is exact. When the vertices are too many, the triangle inequality gives a
+sound upper bound instead. Every routine here says which of the two it did.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+EXACT = "vertex"
+SOUND = "sound"
+
+
+def sign_patterns(k: int, *, symmetric: bool = False) -> np.ndarray:
+    """All ±1 vectors of length ``k``, shape ``(2**k, k)`` (``2**(k-1)`` when symmetric).
+
+    With ``symmetric`` the first entry is always +1: for a function even in its argument
+    (a norm of something linear in it) the other half of the vertices repeats these.
+    """
+    if k == 0:
+        return np.ones((1, 0))
+    rows = np.array(list(itertools.product((1.0, -1.0), repeat=k)))
+    return rows[rows[:, 0] > 0] if symmetric else rows
+
+
+def box_vertices(half_widths: np.ndarray) -> np.ndarray:
+    """Vertices of the box ``|x_i| <= half_widths[i]`` up to sign, shape ``(2**(n-1), n)``.
+
+    Entries with zero half-width are collapsed, so a box that is flat in some directions
+    has fewer vertices.
+    """
+    half_widths = np.asarray(half_widths, dtype=float)
+    active = np.flatnonzero(half_widths > 0)
+    out = np.zeros((max(1, 2 ** max(len(active) - 1, 0)), len(half_widths)))
+    if len(active):
+        out[:, active] = sign_patterns(len(active), symmetric=True) * half_widths[active]
+    return out
+
+
+def spectral_norm(a: np.ndarray) -> np.ndarray:
+    """Largest singular value of each matrix in a batch ``(..., n, n)``.
+
+    Computed as ``sqrt(λmax(AᵀA))``: two to three times cheaper than an SVD and accurate
+    for the largest singular value (not for the smallest, nor for condition numbers).
+    """
+    gram = np.swapaxes(a, -1, -2) @ a
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[..., -1], 0.0))
+
+
+def vector_norm(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis."""
+    return np.sqrt(np.einsum("...i,...i->...", a, a))
+
+
+def contract(a: np.ndarray, weights: np.ndarray, *, axis: int = -1,
+             out_axis: int | None = None) -> np.ndarray:
+    """``Σ_k weights[p, k] a[..., k, ...]``, the new axis p placed at ``out_axis``.
+
+    ``out_axis`` defaults to where k was.
+
+    One matrix product (``tensordot``) instead of an einsum: contracting a batch with a
+    small fixed matrix (vertices, sign patterns) is the engine's most frequent operation.
+    """
+    out = np.tensordot(a, weights, axes=([axis], [1]))
+    return np.moveaxis(out, -1, axis if out_axis is None else out_axis)
+
+
+def _norm(a: np.ndarray, matrix: bool) -> np.ndarray:
+    return spectral_norm(a) if matrix else vector_norm(a)
+
+
+@dataclass(frozen=True)
+class BoxSup:
+    """Result of :func:`sup_norm_affine` for a batch.
+
+    Attributes:
+        value: Upper value per batch entry: the exact maximum (``method == "vertex"``) or a
+            sound upper bound (``method == "sound"``).
+        attained: A value reached at an actual vertex, ``<= value``; equal to it when exact.
+        pattern: Index of the maximising sign pattern (exact only; -1 otherwise).
+        method: ``"vertex"`` or ``"sound"``.
+
+    """
+
+    value: np.ndarray
+    attained: np.ndarray
+    pattern: np.ndarray
+    method: str
+
+
+def sup_norm_affine(
+    base: np.ndarray,
+    terms: np.ndarray,
+    radii: np.ndarray,
+    *,
+    matrix: bool,
+    exact_limit: int,
+    per_config: int = 1,
+) -> BoxSup:
+    """Sup of ``‖base + Σ_k δ_k terms[k]‖`` over ``|δ_k| <= radii[k]``, for a batch.
+
+    Args:
+        base: ``(..., n)`` vectors or ``(..., n, n)`` matrices.
+        terms: ``(..., K, n)`` or ``(..., K, n, n)``; the K directions of the parameter box.
+        radii: ``(K,)`` half-widths of the box (same units as δ).
+        matrix: Spectral norm of matrices (True) or Euclidean norm of vectors (False).
+        exact_limit: Enumerate all ``2**K`` vertices when ``2**K`` times the number of
+            batch entries per configuration (``per_config``) is at most this; otherwise
+            bound by the triangle inequality ``‖base‖ + Σ r_k ‖terms[k]‖``.
+        per_config: Batch entries that share one configuration (e.g. velocity vertices).
+
+    Returns:
+        A :class:`BoxSup` over the leading batch axes.
+
+    """
+    radii = np.asarray(radii, dtype=float)
+    keep = np.flatnonzero(radii > 0)
+    axis = -3 if matrix else -2
+    terms = np.take(terms, keep, axis=axis) * radii[keep].reshape((-1,) + (1,) * (-axis - 1))
+    k = len(keep)
+    shape = base.shape[: base.ndim - (2 if matrix else 1)]
+    if 2**k * per_config <= exact_limit:
+        patterns = sign_patterns(k)
+        stacked = base[..., None, :, :] if matrix else base[..., None, :]
+        norms = _norm(stacked + contract(terms, patterns, axis=axis), matrix)
+        best = np.argmax(norms, axis=-1)
+        value = np.take_along_axis(norms, best[..., None], axis=-1)[..., 0]
+        return BoxSup(value, value, best, EXACT)
+    value = _norm(base, matrix) + _norm(terms, matrix).sum(axis=-1)
+    # The two uniform vertices (all δ at +r, all at -r) give a value actually attained.
+    total = terms.sum(axis=axis)
+    attained = np.maximum(_norm(base + total, matrix), _norm(base - total, matrix))
+    return BoxSup(value, attained, np.full(shape, -1), SOUND)
