@@ -24,6 +24,8 @@ witness configuration are read.
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -239,11 +241,12 @@ class BoundEngine:
         vals["Mcdot_max"], wit["Mcdot_max"] = mcdot.max(axis=1), {"qdot": mcdot.argmax(axis=1)}
 
         # ΔC over velocity vertices and the parameter box.
-        dc, dc_att = self._delta_c(bt, gamma_c, payloads, v)
-        vals["dC_max"] = dc.max(axis=(0, 2))
-        flat = dc.transpose(1, 0, 2).reshape(len(qs), -1).argmax(axis=1)
-        wit["dC_max"] = {"payload_position": flat // len(v), "qdot": flat % len(v)}
-        vals["_dC_attained"] = dc_att.max(axis=(0, 2))
+        dc, dc_att, dc_which = self._delta_c(bt, gamma_c, payloads, v)
+        worst_pos = dc.argmax(axis=0)
+        rows = np.arange(len(qs))
+        vals["dC_max"] = dc[worst_pos, rows]
+        wit["dC_max"] = {"payload_position": worst_pos, "qdot": dc_which[worst_pos, rows]}
+        vals["_dC_attained"] = dc_att.max(axis=0)
 
         # w: norm inequality per configuration.
         dma = self._delta_m_accel(bt, m0 - mc, payloads)
@@ -262,24 +265,25 @@ class BoundEngine:
         return np.concatenate([body, payload], axis=2)
 
     def _delta_c(self, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerms],
-                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
         gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
         gamma_nom = gamma_k.sum(axis=1)
         c_k = contract(gamma_k, v, out_axis=1)
         base0 = contract(gamma_nom - gamma_c, v, out_axis=1)
-        out, att = [], []
+        out, att, which = [], [], []
         for pt in payloads or [None]:
             if pt is None:
-                c_p = None
-                base = base0
+                c_p, base = None, base0
             else:
                 c_p = contract(christoffel(pt.dM[:, 0]), v, out_axis=1)[:, :, None]
                 base = base0 + self.m_mid * c_p[:, :, 0]
             res = sup_norm_affine(base, self._param_terms(c_k, c_p), self.radii, matrix=True,
-                                  exact_limit=self.exact_limit, per_config=len(v))
+                                  exact_limit=self.exact_limit, per_config=len(v), worst_over=1)
             out.append(res.value)
             att.append(res.attained)
-        return np.stack(out), np.stack(att)
+            which.append(res.which)
+        return np.stack(out), np.stack(att), np.stack(which)
 
     def _delta_m_accel(self, bt: BodyTerms, dm_nom: np.ndarray, payloads: list[BodyTerms]
                        ) -> np.ndarray:
@@ -293,8 +297,8 @@ class BoundEngine:
             base = base0 if mp_a is None else base0 + self.m_mid * mp_a[:, :, 0]
             res = sup_norm_affine(base, self._param_terms(mk_a, mp_a), self.radii, matrix=False,
                                   exact_limit=self.exact_limit * VECTOR_FACTOR,
-                                  per_config=len(a))
-            best = np.maximum(best, res.value.max(axis=1))
+                                  per_config=len(a), worst_over=1)
+            best = np.maximum(best, res.value)
         return best
 
     def _delta_g(self, bt: BodyTerms, dg_nom: np.ndarray, payloads: list[BodyTerms]) -> np.ndarray:
@@ -309,16 +313,37 @@ class BoundEngine:
         return best
 
     # -- the whole sample -----------------------------------------------------------------
-    def run(self, qs: np.ndarray, *, chunk: int = 256,
+    def run(self, qs: np.ndarray, *, chunk: int = 256, workers: int | None = None,
             progress: Callable[[int, int], None] | None = None) -> dict[str, Bound]:
-        """All bound constants over the samples ``qs`` (N, n), with witnesses."""
+        """All bound constants over the samples ``qs`` (N, n), with witnesses.
+
+        Args:
+            qs: Configurations, ``(N, n)``.
+            chunk: Configurations evaluated together (memory grows linearly with it).
+            workers: Processes to spread the chunks over (default: the usable cores). The
+                result does not depend on it: chunks are pure and reassembled in order.
+            progress: Called as ``progress(done, total)`` after each chunk.
+        """
         chunks = list(_chunks(len(qs), chunk))
+        workers = min(default_workers() if workers is None else workers, len(chunks))
         parts: list[_Chunk] = []
-        for done, (lo, hi) in enumerate(chunks, start=1):
-            parts.append(self.evaluate(qs[lo:hi]))
-            if progress is not None:
-                progress(hi, len(qs))
-            del done
+        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+            global _WORKER_ENGINE
+            _WORKER_ENGINE = self
+            try:
+                with multiprocessing.get_context("fork").Pool(workers) as pool:
+                    jobs = pool.imap(_evaluate_in_worker, (qs[lo:hi] for lo, hi in chunks))
+                    for (_, hi), part in zip(chunks, jobs, strict=True):
+                        parts.append(part)
+                        if progress is not None:
+                            progress(hi, len(qs))
+            finally:
+                _WORKER_ENGINE = None
+        else:
+            for _, (lo, hi) in enumerate(chunks):
+                parts.append(self.evaluate(qs[lo:hi]))
+                if progress is not None:
+                    progress(hi, len(qs))
         values = {k: np.concatenate([c.values[k] for c in parts]) for k in parts[0].values}
         witness = {
             name: {k: np.concatenate([c.witness[name][k] for c in parts]) for k in w}
@@ -383,6 +408,23 @@ class BoundEngine:
                            "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
                            "(or by the triangle inequality over the parameters)." + pos)
         raise KeyError(name)  # pragma: no cover
+
+
+_WORKER_ENGINE: BoundEngine | None = None
+"""The engine a forked worker evaluates with (inherited from the parent at fork)."""
+
+
+def _evaluate_in_worker(qs: np.ndarray) -> _Chunk:
+    assert _WORKER_ENGINE is not None
+    return _WORKER_ENGINE.evaluate(qs)
+
+
+def default_workers() -> int:
+    """Usable cores (``RCTCERT_WORKERS`` overrides)."""
+    env = os.environ.get("RCTCERT_WORKERS")
+    if env:
+        return max(1, int(env))
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def _chunks(total: int, size: int) -> Iterator[tuple[int, int]]:

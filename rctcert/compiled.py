@@ -2,8 +2,9 @@
 
 CasADi's Python calls convert data at several microseconds per call, and converting a
 large sparse result to numpy costs more than the evaluation itself. So the function is
-generated as C once, a small batch loop (OpenMP over the rows) is compiled beside it, and
-the shared library is called through ctypes on numpy buffers. The library is cached by the
+generated as C once, a small batch loop is compiled beside it, and the shared library is
+called through ctypes on numpy buffers. The loop is single-threaded on purpose: the engine
+parallelises over forked processes, and GNU OpenMP is not safe across fork. The library is cached by the
 hash of its source, so a model is compiled once per machine.
 
 Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), the same function runs in
@@ -24,7 +25,6 @@ import casadi as ca
 import numpy as np
 
 _FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
-_OPENMP = ("-fopenmp",)
 
 _BATCH_LOOP = r"""
 #include <stdlib.h>
@@ -41,7 +41,6 @@ int rct_batch(const casadi_real* in, casadi_real* out, long n_rows) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   %(name)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   int failed = 0;
-  #pragma omp parallel reduction(|:failed)
   {
     const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > n_in ? sz_arg : n_in));
     casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > n_out ? sz_res : n_out));
@@ -49,7 +48,6 @@ int rct_batch(const casadi_real* in, casadi_real* out, long n_rows) {
     casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
     casadi_real* nz = malloc(sizeof(casadi_real) * (nnz_total > 0 ? nnz_total : 1));
     long r;
-    #pragma omp for schedule(static)
     for (r = 0; r < n_rows; ++r) {
       casadi_int k, j;
       casadi_real* row = out + r * out_width;
@@ -126,7 +124,7 @@ class BatchFunction:
         if cc is None:
             return None
         source = self._source()
-        digest = hashlib.sha256((source + " ".join(_FLAGS + _OPENMP)).encode()).hexdigest()[:24]
+        digest = hashlib.sha256((source + " ".join(_FLAGS)).encode()).hexdigest()[:24]
         target = cache_dir() / f"{self.fn.name()}-{digest}.so"
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -134,11 +132,8 @@ class BatchFunction:
                 src = Path(tmp) / "fn.c"
                 src.write_text(source)
                 out = Path(tmp) / "fn.so"
-                for extra in (_OPENMP, ()):
-                    cmd = [cc, *_FLAGS, *extra, str(src), "-o", str(out), "-lm"]
-                    if subprocess.run(cmd, capture_output=True).returncode == 0:
-                        break
-                else:
+                cmd = [cc, *_FLAGS, str(src), "-o", str(out), "-lm"]
+                if subprocess.run(cmd, capture_output=True).returncode != 0:
                     return None
                 tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
                 shutil.copy(out, tmp_target)

@@ -53,6 +53,7 @@ PerJoint = float | tuple[float, ...] | None
 """A per-joint value as written: one number for every joint, one per joint, or absent."""
 
 OVERRIDABLE: tuple[str, ...] = (
+    "robot",
     "controller.kv",
     "controller.mu",
     "sampling.samples",
@@ -837,7 +838,9 @@ def parse_spec(
             sources[path] = "default"
 
     for key, meta in _TOP_KEYS.items():
-        take(key, meta, key in data, data.get(key))
+        # The robot may come from the command line (`rctcert check ROBOT --spec FILE`).
+        flagged = key == "robot" and (overrides or {}).get("robot") is not None
+        take(key, meta, key in data or flagged, data.get(key, (overrides or {}).get(key)))
     for table, keys in _SCHEMA.items():
         tdata = tables.get(table, {})
         for key, meta in keys.items():
@@ -972,7 +975,8 @@ def _apply_overrides(
         if value is None:
             continue
         table, _, key = path.partition(".")
-        values[path] = _SCHEMA[table][key].validate(value, _where(path), ctx)
+        meta = _TOP_KEYS[table] if not key else _SCHEMA[table][key]
+        values[path] = meta.validate(value, _where(path), ctx)
         sources[path] = "flag"
         applied.add(path)
     if {"controller.alpha", "controller.ultimate_bound"} <= applied:

@@ -86,6 +86,7 @@ class BoxSup:
         attained: A value reached at an actual vertex, ``<= value``; equal to it when exact.
         pattern: Index of the maximising sign pattern (exact only; -1 otherwise).
         method: ``"vertex"`` or ``"sound"``.
+        which: With ``worst_over``, the index along that axis where ``value`` is largest.
 
     """
 
@@ -93,6 +94,14 @@ class BoxSup:
     attained: np.ndarray
     pattern: np.ndarray
     method: str
+    which: np.ndarray | None = None
+
+
+def _pick(a: np.ndarray, which: np.ndarray, axis: int) -> np.ndarray:
+    """``a`` at ``which`` along ``axis`` (``which`` is shaped like ``a`` without it)."""
+    index = which.reshape(which.shape[:axis] + (1,) + which.shape[axis:]
+                          + (1,) * (a.ndim - which.ndim - 1))
+    return np.take_along_axis(a, index, axis=axis).squeeze(axis)
 
 
 def sup_norm_affine(
@@ -103,6 +112,7 @@ def sup_norm_affine(
     matrix: bool,
     exact_limit: int,
     per_config: int = 1,
+    worst_over: int | None = None,
 ) -> BoxSup:
     """Sup of ``‖base + Σ_k δ_k terms[k]‖`` over ``|δ_k| <= radii[k]``, for a batch.
 
@@ -115,6 +125,9 @@ def sup_norm_affine(
             batch entries per configuration (``per_config``) is at most this; otherwise
             bound by the triangle inequality ``‖base‖ + Σ r_k ‖terms[k]‖``.
         per_config: Batch entries that share one configuration (e.g. velocity vertices).
+        worst_over: A batch axis (counted from the front, >= 0) to maximise over, e.g. the
+            velocity vertices; the result is reduced along it and ``attained`` is evaluated
+            only at the worst entry.
 
     Returns:
         A :class:`BoxSup` over the leading batch axes.
@@ -125,16 +138,23 @@ def sup_norm_affine(
     axis = -3 if matrix else -2
     terms = np.take(terms, keep, axis=axis) * radii[keep].reshape((-1,) + (1,) * (-axis - 1))
     k = len(keep)
-    shape = base.shape[: base.ndim - (2 if matrix else 1)]
     if 2**k * per_config <= exact_limit:
-        patterns = sign_patterns(k)
         stacked = base[..., None, :, :] if matrix else base[..., None, :]
-        norms = _norm(stacked + contract(terms, patterns, axis=axis), matrix)
+        norms = _norm(stacked + contract(terms, sign_patterns(k), axis=axis), matrix)
         best = np.argmax(norms, axis=-1)
         value = np.take_along_axis(norms, best[..., None], axis=-1)[..., 0]
-        return BoxSup(value, value, best, EXACT)
+        if worst_over is None:
+            return BoxSup(value, value, best, EXACT)
+        which = np.argmax(value, axis=worst_over)
+        value, best = _pick(value, which, worst_over), _pick(best, which, worst_over)
+        return BoxSup(value, value, best, EXACT, which)
     value = _norm(base, matrix) + _norm(terms, matrix).sum(axis=-1)
+    which = None
+    if worst_over is not None:
+        which = np.argmax(value, axis=worst_over)
+        value = _pick(value, which, worst_over)
+        base, terms = _pick(base, which, worst_over), _pick(terms, which, worst_over)
     # The two uniform vertices (all δ at +r, all at -r) give a value actually attained.
     total = terms.sum(axis=axis)
     attained = np.maximum(_norm(base + total, matrix), _norm(base - total, matrix))
-    return BoxSup(value, attained, np.full(shape, -1), SOUND)
+    return BoxSup(value, attained, np.full(value.shape, -1), SOUND, which)

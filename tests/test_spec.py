@@ -712,12 +712,20 @@ def test_every_overridable_key(tmp_path: Path) -> None:
         "sampling.seed": 3, "controller.theorem": "original",
         "controller.ultimate_bound": 0.5,
     }
-    assert set(values) | {"controller.alpha"} == set(OVERRIDABLE)
+    assert set(values) | {"controller.alpha", "robot"} == set(OVERRIDABLE)
     spec = load_text(tmp_path, MINIMAL, overrides=values)
     for path, value in values.items():
         table, key = path.split(".")
         assert getattr(getattr(spec, table), key) == value
         assert spec.sources[path] == "flag"
+
+
+def test_robot_flag_overrides_and_replaces_a_missing_robot(tmp_path: Path) -> None:
+    spec = load_text(tmp_path, MINIMAL, overrides={"robot": "panda"})
+    assert spec.robot == "panda" and spec.sources["robot"] == "flag"
+    without = "\n".join(line for line in MINIMAL.splitlines() if not line.startswith("robot"))
+    spec = load_text(tmp_path, without, overrides={"robot": "/abs/arm.urdf"})
+    assert spec.robot == "/abs/arm.urdf" and spec.sources["robot"] == "flag"
 
 
 def test_alpha_flag_clears_spec_ultimate_bound(tmp_path: Path) -> None:
