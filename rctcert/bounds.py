@@ -323,6 +323,7 @@ class BoundEngine:
             workers: Processes to spread the chunks over (default: the usable cores). The
                 result does not depend on it: chunks are pure and reassembled in order.
             progress: Called as ``progress(done, total)`` after each chunk.
+
         """
         chunks = list(_chunks(len(qs), chunk))
         workers = min(default_workers() if workers is None else workers, len(chunks))

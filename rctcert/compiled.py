@@ -4,8 +4,8 @@ CasADi's Python calls convert data at several microseconds per call, and convert
 large sparse result to numpy costs more than the evaluation itself. So the function is
 generated as C once, a small batch loop is compiled beside it, and the shared library is
 called through ctypes on numpy buffers. The loop is single-threaded on purpose: the engine
-parallelises over forked processes, and GNU OpenMP is not safe across fork. The library is cached by the
-hash of its source, so a model is compiled once per machine.
+parallelises over forked processes, and GNU OpenMP is not safe across fork. The library
+is cached by the hash of its source, so a model is compiled once per machine.
 
 Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), the same function runs in
 CasADi's own virtual machine: identical results, slower.
