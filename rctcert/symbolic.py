@@ -182,6 +182,8 @@ class Basis:
                 out.append(val)
         outputs = [ca.vertcat(*m_out), ca.vertcat(*dm_out), ca.vertcat(*g_out)]
         bodies_fn = ca.Function("rct_bodies", [q], outputs, {"cse": True})
+        self.bodies_function: ca.Function = bodies_fn
+        """q -> (M_k flat, ∂M_k/∂q flat, g_k), all bodies stacked; callable on SX/MX too."""
         self._bodies = BatchFunction(bodies_fn)
 
         # A unit point mass at offset c (payload frame coordinates) from the payload frame.
@@ -194,6 +196,8 @@ class Basis:
         m_p = ca.mtimes(jv.T, jv)
         g_p = -ca.mtimes(jv.T, gravity)
         payload_fn = ca.Function("rct_payload", [q, c], list(_outputs(m_p, g_p, q)), {"cse": True})
+        self.payload_function: ca.Function = payload_fn
+        """(q, c) -> (M_p flat, ∂M_p/∂q flat, g_p) of a unit point mass; callable on SX/MX."""
         self._payload = BatchFunction(payload_fn)
 
     @property
