@@ -14,6 +14,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -33,8 +34,14 @@ err_console = Console(stderr=True)
 
 
 def _fail_input(err: InputError) -> typer.Exit:
-    err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+    # The message quotes user input (file names, keys like [region]): never read it as markup.
+    err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
     return typer.Exit(2)
+
+
+def _write_error(path: Path, err: OSError) -> InputError:
+    return InputError(f"cannot write {path}: {err.strerror or err}. Choose a folder you can "
+                      "write to (--out).", source=str(path))
 
 
 def _version(value: bool) -> None:
@@ -78,7 +85,8 @@ def check(
         overrides = {"controller.kv": kv, "controller.mu": mu, "sampling.samples": samples,
                      "sampling.seed": seed, "controller.theorem": theorem, "robot": robot}
         loaded = load_spec(spec_path, overrides)
-        command = "rctcert " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        command = _command_line(target, spec, {"--kv": kv, "--mu": mu, "--samples": samples,
+                                               "--seed": seed, "--theorem": theorem})
         if quiet:
             result = run_check(loaded, command=command)
         else:
@@ -90,11 +98,25 @@ def check(
         raise _fail_input(err) from None
     cert = result.certificate
     folder = out if out is not None else Path("reports") / spec_path.stem
-    path = cert.write(folder)
+    try:
+        path = cert.write(folder)
+    except OSError as err:
+        raise _fail_input(_write_error(folder, err)) from None
     if not quiet:
         _render(result)
-        out_console.print(f"certificate: {path}", highlight=False)
+        out_console.print(f"certificate: {path}", highlight=False, markup=False)
     raise typer.Exit(cert.exit_code)
+
+
+def _command_line(target: str, spec: Path | None, flags: dict[str, object]) -> str:
+    """The command that reproduces a run (recorded in the certificate)."""
+    words = ["rctcert", "check", target]
+    if spec is not None:
+        words += ["--spec", str(spec)]
+    for flag, value in flags.items():
+        if value is not None:
+            words += [flag, str(value)]
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def _target(target: str, spec: Path | None) -> tuple[Path, str | None]:
@@ -139,7 +161,7 @@ def _render(result: object) -> None:
         ths.add_row(label + mark, f"{t['value']:.5g}", t["dominant"])
     out_console.print(ths)
     colour = {"pass": "green", "fail": "red"}.get(d["verdict"], "yellow")
-    out_console.print(f"[bold {colour}]{d['verdict'].upper()}[/]: {d['summary']}",
+    out_console.print(f"[bold {colour}]{d['verdict'].upper()}[/]: {escape(d['summary'])}",
                       highlight=False)
     out_console.print(d["comparison"]["note"], highlight=False)
 
@@ -178,9 +200,12 @@ def init(
                           payload_frame=src.default_payload_frame)
     if out is None:
         sys.stdout.write(text)
-    else:
+        return
+    try:
         out.write_text(text, encoding="utf-8")
-        err_console.print(f"wrote {out}", highlight=False)
+    except OSError as err:
+        raise _fail_input(_write_error(out, err)) from None
+    err_console.print(f"wrote {out}", highlight=False, markup=False)
 
 
 def _bundled_names() -> set[str]:
@@ -194,7 +219,7 @@ def main() -> None:
     try:
         app()
     except InputError as err:  # pragma: no cover - commands catch their own
-        err_console.print(f"[bold red]error:[/] {err}", highlight=False)
+        err_console.print(f"error: {err}", highlight=False, markup=False)
         sys.exit(2)
     except KeyboardInterrupt:  # pragma: no cover
         err_console.print("interrupted")

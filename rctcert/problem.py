@@ -128,7 +128,7 @@ def resolve(spec: Spec) -> Problem:
     _positive(qdot_max, names, "[region].qdot_max", src, strict=False)
     if spec.trajectory.qdot_max is None:
         qd_dot_max = qdot_max.copy()
-        sources["trajectory.qdot_max"] = "region.qdot_max"
+        sources["trajectory.qdot_max"] = "default"  # the default is region.qdot_max
     else:
         qd_dot_max = per_joint("trajectory.qdot_max", spec.trajectory.qdot_max, None)
     _positive(qd_dot_max, names, "[trajectory].qdot_max", src, strict=False)

@@ -101,7 +101,10 @@ def open_robot(robot: str, *, base_dir: Path, lock_joints: Sequence[str], source
         path = (base_dir / robot).resolve()
         name = Path(robot).stem
     else:
-        entry = catalog.bundled(robot)
+        try:
+            entry = catalog.bundled(robot)
+        except InputError as err:
+            raise InputError(str(err.args[0]), source=source, where="robot") from None
         path, name, default_frame = entry.urdf_path(), entry.name, entry.payload_frame
         if not lock_joints and default_lock:
             lock_joints = entry.lock_joints

@@ -1,0 +1,40 @@
+"""Shared, generic fixtures for the rctcert tests."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner, Result
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """The repository checkout (holds ``specs/`` and ``rctcert/``)."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def specs_dir(repo_root: Path) -> Path:
+    """The shipped example specs."""
+    return repo_root / "specs"
+
+
+@pytest.fixture
+def cli() -> Callable[..., Result]:
+    """Run the ``rctcert`` typer app in-process: ``cli("check", "x.toml", "-q")``.
+
+    Arguments may be strings or paths. Exceptions are caught by the runner (they show up
+    as ``result.exception``), so a test can tell a clean exit from an escaped error.
+    """
+    from rctcert.cli import app
+
+    runner = CliRunner()
+
+    def invoke(*args: str | Path, input: str | None = None) -> Result:
+        return runner.invoke(app, [str(a) for a in args], input=input)
+
+    return invoke
