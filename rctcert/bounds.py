@@ -258,6 +258,11 @@ class BoundEngine:
                                      np.full(len(qs), self.friction_norm)], axis=1)
         return _Chunk(vals, wit)
 
+    @staticmethod
+    def _payload_options(payloads: list[BodyTerms]) -> list[BodyTerms | None]:
+        """The payload positions to maximise over, or [None] when there is no payload."""
+        return list(payloads) if payloads else [None]
+
     def _param_terms(self, body: np.ndarray, payload: np.ndarray | None) -> np.ndarray:
         """Stack the K body directions and the payload direction on axis 2."""
         if payload is None:
@@ -271,8 +276,10 @@ class BoundEngine:
         gamma_nom = gamma_k.sum(axis=1)
         c_k = contract(gamma_k, v, out_axis=1)
         base0 = contract(gamma_nom - gamma_c, v, out_axis=1)
-        out, att, which = [], [], []
-        for pt in payloads or [None]:
+        out: list[np.ndarray] = []
+        att: list[np.ndarray] = []
+        which: list[np.ndarray] = []
+        for pt in self._payload_options(payloads):
             if pt is None:
                 c_p, base = None, base0
             else:
@@ -282,6 +289,7 @@ class BoundEngine:
                                   exact_limit=self.exact_limit, per_config=len(v), worst_over=1)
             out.append(res.value)
             att.append(res.attained)
+            assert res.which is not None
             which.append(res.which)
         return np.stack(out), np.stack(att), np.stack(which)
 
@@ -292,7 +300,7 @@ class BoundEngine:
         mk_a = contract(bt.M, a, out_axis=1)
         base0 = contract(dm_nom, a, out_axis=1)
         best = np.zeros(len(bt.M))
-        for pt in payloads or [None]:
+        for pt in self._payload_options(payloads):
             mp_a = None if pt is None else contract(pt.M[:, 0], a, out_axis=1)[:, :, None]
             base = base0 if mp_a is None else base0 + self.m_mid * mp_a[:, :, 0]
             res = sup_norm_affine(base, self._param_terms(mk_a, mp_a), self.radii, matrix=False,
@@ -304,7 +312,7 @@ class BoundEngine:
     def _delta_g(self, bt: BodyTerms, dg_nom: np.ndarray, payloads: list[BodyTerms]) -> np.ndarray:
         """Sup over parameters of ‖g − g_c‖ (gravity only), per configuration."""
         best = np.zeros(len(bt.g))
-        for pt in payloads or [None]:
+        for pt in self._payload_options(payloads):
             gp = np.zeros_like(bt.g[:, :1]) if pt is None else pt.g
             base = dg_nom if pt is None else dg_nom + self.m_mid * pt.g[:, 0]
             res = sup_norm_affine(base, np.concatenate([bt.g, gp], axis=1), self.radii,

@@ -105,7 +105,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         margin = c.kv / ths[gate].value
         verdict = "pass" if c.kv > ths[gate].value else "fail"
 
-    data = {
+    data: dict[str, Any] = {
         "schema": SCHEMA,
         "created": timestamp(),
         "verdict": verdict,

@@ -204,7 +204,7 @@ def _check_loaded(robot: Robot, q_min: np.ndarray, q_max: np.ndarray,
         qs = sample_q(16)
     for q in qs:
         m = robot.mass_matrix(q)
-        ok = np.all(np.isfinite(m))
+        ok = bool(np.all(np.isfinite(m)))
         if ok:
             try:
                 np.linalg.cholesky(m)

@@ -242,6 +242,7 @@ def _failure(reply: dict[str, object], source: str, memory_mb: int,
         )
     if kind == "nq_nv":
         joints = reply.get("joints") or []
+        assert isinstance(joints, list)
         shown = ", ".join(f"'{j[0]}' ({j[1]}, nq={j[2]}, nv={j[3]})"
                           for j in joints if isinstance(j, list) and len(j) == 4)
         return InputError(

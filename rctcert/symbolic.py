@@ -97,7 +97,7 @@ def _forward_kinematics(
         axis = ca.DM(j.axis)
         cols = list(ang_cols[j.parent])
         if j.revolute:
-            k = _skew(axis)
+            k = _skew(ca.SX(axis))
             r_joint = ca.SX.eye(3) + ca.sin(qi) * k + (1 - ca.cos(qi)) * ca.mtimes(k, k)
             rot.append(ca.mtimes(r0, r_joint))
             pos.append(p0)
@@ -168,7 +168,9 @@ class Basis:
         self.body_joints: tuple[int, ...] = tuple(bodies)
         self.body_names: tuple[str, ...] = tuple(model.names[i] for i in bodies)
 
-        m_out, dm_out, g_out = [], [], []
+        m_out: list[ca.SX] = []
+        dm_out: list[ca.SX] = []
+        g_out: list[ca.SX] = []
         for i in bodies:
             inertia = model.inertias[i]
             mass = float(inertia.mass)
