@@ -44,6 +44,9 @@ from rctcert.vertices import (
     vector_norm,
 )
 
+SAMPLED = "sampled"
+"""Method label where a set other than q is only enumerated at finitely many points."""
+
 EXACT_LIMIT = 1024
 """Matrix norms per configuration that vertex enumeration may cost before the sound bound
 is used instead (parameter vertices times velocity vertices). Vector norms are ~n² times
@@ -87,8 +90,10 @@ class Bound:
         name: Key in the certificate (``M_max``, ``sigma``, ...).
         value: The value the thresholds use (sup: largest found; inf: smallest found).
         method: How the sets other than q were handled: ``"exact"`` (nothing but q enters),
-            ``"vertex"`` (exact vertex enumeration), or ``"sound"`` (a proven upper bound for a
-            sup, lower bound for an inf). Over q the value is always sampled.
+            ``"vertex"`` (exact vertex enumeration), ``"sound"`` (a proven upper bound for a
+            sup, lower bound for an inf), or ``"sampled"`` (some set, the payload position
+            inside its offset cube, is only enumerated at points). Over q the value is
+            always sampled.
         basis: One sentence saying what the method rests on.
         at: Where the worst case was found: ``q`` (by joint), and the vertex where it applies.
         per_sample: The per-configuration values, in sample order (not serialised).
@@ -170,6 +175,19 @@ class BoundEngine:
         if problem.spec.controller.inertia == "constant":
             centre = basis.bodies(problem.q_centre[None, :])
             self._constant_mc = centre.M.sum(axis=1)[0]
+
+    def eigenproblems_per_configuration(self) -> int:
+        """Small symmetric eigenproblems (n×n) the engine solves per configuration.
+
+        The engine's cost is dominated by these; the count makes benchmarks comparable.
+        """
+        p, v = max(1, len(self.payload_positions) if self.has_payload else 1), len(
+            self.velocity_vertices)
+        k = int(np.count_nonzero(self.radii > 0))
+        delta_c = p * v * (2**k if self.params_exact else k + 1) + (0 if self.params_exact
+                                                                     else 2 * p)
+        # M_max and κ_relax per payload position, σ, M_c, C_c and Ṁ_c per velocity vertex.
+        return 2 * p + 1 + 1 + 2 * v + delta_c
 
     # -- the controller's model ---------------------------------------------------------
     def _controller(self, nominal_m: np.ndarray, nominal_dm: np.ndarray, nominal_g: np.ndarray
@@ -386,8 +404,6 @@ class BoundEngine:
 
     def _method(self, name: str) -> tuple[str, str]:
         offset = len(self.payload_positions) > 1
-        pos = (" The payload position is enumerated at the centre and corners of its cube."
-               if offset else "")
         if name in ("Mc_max", "sigma_c", "Mcinv_max"):
             return "exact", "The controller's model has no uncertain parameter: exact at each q."
         if name in ("M_max", "kappa_life", "kappa_relax"):
@@ -405,17 +421,23 @@ class BoundEngine:
         if name in ("Cc_max", "Mcdot_max"):
             return EXACT, ("Linear in q̇: exact at the vertices of the velocity box "
                            f"({len(self.velocity_vertices)} up to sign).")
+        not_convex = (" ΔC and ΔM q̈_d are quadratic in the payload position, so over its cube "
+                      "they are sampled at the centre and corners, not proven.")
         if name == "dC_max":
             if self.params_exact:
-                return EXACT, ("Bilinear in (q̇, parameters): exact over the vertices of both "
-                               "boxes." + pos)
-            return SOUND, ("Exact over the velocity vertices; over the parameter box, the "
-                           "triangle inequality ‖B‖ + Σ r_k‖C_k‖ (2^K vertices exceed the "
-                           f"budget of {self.exact_limit})." + pos)
+                text = "Bilinear in (q̇, parameters): exact over the vertices of both boxes."
+            else:
+                text = ("Exact over the velocity vertices; over the parameter box, the "
+                        "triangle inequality ‖B‖ + Σ r_k‖C_k‖ (2^K vertices exceed the "
+                        f"budget of {self.exact_limit}).")
+            if offset:
+                return SAMPLED, text + not_convex
+            return (EXACT if self.params_exact else SOUND), text
         if name == "w_max":
-            return SOUND, ("Norm inequality per configuration: ‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + "
-                           "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
-                           "(or by the triangle inequality over the parameters)." + pos)
+            text = ("Norm inequality per configuration: ‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + "
+                    "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
+                    "(or by the triangle inequality over the parameters).")
+            return (SAMPLED, text + not_convex) if offset else (SOUND, text)
         raise KeyError(name)  # pragma: no cover
 
 

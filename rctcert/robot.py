@@ -10,7 +10,6 @@ locked joints removed (a reduced model), and the result checked again.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -152,20 +151,15 @@ def load_robot(
     ranges: dict[str, tuple[float, float]] = {
         j.name: (float(lo), float(hi)) for j, lo, hi in zip(src.movable, q_min, q_max, strict=True)
     }
-    for joint in src.urdf.joints:
-        if joint.name in src.locked and joint.type == "continuous":
-            ranges[joint.name] = (-math.pi, math.pi)
-    text = normalized_urdf(src.urdf, ranges)
+    text = normalized_urdf(src.urdf, ranges, fixed=src.locked)
     probe = probe_load(text, source=src.urdf.path)
-    expected = [j.name for j in src.urdf.movable()]
+    expected = [j.name for j in src.movable]
     if list(probe.joint_names) != expected:  # pragma: no cover - guards our own tree walk
         raise InputError(
             f"pinocchio orders the joints as {list(probe.joint_names)} but rctcert read "
             f"{expected}; please report this URDF.", source=src.urdf.path,
         )
-    full = pin.buildModelFromXML(text)
-    lock_ids = [full.getJointId(j) for j in src.locked]
-    model = pin.buildReducedModel(full, lock_ids, pin.neutral(full)) if lock_ids else full
+    model = pin.buildModelFromXML(text)  # locked joints are fixed in the text already
     frame = _payload_frame(model, payload_frame or src.default_payload_frame, source)
     robot = Robot(
         name=src.name,
@@ -185,13 +179,17 @@ def _payload_frame(model: pin.Model, name: str | None, source: str) -> int:
     bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
     if name is None:
         return bodies[-1]
-    if not model.existFrame(name):
-        links = ", ".join(model.frames[i].name for i in bodies)
-        raise InputError(
-            f"payload_frame {name!r} is not a frame of the model. Its links are: {links}.",
-            source=source, where="[uncertainty].payload_frame",
-        )
-    return int(model.getFrameId(name))
+    # A link and a joint may share a name (z1's "gripperStator"): prefer the link's frame.
+    for kind in (pin.FrameType.BODY, None):
+        matches = [i for i, f in enumerate(model.frames)
+                   if f.name == name and (kind is None or f.type == kind)]
+        if matches:
+            return matches[0]
+    links = ", ".join(model.frames[i].name for i in bodies)
+    raise InputError(
+        f"payload_frame {name!r} is not a frame of the model. Its links are: {links}.",
+        source=source, where="[uncertainty].payload_frame",
+    )
 
 
 def _check_loaded(robot: Robot, q_min: np.ndarray, q_max: np.ndarray,

@@ -22,7 +22,7 @@ import os
 import re
 import stat
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -169,8 +169,14 @@ def read_urdf(path: str | os.PathLike[str]) -> UrdfInfo:
     return _Validator(root, source).run(text=text, sha256=hashlib.sha256(data).hexdigest())
 
 
-def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]]) -> str:
+def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]],
+                    fixed: Collection[str] = ()) -> str:
     """URDF text for pinocchio with the certified joint ranges written in.
+
+    Joints named in ``fixed`` (the locked joints) become ``type="fixed"`` at their zero
+    position, which is pinocchio's neutral configuration for revolute and prismatic joints:
+    the same model as ``pin.buildReducedModel`` at neutral, without its frame look-ups,
+    which fail when a link and a joint share a name (so100's "gripper").
 
     Every continuous joint becomes a revolute joint whose ``<limit>`` holds the range
     from ``ranges`` (and the velocity and effort limits from the file, 0 when absent), so
@@ -180,7 +186,8 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]]) -
     Args:
         info: A file validated by :func:`read_urdf`.
         ranges: Joint name to ``(lower, upper)`` in rad or m. Must cover every continuous
-            joint; may name only movable joints.
+            joint that is not in ``fixed``; may name only movable joints.
+        fixed: Movable joints to lock (write as fixed).
 
     Returns:
         The rewritten URDF text (comments dropped).
@@ -223,7 +230,7 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]]) -
                 where=where,
             )
     for joint in info.joints:
-        if joint.type == "continuous" and joint.name not in ranges:
+        if joint.type == "continuous" and joint.name not in ranges and joint.name not in fixed:
             raise InputError(
                 f"joint '{joint.name}' is continuous and has no position range in the "
                 "URDF; give its range in the spec with [region].q_min / q_max",
@@ -234,6 +241,11 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]]) -
     root = ET.fromstring(info.text.encode("utf-8"))
     for elem in root.findall("joint"):
         name = elem.get("name", "")
+        if name in fixed:
+            elem.set("type", "fixed")
+            for child in elem.findall("mimic"):
+                elem.remove(child)
+            continue
         if name not in ranges:
             continue
         lo, hi = (float(v) for v in ranges[name])
