@@ -123,7 +123,9 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             "payload_frame": robot.payload_frame,
             "inertial_bodies": list(basis.body_names),
         },
-        "spec": {"path": spec.source, "sha256": spec.sha256, "resolved": problem.resolved()},
+        "spec": {"path": spec.source, "sha256": spec.sha256,
+                 "includes": [{"path": p, "sha256": h} for p, h in spec.includes],
+                 "resolved": problem.resolved()},
         "sampling": {
             "samples": s.samples,
             "seed": s.seed,

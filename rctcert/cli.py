@@ -9,8 +9,9 @@ from __future__ import annotations
 import os
 import shlex
 import sys
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -20,6 +21,11 @@ from rich.table import Table
 
 from rctcert import __version__
 from rctcert.errors import InputError
+
+if TYPE_CHECKING:
+    from rctcert.certificate import Certificate
+    from rctcert.check import Result
+    from rctcert.spec import Spec
 
 app = typer.Typer(
     name="rctcert",
@@ -74,10 +80,16 @@ def check(
         help="living | relaxed | original | best; overrides [controller].theorem.")] = None,
     out: Annotated[Path | None, typer.Option(
         help="Output folder for certificate.json (default reports/<spec name>).")] = None,
+    html: Annotated[bool, typer.Option(
+        "--html/--no-html", help="Write report.html beside certificate.json.")] = True,
+    junit: Annotated[Path | None, typer.Option(
+        help="Also write JUnit XML here: one test case per threshold and check.")] = None,
+    no_cache: Annotated[bool, typer.Option(
+        "--no-cache", help="Recompute even when an unchanged run is cached.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table, no progress.")] = False,
 ) -> None:
     """Compute the bound constants and thresholds, and gate k_v against them."""
-    from rctcert.check import check as run_check
+    from rctcert.report import render_junit, write_report
     from rctcert.spec import load_spec
 
     try:
@@ -87,30 +99,65 @@ def check(
         loaded = load_spec(spec_path, overrides)
         command = _command_line(target, spec, {"--kv": kv, "--mu": mu, "--samples": samples,
                                                "--seed": seed, "--theorem": theorem})
-        if quiet:
-            result = run_check(loaded, command=command)
-        else:
-            with _progress() as bar:
-                task = bar.add_task("bounds", total=loaded.sampling.samples)
-                result = run_check(loaded, command=command,
-                                   progress=lambda _s, done, _t: bar.update(task, completed=done))
+        cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet)
     except InputError as err:
         raise _fail_input(err) from None
-    cert = result.certificate
     folder = out if out is not None else Path("reports") / spec_path.stem
     try:
         path = cert.write(folder)
+        if html:
+            write_report(cert.data, folder)
+        if junit is not None:
+            junit.parent.mkdir(parents=True, exist_ok=True)
+            junit.write_text(render_junit(cert.data), encoding="utf-8")
     except OSError as err:
         raise _fail_input(_write_error(folder, err)) from None
     if not quiet:
-        _render(result)
+        if result is not None:
+            _render(result)
+        else:
+            out_console.print(f"{cert.verdict.upper()}: {cert.data['summary']} (cached run of "
+                              f"{cert.data['created']}; --no-cache recomputes)",
+                              highlight=False, markup=False)
         out_console.print(f"certificate: {path}", highlight=False, markup=False)
     raise typer.Exit(cert.exit_code)
 
 
-def _command_line(target: str, spec: Path | None, flags: dict[str, object]) -> str:
+def _certificate(loaded: Spec, overrides: Mapping[str, object], command: str, *, no_cache: bool,
+                 quiet: bool) -> tuple[Certificate, Result | None]:
+    """The sealed certificate of a spec: from the cache when unchanged, else computed.
+
+    Returns the certificate and, when it was computed now, the full result (for the table).
+    """
+    from rctcert import cache
+    from rctcert.certificate import Certificate
+    from rctcert.verify import seal
+
+    key = cache.spec_cache_key(loaded, overrides)
+    hit = None if no_cache else cache.lookup(key)
+    if hit is not None:
+        return Certificate(seal({**hit, "command": command})), None
+    from rctcert.check import check as run_check  # heavy imports only on a miss
+
+    if quiet:
+        result = run_check(loaded, command=command)
+    else:
+        with _progress() as bar:
+            task = bar.add_task("bounds", total=loaded.sampling.samples)
+            result = run_check(loaded, command=command,
+                               progress=lambda _s, done, _t: bar.update(task, completed=done))
+    cert = Certificate(seal(result.certificate.data))
+    try:
+        cache.store(key, cert.data)
+    except OSError:  # a read-only cache only costs the next run its time
+        pass
+    return cert, result
+
+
+def _command_line(target: str, spec: Path | None, flags: dict[str, object], *,
+                  verb: str = "check") -> str:
     """The command that reproduces a run (recorded in the certificate)."""
-    words = ["rctcert", "check", target]
+    words = ["rctcert", verb, target]
     if spec is not None:
         words += ["--spec", str(spec)]
     for flag, value in flags.items():
@@ -140,10 +187,7 @@ def _progress() -> Progress:
                     TimeRemainingColumn(), console=err_console, transient=True)
 
 
-def _render(result: object) -> None:
-    from rctcert.check import Result
-
-    assert isinstance(result, Result)
+def _render(result: Result) -> None:
     d = result.certificate.data
     bounds = Table(title=f"Bound constants ({d['sampling']['samples']} sampled q, "
                          f"{d['sampling']['method']})")
@@ -164,6 +208,107 @@ def _render(result: object) -> None:
     out_console.print(f"[bold {colour}]{d['verdict'].upper()}[/]: {escape(d['summary'])}",
                       highlight=False)
     out_console.print(d["comparison"]["note"], highlight=False)
+
+
+@app.command()
+def report(
+    certificate: Annotated[Path, typer.Argument(help="A certificate.json.")],
+    out: Annotated[Path | None, typer.Option(
+        help="Folder for report.html (default: beside the certificate).")] = None,
+    junit: Annotated[Path | None, typer.Option(help="Also write JUnit XML here.")] = None,
+) -> None:
+    """Render report.html again from a certificate alone."""
+    from rctcert.report import render_junit, write_report
+    from rctcert.verify import read_certificate
+
+    folder = out if out is not None else certificate.parent
+    try:
+        data = read_certificate(certificate)
+        path = write_report(data, folder)
+        if junit is not None:
+            junit.write_text(render_junit(data), encoding="utf-8")
+    except InputError as err:
+        raise _fail_input(err) from None
+    except OSError as err:
+        raise _fail_input(_write_error(folder, err)) from None
+    out_console.print(f"report: {path}", highlight=False, markup=False)
+
+
+@app.command()
+def verify(
+    certificate: Annotated[Path, typer.Argument(help="A certificate.json written by check.")],
+    base_dir: Annotated[Path | None, typer.Option(
+        help="Resolve relative paths in the certificate against this folder "
+        "(default: the working directory).")] = None,
+) -> None:
+    """Re-check a certificate: file hashes, thresholds from its bounds, verdict, digest."""
+    from rctcert.verify import verify as run_verify
+
+    try:
+        rep = run_verify(certificate, base_dir=base_dir)
+    except InputError as err:
+        raise _fail_input(err) from None
+    (out_console if rep.ok else err_console).print(rep.render(), highlight=False, markup=False)
+    raise typer.Exit(rep.exit_code)
+
+
+@app.command()
+def tune(
+    target: Annotated[str, typer.Argument(help="A spec file (.toml).")],
+    theorem: Annotated[str, typer.Option(
+        help="living | relaxed | original | best (all three, the lowest gain).")] = "best",
+    ultimate_bound: Annotated[float | None, typer.Option(
+        help="s̄ (rad/s), the ultimate bound on ‖s‖ (default: the spec's).")] = None,
+    max_reaching_time: Annotated[float | None, typer.Option(
+        help="Largest reaching time T_b (s) from ‖s(0)‖ = 10 s̄; it puts a floor under μ, "
+        "since every threshold grows with μ at a fixed ultimate bound.")] = 2.0,
+    margin: Annotated[float, typer.Option(help="k_v = (1 + margin) × threshold.")] = 0.05,
+    mu_min: Annotated[float, typer.Option(help="Lowest μ (1/s) considered.")] = 1e-3,
+    mu_max: Annotated[float, typer.Option(help="Highest μ (1/s) considered.")] = 1e3,
+    kv_max: Annotated[float | None, typer.Option(
+        help="Largest acceptable k_v (1/s): exit 1 when the needed gain is above it.")] = None,
+    samples: Annotated[int | None, typer.Option(help="Overrides [sampling].samples.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Overrides [sampling].seed.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Write the gains TOML here (default: print it).")] = None,
+    report_dir: Annotated[Path | None, typer.Option(
+        "--report", help="Also write a certificate and report.html with the trade-off here.")]
+    = None,
+    no_cache: Annotated[bool, typer.Option("--no-cache", help="Recompute the bounds.")] = False,
+) -> None:
+    """Find the smallest passing k_v and its μ, and write a gains file for the spec."""
+    from rctcert.certificate import Certificate
+    from rctcert.report import write_report
+    from rctcert.spec import load_spec
+    from rctcert.tune import tune as run_tune
+    from rctcert.verify import seal
+
+    try:
+        spec_path, _ = _target(target, None)
+        overrides: dict[str, object] = {"sampling.samples": samples, "sampling.seed": seed}
+        command = _command_line(target, None, {"--samples": samples, "--seed": seed},
+                                verb="tune")
+        cert, _ = _certificate(load_spec(spec_path, overrides), overrides, command,
+                               no_cache=no_cache, quiet=True)
+        result = run_tune(cert.data, theorem=theorem, ultimate_bound=ultimate_bound,
+                          max_reaching_time=max_reaching_time, margin=margin,
+                          mu_range=(mu_min, mu_max), kv_max=kv_max)
+    except InputError as err:
+        raise _fail_input(err) from None
+    text = result.to_toml(command=command)
+    try:
+        if out is None:
+            sys.stdout.write(text)
+        else:
+            out.write_text(text, encoding="utf-8")
+            err_console.print(f"wrote {out}", highlight=False, markup=False)
+        if report_dir is not None:
+            tuned = Certificate(seal({**cert.data, "tune": result.to_dict()}))
+            tuned.write(report_dir)
+            write_report(tuned.data, report_dir)
+    except OSError as err:
+        raise _fail_input(_write_error(out or Path("."), err)) from None
+    raise typer.Exit(result.exit_code)
 
 
 @app.command()

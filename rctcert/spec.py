@@ -17,6 +17,7 @@ All errors are :class:`rctcert.errors.InputError` with ``source`` set to the spe
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import hashlib
 import json
@@ -258,6 +259,8 @@ class Spec:
     controller: Controller
     sampling: Sampling
     sources: Mapping[str, str] = field(repr=False)
+    includes: tuple[tuple[str, str], ...] = ()
+    """Included files as ``(path as written, hex SHA-256)``, in order (see ``include``)."""
 
     def robot_is_path(self) -> bool:
         """Return True when ``robot`` names a URDF file rather than a bundled robot."""
@@ -991,26 +994,8 @@ def _apply_overrides(
 _TOML_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
-def load_spec(path: str | os.PathLike[str], overrides: Mapping[str, object] | None = None
-              ) -> Spec:
-    """Read a spec file, validate it completely, and apply command-line overrides.
-
-    Args:
-        path: The spec TOML file. Relative paths inside it (the robot URDF) are resolved
-            against its directory.
-        overrides: Values from command-line flags, keyed by key paths from
-            :data:`OVERRIDABLE` (e.g. ``{"controller.kv": 40.0}``); ``None`` values are
-            ignored. Flags win over the file, which wins over defaults.
-
-    Returns:
-        The validated, frozen spec, with :attr:`Spec.sha256` of the file bytes.
-
-    Raises:
-        InputError: If the file cannot be read, is not valid TOML (the message names the
-            line and column), or fails validation.
-
-    """
-    source = os.fspath(path)
+def _read_toml(source: str) -> tuple[bytes, dict[str, Any]]:
+    """The bytes of a TOML file and its parsed content; every failure an InputError."""
     try:
         raw = Path(source).read_bytes()
     except OSError as exc:
@@ -1049,14 +1034,106 @@ def load_spec(path: str | os.PathLike[str], overrides: Mapping[str, object] | No
             source=source,
             where=where,
         ) from exc
+    return raw, data
+
+
+def load_spec(path: str | os.PathLike[str], overrides: Mapping[str, object] | None = None
+              ) -> Spec:
+    """Read a spec file, validate it completely, and apply command-line overrides.
+
+    Args:
+        path: The spec TOML file. Relative paths inside it (the robot URDF) are resolved
+            against its directory.
+        overrides: Values from command-line flags, keyed by key paths from
+            :data:`OVERRIDABLE` (e.g. ``{"controller.kv": 40.0}``); ``None`` values are
+            ignored. Flags win over the file, which wins over defaults.
+
+    Returns:
+        The validated, frozen spec, with :attr:`Spec.sha256` of the file bytes.
+
+    Raises:
+        InputError: If the file cannot be read, is not valid TOML (the message names the
+            line and column), or fails validation.
+
+    """
+    source = os.fspath(path)
+    raw, data = _read_toml(source)
     base_dir = Path(os.path.abspath(source)).parent
-    return parse_spec(
+    data, included, includes = _merge_includes(data, base_dir, source)
+    spec = parse_spec(
         data,
         source=source,
         base_dir=base_dir,
         sha256=hashlib.sha256(raw).hexdigest(),
         overrides=overrides,
     )
+    if not includes:
+        return spec
+    sources = dict(spec.sources)
+    for key, origin in included.items():
+        if sources.get(key) == "spec":
+            sources[key] = f"include:{origin}"
+    return dataclasses.replace(spec, sources=_ReadOnlyMap(sources), includes=includes)
+
+
+INCLUDABLE = ("kv", "mu", "ultimate_bound", "alpha", "theorem")
+"""[controller] keys an included file may set: the gains that ``rctcert tune`` writes."""
+
+
+def _merge_includes(data: dict[str, Any], base_dir: Path, source: str
+                    ) -> tuple[dict[str, Any], dict[str, str], tuple[tuple[str, str], ...]]:
+    """Merge the files named by the top-level ``include`` key into the spec's data.
+
+    An included file (a gains file from ``rctcert tune``) may hold only a ``[controller]``
+    table with the keys of :data:`INCLUDABLE`; a key set both in the spec and in an include
+    is an error, so that no value silently shadows another.
+
+    Returns:
+        The merged data (without ``include``), key path -> included file for each merged
+        key, and ``(path, sha256)`` of every included file.
+
+    """
+    if "include" not in data:
+        return data, {}, ()
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    names = data.pop("include")
+    if isinstance(names, str):
+        names = [names]
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise InputError(
+            f"include must be a file name or a list of file names, not {_show(names)}; "
+            'e.g. include = "gains.toml" (relative to this spec).', source=source,
+            where="include")
+    merged: dict[str, str] = {}
+    hashes: list[tuple[str, str]] = []
+    for name in names:
+        inc_source = os.fspath(base_dir / name)
+        raw, inc = _read_toml(inc_source)
+        hashes.append((name, hashlib.sha256(raw).hexdigest()))
+        for table, values in inc.items():
+            if table != "controller" or not isinstance(values, dict):
+                raise InputError(
+                    f"an included file may only hold a [controller] table with gains "
+                    f"({', '.join(INCLUDABLE)}), not {table!r}; move it into the spec.",
+                    source=inc_source, where=str(table))
+            for key, value in values.items():
+                if key not in INCLUDABLE:
+                    raise InputError(
+                        f"[controller].{key} cannot come from an included file; only "
+                        f"{', '.join(INCLUDABLE)} can. Set it in the spec.",
+                        source=inc_source, where=f"[controller].{key}")
+                path = f"controller.{key}"
+                controller = data.setdefault("controller", {})
+                if key in controller:
+                    where = merged.get(path, source)
+                    raise InputError(
+                        f"[controller].{key} is set both in {where} and in {inc_source}; "
+                        "keep it in one place.", source=inc_source, where=f"[controller].{key}")
+                controller[key] = value
+                merged[path] = name
+    return data, merged, tuple(hashes)
+
+
 
 
 def default_spec(

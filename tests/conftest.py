@@ -38,3 +38,14 @@ def cli() -> Callable[..., Result]:
         return runner.invoke(app, [str(a) for a in args], input=input)
 
     return invoke
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _isolated_certificate_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Tests never read certificates cached by earlier runs or by the user.
+
+    Compiled models (``$RCTCERT_CACHE/compiled``) are keyed by their source and stay shared.
+    """
+    import os
+
+    os.environ["RCTCERT_CERT_CACHE"] = str(tmp_path_factory.mktemp("certificates"))

@@ -951,3 +951,48 @@ def test_toml_error_at_end_of_file(tmp_path: Path) -> None:
 def test_kv_range_message_offers_removal(tmp_path: Path) -> None:
     msg = str(error_for(tmp_path, set_key("controller", "kv", "0")))
     assert "kv = 50.0, or remove the key" in msg
+
+
+# -- include: gains files written by `rctcert tune` ---------------------------------------
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_include_merges_gains_and_records_source_and_hash(tmp_path: Path) -> None:
+    _write(tmp_path / "gains.toml", "[controller]\nkv = 123.0\nmu = 3.0\n")
+    spec = load_spec(_write(tmp_path / "s.toml", 'include = "gains.toml"\n' + MINIMAL))
+    assert spec.controller.kv == 123.0 and spec.controller.mu == 3.0
+    assert spec.sources["controller.kv"] == "include:gains.toml"
+    digest = hashlib.sha256((tmp_path / "gains.toml").read_bytes()).hexdigest()
+    assert spec.includes == (("gains.toml", digest),)
+
+
+def test_include_flag_still_wins(tmp_path: Path) -> None:
+    _write(tmp_path / "gains.toml", "[controller]\nkv = 123.0\n")
+    spec = load_spec(_write(tmp_path / "s.toml", 'include = ["gains.toml"]\n' + MINIMAL),
+                     overrides={"controller.kv": 7.0})
+    assert spec.controller.kv == 7.0 and spec.sources["controller.kv"] == "flag"
+
+
+@pytest.mark.parametrize(("gains", "needle"), [
+    ("[controller]\nkv = 1.0\n", "set both"),
+    ("[region]\nq_min = 0.0\n", "only hold a [controller] table"),
+    ("[controller]\ninertia = \"diagonal\"\n", "cannot come from an included file"),
+    ("[controller\nkv = 1.0\n", "not valid TOML"),
+])
+def test_include_errors_name_the_file_and_key(tmp_path: Path, gains: str, needle: str) -> None:
+    _write(tmp_path / "gains.toml", gains)
+    text = 'include = "gains.toml"\n' + MINIMAL + "[controller]\nkv = 2.0\n"
+    with pytest.raises(InputError) as err:
+        load_spec(_write(tmp_path / "s.toml", text))
+    assert needle in str(err.value) and "gains.toml" in str(err.value)
+
+
+def test_include_missing_file_and_bad_type(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="cannot read the spec file"):
+        load_spec(_write(tmp_path / "s.toml", 'include = "nope.toml"\n' + MINIMAL))
+    with pytest.raises(InputError, match="include must be a file name"):
+        load_spec(_write(tmp_path / "t.toml", "include = 3\n" + MINIMAL))

@@ -1,0 +1,381 @@
+"""``verify``: re-check a certificate against its files and its own numbers.
+
+A certificate claims: these files (URDF, spec) with these hashes gave these bound
+constants, from which these thresholds follow, so this gain passes or fails. ``verify``
+re-derives everything that can be re-derived without re-running the sampling:
+
+- the SHA-256 of the URDF and of the spec file, read again from disk;
+- every threshold, from the stored bound values, μ, α and n (:func:`rctcert.theorems.thresholds`);
+- α against the ultimate bound and σ, K_p = μ k_v, the gating theorem, the verdict and the margin;
+- the comparison, the derivation audit and the reaching-time table;
+- each bound's value against the last entry of its running worst case (``history``);
+- the integrity digest (:func:`certificate_digest`), when the certificate carries one.
+
+So a hand-edited bound changes the recomputed thresholds, a hand-edited threshold or
+verdict disagrees with its recomputation, and with a digest any other edit is caught too.
+The digest is tamper-evident, not a signature: whoever edits a certificate can re-seal it.
+What verify cannot redo is the sampling itself (run ``rctcert check`` again for that).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rctcert.catalog import BUNDLED
+from rctcert.certificate import SCHEMA, Certificate
+from rctcert.errors import InputError
+from rctcert.theorems import (
+    THEOREM_KEYS,
+    gating,
+    reaching_time,
+    reaching_time_printed,
+    thresholds,
+    ultimate_bound_from_alpha,
+)
+
+REL_TOL = 1e-12
+"""Relative tolerance of a recomputed number. The recomputation runs the same float
+operations on the same (JSON round-tripped, hence bit-identical) inputs, so agreement is
+exact in practice; the tolerance only absorbs a different summation order."""
+
+DIGEST_EXCLUDES = ("created", "digest")
+"""Fields outside the digest: the timestamp (a re-run changes nothing else) and itself."""
+
+
+def certificate_digest(cert: Mapping[str, Any]) -> str:
+    """``"sha256:<hex>"`` of the canonical JSON of ``cert`` without ``created`` and ``digest``.
+
+    Canonical JSON: the certificate's own JSON cleaning (non-finite floats as strings),
+    keys sorted, no whitespace, UTF-8.
+    """
+    body = {k: v for k, v in cert.items() if k not in DIGEST_EXCLUDES}
+    plain = json.loads(Certificate(body).to_json())
+    text = json.dumps(plain, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
+    """A (deep) copy of ``cert`` with ``digest`` set, as its last key; call it before writing."""
+    out = {k: copy.deepcopy(v) for k, v in cert.items() if k != "digest"}
+    out["digest"] = certificate_digest(out)
+    return out
+
+
+def bound_values(cert: Mapping[str, Any]) -> dict[str, float]:
+    """The bound constants of a certificate by name (non-finite values were stored as text)."""
+    return {name: _as_float(b["value"]) for name, b in cert["bounds"].items()}
+
+
+def recompute_thresholds(cert: Mapping[str, Any]) -> dict[str, Any]:
+    """The thresholds that follow from the stored bounds, μ, α and n (``robot.dof``)."""
+    g = cert["gains"]
+    return thresholds(bound_values(cert), mu=_as_float(g["mu"]), alpha=_as_float(g["alpha"]),
+                      n=int(cert["robot"]["dof"]))
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """One thing that differs.
+
+    Attributes:
+        where: Key path in the certificate, e.g. ``thresholds.k_relax.value``.
+        stored: What the certificate says.
+        expected: What was recomputed or read from disk.
+        note: What it means, or how it was recomputed.
+        kind: ``mismatch``, or ``missing`` (a file or a field that should be there is not).
+
+    """
+
+    where: str
+    stored: Any
+    expected: Any
+    note: str = ""
+    kind: str = "mismatch"
+
+    def __str__(self) -> str:
+        if self.kind == "missing":
+            return f"{self.where}: missing ({self.note})"
+        return (f"{self.where}: stored {_show(self.stored)}, expected {_show(self.expected)}"
+                + (f" ({self.note})" if self.note else ""))
+
+
+@dataclass
+class VerifyReport:
+    """What :func:`verify` found.
+
+    Attributes:
+        path: The certificate file ("<dict>" for :func:`verify_data`).
+        mismatches: Everything that differs; empty when the certificate holds.
+        checked: What was re-derived and agreed, one line each.
+        notes: What could not be checked, and why (not a failure).
+
+    """
+
+    path: str
+    mismatches: list[Mismatch] = field(default_factory=list)
+    checked: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing differs."""
+        return not self.mismatches
+
+    @property
+    def exit_code(self) -> int:
+        """0 when the certificate holds, 1 on any mismatch."""
+        return 0 if self.ok else 1
+
+    def render(self) -> str:
+        """Plain text for the terminal: the verdict line, then what differs, then notes."""
+        if self.ok:
+            lines = [f"OK {self.path}: {len(self.checked)} checks agree"]
+        else:
+            lines = [f"MISMATCH {self.path}: {len(self.mismatches)} difference(s)"]
+            lines += [f"  - {m}" for m in self.mismatches]
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def _expect(self, where: str, stored: Any, expected: Any, note: str = "") -> None:
+        if _same(stored, expected):
+            self.checked.append(where)
+        elif isinstance(stored, Mapping) and isinstance(expected, Mapping):
+            for k in [*stored, *(k for k in expected if k not in stored)]:
+                a, b = stored.get(k), expected.get(k)
+                if not _same(a, b):
+                    self.mismatches.append(Mismatch(f"{where}[{k}]", a, b, note))
+        else:
+            self.mismatches.append(Mismatch(where, stored, expected, note))
+
+
+def read_certificate(path: str | Path) -> dict[str, Any]:
+    """Load a ``certificate.json``.
+
+    Raises:
+        InputError: The file cannot be read or is not JSON (exit code 2).
+
+    """
+    p = Path(path)
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"cannot read the certificate ({err}); give the path of a "
+                         "certificate.json written by `rctcert check`", source=str(p)) from None
+    except json.JSONDecodeError as err:
+        raise InputError(f"not JSON: {err.msg} at line {err.lineno} column {err.colno}; a "
+                         "certificate is the certificate.json that `rctcert check` writes",
+                         source=str(p)) from None
+
+
+def verify(cert_path: str | Path, *, base_dir: str | Path | None = None) -> VerifyReport:
+    """Re-check the certificate at ``cert_path``.
+
+    Args:
+        cert_path: A ``certificate.json``.
+        base_dir: Directory that relative file paths in the certificate (``spec.path``) are
+            resolved against; default: the working directory, as ``rctcert check`` does.
+
+    Raises:
+        InputError: The file cannot be read or is not a certificate (exit code 2); a
+            certificate that does not hold is a result (``exit_code`` 1), not an error.
+
+    """
+    return verify_data(read_certificate(cert_path), base_dir=base_dir, path=str(cert_path))
+
+
+def verify_data(cert: Mapping[str, Any], *, base_dir: str | Path | None = None,
+                path: str = "<dict>") -> VerifyReport:
+    """:func:`verify` on a certificate already loaded (see there)."""
+    if not isinstance(cert, Mapping) or not {"bounds", "gains", "robot"} <= set(cert):
+        raise InputError("not an rctcert certificate (no bounds, gains and robot fields); "
+                         "give the certificate.json that `rctcert check` writes", source=path)
+    rep = VerifyReport(path)
+    base = Path.cwd() if base_dir is None else Path(base_dir)
+    rep._expect("schema", cert.get("schema"), SCHEMA, "written by another rctcert version")
+    _check_digest(cert, rep)
+    _check_files(cert, base, rep)
+    try:
+        _check_numbers(cert, rep)
+    except (KeyError, TypeError, ValueError) as err:
+        rep.mismatches.append(Mismatch(f"{err}", None, None, "a field the recomputation needs "
+                                       "is absent or not a number", kind="missing"))
+    return rep
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def _check_digest(cert: Mapping[str, Any], rep: VerifyReport) -> None:
+    if "digest" not in cert:
+        rep.notes.append("no digest (unsealed certificate): fields that nothing recomputes, "
+                         "such as the robot's name or the versions, are not protected")
+        return
+    rep._expect("digest", cert["digest"], certificate_digest(cert),
+                "the certificate was edited after it was written")
+
+
+def _check_files(cert: Mapping[str, Any], base: Path, rep: VerifyReport) -> None:
+    robot = cert["robot"]
+    candidates = [_resolve(robot.get("urdf"), base)]
+    if robot.get("name") in BUNDLED:  # moved since (another venv): hash the bundled file
+        try:
+            candidates.append(BUNDLED[robot["name"]].urdf_path())
+        except InputError:  # example-robot-data absent: only the stored path remains
+            pass
+    _check_file(rep, "robot.urdf_sha256", robot.get("urdf_sha256"), candidates, "URDF")
+    spec = cert.get("spec", {})
+    if not spec.get("sha256") or str(spec.get("path", "")).startswith("<"):
+        rep.notes.append(f"spec {spec.get('path')!r} is not a file: its hash is not checked")
+        return
+    spec_path = _resolve(spec.get("path"), base)
+    _check_file(rep, "spec.sha256", spec["sha256"], [spec_path], "spec")
+    for i, inc in enumerate(spec.get("includes") or []):
+        inc_path = None if spec_path is None else spec_path.parent / str(inc.get("path"))
+        _check_file(rep, f"spec.includes[{i}].sha256", inc.get("sha256"), [inc_path],
+                    "included file")
+
+
+def _resolve(p: Any, base: Path) -> Path | None:
+    if not p:
+        return None
+    path = Path(str(p)).expanduser()
+    return path if path.is_absolute() else base / path
+
+
+def _check_file(rep: VerifyReport, where: str, stored: Any, candidates: list[Path | None],
+                what: str) -> None:
+    paths = [p for p in candidates if p is not None]
+    found = next((p for p in paths if p.is_file()), None)
+    if found is None:
+        shown = ", ".join(str(p) for p in paths) or "no path recorded"
+        rep.mismatches.append(Mismatch(where, stored, None, f"{what} file not found: {shown}; "
+                                       "run verify from the directory `rctcert check` ran in, "
+                                       "or pass base_dir", kind="missing"))
+        return
+    if paths and found != paths[0]:
+        rep.notes.append(f"{what} not at the stored path {paths[0]}; hashed {found} instead")
+    actual = hashlib.sha256(found.read_bytes()).hexdigest()
+    rep._expect(where, stored, actual, f"{what} {found} changed since the certificate was "
+                "written")
+
+
+def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
+    values = bound_values(cert)
+    for name, b in cert["bounds"].items():
+        hist = b.get("history")
+        if hist and "refined" not in b and "sampled" not in b:
+            rep._expect(f"bounds.{name}.value", _as_float(b["value"]), _as_float(hist[-1][1]),
+                        "the last entry of its running worst case (history)")
+
+    g = cert["gains"]
+    mu, alpha, kv = _as_float(g["mu"]), _as_float(g["alpha"]), g.get("kv")
+    resolved = cert.get("spec", {}).get("resolved", {})
+
+    def setting(key: str) -> Any:
+        return resolved.get(key, {}).get("value")
+
+    rep._expect("gains.mu", mu, setting("controller.mu"), "spec.resolved controller.mu")
+    rep._expect("gains.kv", kv, setting("controller.kv"), "spec.resolved controller.kv")
+    rep._expect("gains.kp", g.get("kp"), None if kv is None else mu * kv, "K_p = μ k_v")
+    sigma = values["sigma"]
+    ultimate = _as_float(g["ultimate_bound"])
+    rep._expect("gains.ultimate_bound", ultimate, ultimate_bound_from_alpha(alpha, sigma),
+                "1/(α√σ) with the stored α and σ (eq. 36)")
+    if setting("controller.alpha") is not None:
+        rep._expect("gains.alpha", alpha, setting("controller.alpha"),
+                    "spec.resolved controller.alpha")
+    elif setting("controller.ultimate_bound") is not None:
+        rep._expect("gains.ultimate_bound", ultimate, setting("controller.ultimate_bound"),
+                    "spec.resolved controller.ultimate_bound")
+
+    ths = recompute_thresholds(cert)
+    stored = cert["thresholds"]
+    for name, t in ths.items():
+        if name not in stored:
+            rep.mismatches.append(Mismatch(f"thresholds.{name}", None, t.value,
+                                           "recomputed but absent", kind="missing"))
+            continue
+        rep._expect(f"thresholds.{name}.value", _as_float(stored[name]["value"]), t.value,
+                    "recomputed from the stored bounds, μ, α and n")
+        rep._expect(f"thresholds.{name}.terms", _floats(stored[name].get("terms", {})),
+                    dict(t.terms), "term by term")
+    extra = sorted(set(stored) - set(ths))
+    if extra:
+        rep.notes.append(f"thresholds {', '.join(extra)} do not follow from the bounds alone "
+                         "(they come from checks) and are not recomputed")
+
+    theorem = setting("controller.theorem") or "best"
+    gate = gating(theorem, ths)
+    rep._expect("gating_theorem", cert.get("gating_theorem"), gate,
+                f"theorem = {theorem!r} over the recomputed thresholds")
+    if kv is None:
+        verdict, margin = "no-gains", None
+    else:
+        margin = kv / ths[gate].value
+        verdict = "pass" if kv > ths[gate].value else "fail"
+    rep._expect("verdict", cert.get("verdict"), verdict,
+                f"k_v = {_show(kv)} against {gate} = {_show(ths[gate].value)}")
+    rep._expect("margin", cert.get("margin"), margin, "k_v / gating threshold")
+
+    comp = cert.get("comparison")
+    if comp is not None:
+        vals = {k: ths[k].value for k in THEOREM_KEYS.values()}
+        rep._expect("comparison.values", _floats(comp.get("values", {})), vals)
+        rep._expect("comparison.lowest", comp.get("lowest"), min(vals, key=lambda k: vals[k]))
+
+    m_max = values["M_max"]
+    for row in cert.get("audit", []):
+        q = row.get("quantity", "")
+        if q in ("k_life", "k_1"):
+            rep._expect(f"audit[{q}].consistent", row.get("consistent"), ths[q].value)
+            rep._expect(f"audit[{q}].printed", row.get("printed"), ths[f"{q}_printed"].value)
+        elif q.startswith("T_b"):
+            s0 = 10.0 * ultimate
+            rep._expect(f"audit[{q}].consistent", row.get("consistent"),
+                        reaching_time(alpha, mu, m_max, s0))
+            rep._expect(f"audit[{q}].printed", row.get("printed"),
+                        reaching_time_printed(alpha, mu, m_max, s0))
+    for i, row in enumerate(cert.get("reaching_time", {}).get("table", [])):
+        rep._expect(f"reaching_time.table[{i}].T_b", row.get("T_b"),
+                    reaching_time(alpha, mu, m_max, _as_float(row["s0_norm"])))
+
+
+def _as_float(v: Any) -> float:
+    """A stored number: JSON numbers as they are, ``"inf"``/``"nan"`` text as floats."""
+    if isinstance(v, bool):
+        raise TypeError(f"{v!r} is not a number")
+    return float(v)
+
+
+def _floats(d: Mapping[str, Any]) -> dict[str, float]:
+    return {k: _as_float(v) for k, v in d.items()}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        return set(a) == set(b) and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
+            and not isinstance(a, bool) and not isinstance(b, bool):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return math.isclose(a, b, rel_tol=REL_TOL, abs_tol=0.0)
+    return bool(a == b)
+
+
+def _show(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.12g}"
+    if isinstance(v, Mapping):
+        return "{" + ", ".join(f"{k}: {_show(x)}" for k, x in v.items()) + "}"
+    return repr(v)
+
+
+__all__ = ["Mismatch", "VerifyReport", "bound_values", "certificate_digest", "read_certificate",
+           "recompute_thresholds", "seal", "verify", "verify_data"]
