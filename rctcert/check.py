@@ -18,6 +18,7 @@ import numpy as np
 from rctcert import __version__
 from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
+from rctcert.options import CheckOptions
 from rctcert.problem import Problem, resolve
 from rctcert.samples import sample_region
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
@@ -35,6 +36,11 @@ from rctcert.theorems import (
 
 Progress = Callable[[str, int, int], None]
 """Called as ``progress(stage, done, total)`` during long stages."""
+
+TRACE_POINTS = 200
+"""Points kept per trace in the certificate (the full run is written by ``simulate``)."""
+
+
 
 
 @dataclass(frozen=True)
@@ -56,11 +62,11 @@ class Result:
     bounds: Mapping[str, Bound]
     thresholds: Mapping[str, Threshold]
     certificate: Certificate
-    timings: Mapping[str, float] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
 
 
 def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EXACT_LIMIT,
-          command: str | None = None) -> Result:
+          command: str | None = None, options: CheckOptions | None = None) -> Result:
     """Certify (or compute the thresholds of) the gains described by ``spec``.
 
     Args:
@@ -69,6 +75,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         exact_limit: Parameter vertices enumerated per configuration before the sound
             triangle bound is used.
         command: The command line to record in the certificate.
+        options: The heavier checks to run (default :class:`CheckOptions`).
 
     Raises:
         InputError: The spec or the URDF is invalid (a failed certificate is not an error).
@@ -150,7 +157,45 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "command": command,
     }
     data["versions"]["rctcert"] = __version__
-    return Result(problem, qs, bounds, ths, Certificate(data), timings)
+    result = Result(problem, qs, bounds, ths, Certificate(data), timings)
+    opts = options or CheckOptions()
+    data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
+                   "empirical": opts.empirical}
+    if opts.sdp or opts.riccati or opts.scenarios:
+        _run_checks(result, opts, seed=s.seed)
+    return result
+
+
+def _run_checks(result: Result, opts: CheckOptions, *, seed: int) -> None:
+    """Add the independent checks (issue 4) to ``result``'s certificate, in place."""
+    from rctcert.checks import run_checks  # cvxpy and scipy's integrators load only here
+
+    t0 = time.perf_counter()
+    rep = run_checks(result, kv=result.problem.spec.controller.kv, sdp=opts.sdp,
+                     riccati=opts.riccati, scenarios=opts.scenarios, seed=seed,
+                     empirical=opts.empirical and opts.scenarios > 0)
+    data = result.certificate.data
+    data["checks"] = rep.to_dict()
+    data["thresholds"].update(rep.thresholds)
+    if rep.traces and "simulation" in data["checks"]:
+        data["checks"]["simulation"]["traces"] = [_trace_entry(tr) for tr in rep.traces]
+    result.timings.update({f"checks.{k}": v for k, v in rep.timings.items()})
+    result.timings["checks"] = time.perf_counter() - t0
+
+
+def _trace_entry(trace: Any) -> dict[str, Any]:
+    """A run's scalar traces, thinned to :data:`TRACE_POINTS` points, for the report."""
+    step = max(1, len(trace.t) // TRACE_POINTS)
+    pick = slice(None, None, step)
+    return {
+        "seed": trace.scenario.get("seed"),
+        "T_b": trace.checks.get("T_b"),
+        "passed": trace.passed,
+        "t": trace.t[pick].tolist(),
+        "s_norm": trace.s_norm[pick].tolist(),
+        "L_ratio": trace.L_ratio[pick].tolist(),
+        "cor2_eig": trace.cor2_eig[pick].tolist(),
+    }
 
 
 def _bound_entry(b: Bound) -> dict[str, Any]:
@@ -265,4 +310,4 @@ def _audit(ths: Mapping[str, Threshold], alpha: float, mu: float, m_max: float,
     ]
 
 
-__all__ = ["Result", "check"]
+__all__ = ["CheckOptions", "Result", "check"]

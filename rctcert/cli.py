@@ -6,6 +6,7 @@ Precedence of values: flag > spec file > URDF > default; the certificate records
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shlex
 import sys
@@ -25,6 +26,7 @@ from rctcert.errors import InputError
 if TYPE_CHECKING:
     from rctcert.certificate import Certificate
     from rctcert.check import Result
+    from rctcert.options import CheckOptions
     from rctcert.spec import Spec
 
 app = typer.Typer(
@@ -86,9 +88,20 @@ def check(
         help="Also write JUnit XML here: one test case per threshold and check.")] = None,
     no_cache: Annotated[bool, typer.Option(
         "--no-cache", help="Recompute even when an unchanged run is cached.")] = False,
+    sdp: Annotated[bool, typer.Option(
+        "--sdp/--no-sdp", help="Check Corollary 2 by SDP at the worst states.")] = True,
+    riccati: Annotated[bool, typer.Option(
+        "--riccati/--no-riccati", help="Solve Lemma 1's Riccati equation at those states.")]
+    = True,
+    scenarios: Annotated[int, typer.Option(
+        min=0, help="Closed-loop simulations of real robots from the uncertainty set.")] = 4,
+    empirical: Annotated[bool, typer.Option(
+        "--empirical", help="Bisect k_v for the smallest gain every scenario passes "
+        "(k_empirical; needs --scenarios > 0).")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table, no progress.")] = False,
 ) -> None:
     """Compute the bound constants and thresholds, and gate k_v against them."""
+    from rctcert.options import CheckOptions
     from rctcert.report import render_junit, write_report
     from rctcert.spec import load_spec
 
@@ -97,9 +110,13 @@ def check(
         overrides = {"controller.kv": kv, "controller.mu": mu, "sampling.samples": samples,
                      "sampling.seed": seed, "controller.theorem": theorem, "robot": robot}
         loaded = load_spec(spec_path, overrides)
-        command = _command_line(target, spec, {"--kv": kv, "--mu": mu, "--samples": samples,
-                                               "--seed": seed, "--theorem": theorem})
-        cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet)
+        options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical)
+        command = _command_line(target, spec, {
+            "--kv": kv, "--mu": mu, "--samples": samples, "--seed": seed, "--theorem": theorem,
+            "--scenarios": scenarios, "--no-sdp": None if sdp else "",
+            "--no-riccati": None if riccati else "", "--empirical": "" if empirical else None})
+        cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet,
+                                    options=options)
     except InputError as err:
         raise _fail_input(err) from None
     folder = out if out is not None else Path("reports") / spec_path.stem
@@ -124,27 +141,30 @@ def check(
 
 
 def _certificate(loaded: Spec, overrides: Mapping[str, object], command: str, *, no_cache: bool,
-                 quiet: bool) -> tuple[Certificate, Result | None]:
+                 quiet: bool, options: CheckOptions | None = None
+                 ) -> tuple[Certificate, Result | None]:
     """The sealed certificate of a spec: from the cache when unchanged, else computed.
 
     Returns the certificate and, when it was computed now, the full result (for the table).
     """
     from rctcert import cache
     from rctcert.certificate import Certificate
+    from rctcert.options import CheckOptions
     from rctcert.verify import seal
 
-    key = cache.spec_cache_key(loaded, overrides)
+    opts = options or CheckOptions()
+    key = cache.spec_cache_key(loaded, {**overrides, "options": dataclasses.asdict(opts)})
     hit = None if no_cache else cache.lookup(key)
     if hit is not None:
         return Certificate(seal({**hit, "command": command})), None
     from rctcert.check import check as run_check  # heavy imports only on a miss
 
     if quiet:
-        result = run_check(loaded, command=command)
+        result = run_check(loaded, command=command, options=opts)
     else:
         with _progress() as bar:
             task = bar.add_task("bounds", total=loaded.sampling.samples)
-            result = run_check(loaded, command=command,
+            result = run_check(loaded, command=command, options=opts,
                                progress=lambda _s, done, _t: bar.update(task, completed=done))
     cert = Certificate(seal(result.certificate.data))
     try:
@@ -161,7 +181,9 @@ def _command_line(target: str, spec: Path | None, flags: dict[str, object], *,
     if spec is not None:
         words += ["--spec", str(spec)]
     for flag, value in flags.items():
-        if value is not None:
+        if value == "":
+            words.append(flag)  # a switch
+        elif value is not None:
             words += [flag, str(value)]
     return " ".join(shlex.quote(w) for w in words)
 
@@ -200,10 +222,21 @@ def _render(result: Result) -> None:
     for col in ("threshold", "value", "dominant term"):
         ths.add_column(col, justify="right" if col == "value" else "left")
     for name, t in d["thresholds"].items():
-        label = name + (" [dim](as printed, not used)[/]" if t["printed"] else "")
+        label = name + (" [dim](as printed, not used)[/]" if t.get("printed") else "")
         mark = " ◀ gates" if name == d["gating_theorem"] else ""
-        ths.add_row(label + mark, f"{t['value']:.5g}", t["dominant"])
+        value = "—" if t.get("value") is None else f"{t['value']:.5g}"
+        ths.add_row(label + mark, value, escape(str(t.get("dominant", ""))))
     out_console.print(ths)
+    if d.get("checks"):
+        checks = Table(title="Independent checks")
+        for col in ("check", "status", "result"):
+            checks.add_column(col)
+        for name, c in d["checks"].items():
+            detail = ", ".join(f"{k} = {_short(c[k])}" for k in
+                               ("k_min", "margin", "max_ratio", "scenarios", "worst_seed")
+                               if c.get(k) is not None)
+            checks.add_row(name, c.get("status", "?"), detail)
+        out_console.print(checks)
     colour = {"pass": "green", "fail": "red"}.get(d["verdict"], "yellow")
     out_console.print(f"[bold {colour}]{d['verdict'].upper()}[/]: {escape(d['summary'])}",
                       highlight=False)
@@ -309,6 +342,55 @@ def tune(
     except OSError as err:
         raise _fail_input(_write_error(out or Path("."), err)) from None
     raise typer.Exit(result.exit_code)
+
+
+def _short(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+@app.command()
+def simulate(
+    target: Annotated[str, typer.Argument(help="A spec file (.toml).")],
+    seed: Annotated[int, typer.Option(help="Scenario seed (the certificate's worst_seed "
+                                            "replays the worst run).")] = 0,
+    kv: Annotated[float | None, typer.Option(
+        help="k_v (1/s); default the spec's, else the lowest closed-form threshold.")] = None,
+    duration: Annotated[float | None, typer.Option(
+        help="Simulated time (s); default: the reaching time plus a settling time.")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="csv | npz")] = "csv",
+    samples: Annotated[int | None, typer.Option(
+        help="Samples for the bounds (σ, α); overrides [sampling].samples.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output folder (default reports/<spec name>/simulate).")] = None,
+) -> None:
+    """Run one closed-loop scenario and write its traces (CSV or NPZ), checks and a plot."""
+    from rctcert.check import check as run_check
+    from rctcert.checks import simulate_result, write_trace
+    from rctcert.options import CheckOptions
+    from rctcert.spec import load_spec
+
+    if fmt not in ("csv", "npz"):
+        raise _fail_input(InputError(f"--format must be csv or npz, not {fmt!r}.",
+                                     where="--format"))
+    try:
+        spec_path, _ = _target(target, None)
+        loaded = load_spec(spec_path, {"sampling.samples": samples})
+        result = run_check(loaded, options=CheckOptions(sdp=False, riccati=False, scenarios=0))
+        trace = simulate_result(result, seed, kv=kv, duration=duration)
+    except InputError as err:
+        raise _fail_input(err) from None
+    folder = out if out is not None else Path("reports") / spec_path.stem / "simulate"
+    try:
+        files = write_trace(trace, folder, fmt=fmt, joint_names=result.problem.joint_names)
+    except OSError as err:
+        raise _fail_input(_write_error(folder, err)) from None
+    word = "PASS" if trace.passed else "FAIL"
+    out_console.print(f"{word}: scenario {seed} " + ", ".join(
+        f"{k} = {_short(v)}" for k, v in trace.checks.items() if not isinstance(v, dict)),
+        highlight=False, markup=False)
+    for path in files.values():
+        out_console.print(f"wrote {path}", highlight=False, markup=False)
+    raise typer.Exit(0 if trace.passed else 1)
 
 
 @app.command()

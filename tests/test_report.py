@@ -33,12 +33,34 @@ VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "met
 
 @pytest.fixture(scope="module")
 def cert(specs_dir: Path) -> dict[str, Any]:
+    """A certificate with the heavier checks switched off (the 'not run' case)."""
+    from rctcert.check import CheckOptions, check
+    from rctcert.spec import load_spec
+
+    spec = load_spec(specs_dir / "planar_2link.toml", {"sampling.samples": 256})
+    result = check(spec, command="rctcert check specs/planar_2link.toml --samples 256",
+                   options=CheckOptions(sdp=False, riccati=False, scenarios=0))
+    return json.loads(result.certificate.to_json())
+
+
+@pytest.fixture(scope="module")
+def checked(specs_dir: Path) -> dict[str, Any]:
+    """A certificate with the default checks (SDP, Riccati, 4 scenarios) as check() runs them."""
     from rctcert.check import check
     from rctcert.spec import load_spec
 
     spec = load_spec(specs_dir / "planar_2link.toml", {"sampling.samples": 256})
-    result = check(spec, command="rctcert check specs/planar_2link.toml --samples 256")
-    return json.loads(result.certificate.to_json())
+    return json.loads(check(spec).certificate.to_json())
+
+
+def test_real_checks_are_rendered_with_traces(checked: dict[str, Any]) -> None:
+    html = render_html(checked)
+    checks = html.split('<section id="checks">', 1)[1].split("</section>", 1)[0]
+    assert "Not run" not in checks
+    for key in ("corollary2_sdp", "riccati_frozen", "riccati_trajectories", "simulation"):
+        assert key in checks and checked["checks"][key]["status"] == "pass"
+    assert "‖s(t)‖ against the ultimate bound" in checks  # the traces' plot
+    assert "k_sdp" in html
 
 
 def with_future_fields(cert: dict[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,179 @@
+"""The empirical minimal gain: the smallest k_v at which every scenario passes its checks.
+
+A gain *passes* when every scenario run at it passes Lemma 1 (‖L − μI‖ < μ), Corollary 2
+along the run and the ultimate bound of Lemma 2 after T_b, inside the region
+(:func:`rctcert.checks.simulate.run_scenario`). The search starts at a gain expected to
+pass (the lowest closed-form threshold), raises it by 10× until it passes (at most
+``max_raise`` times), lowers it by 10× until it fails, then bisects in log k_v until the
+bracket is narrower than ``rtol``. It assumes that passing is monotone in k_v, which a
+bisection cannot verify; the bracket is reported, and the scenarios are fixed by their
+seeds, so the value is reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
+from rctcert.problem import Problem
+
+Runner = Callable[[float, int], Trace]
+RTOL = 0.05
+"""The bisection stops when the bracket ``k_pass/k_fail − 1`` is below this."""
+CRITERIA = ("riccati_ok", "cor2_ok", "s_ok", "in_region")
+"""The per-run verdicts of :func:`run_scenario` that a passing gain needs."""
+
+
+@dataclass
+class EmpiricalGain:
+    """Result of :func:`minimal_gain`.
+
+    Attributes:
+        value: Smallest passing gain found (the upper end of the bracket), or None.
+        bracket: ``(largest failing, smallest passing)`` gains (None where not found).
+        status: ``"pass"`` (bracketed), ``"inconclusive"`` (no passing or no failing gain
+            found in range) or ``"solver-error"`` (an integration failed).
+        evaluations: ``(k_v, passed, failing seed or None, the checks it failed)`` in the
+            order tried.
+        runs: Scenario runs made.
+        seconds: Wall time.
+
+    """
+
+    value: float | None
+    bracket: tuple[float | None, float | None]
+    status: str
+    evaluations: list[tuple[float, bool, int | None, list[str]]] = field(default_factory=list)
+    runs: int = 0
+    seconds: float = 0.0
+    note: str = ""
+
+
+def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | None,
+                 seeds: list[int], k_start: float, rtol: float = RTOL,
+                 k_floor: float = 1e-3, max_raise: int = 3,
+                 config: ScenarioConfig | None = None,
+                 runner: Runner | None = None) -> EmpiricalGain:
+    """Bisect k_v for the smallest gain at which every scenario of ``seeds`` passes.
+
+    Args:
+        problem: The resolved spec and robot.
+        mu: μ (1/s).
+        alpha: α of Lemma 2.
+        sigma: σ of the ultimate bound (None: each run's own).
+        seeds: The scenarios.
+        k_start: First gain tried (1/s).
+        rtol: Stop when ``k_pass/k_fail − 1 < rtol``.
+        k_floor: Lowest gain tried.
+        max_raise: Times k_start may be raised by 10× to find a passing gain.
+        config: Scenario settings.
+        runner: ``(k_v, seed) -> Trace``; default :func:`run_scenario` (tests replace it).
+
+    """
+    t0 = time.perf_counter()
+
+    def default_runner(kv: float, seed: int) -> Trace:
+        return run_scenario(problem, kv, mu, alpha, seed, sigma=sigma, config=config)
+
+    run = runner or default_runner
+    out = EmpiricalGain(None, (None, None), "inconclusive")
+    order = list(seeds)
+    errors: list[str] = []
+
+    def passes(kv: float) -> bool:
+        for seed in list(order):
+            trace = run(kv, seed)
+            out.runs += 1
+            if not trace.checks.get("integrator", "ok") == "ok":
+                errors.append(f"k_v = {kv:.4g}, seed {seed}: {trace.checks['integrator']}")
+            if not trace.passed:
+                order.remove(seed)
+                order.insert(0, seed)  # the next gain tries the hardest scenario first
+                out.evaluations.append((kv, False, seed, [
+                    name for name in CRITERIA if not trace.checks.get(name, False)]))
+                return False
+        out.evaluations.append((kv, True, None, []))
+        return True
+
+    k_pass: float | None = None
+    k = k_start
+    for _ in range(max_raise + 1):
+        if passes(k):
+            k_pass = k
+            break
+        k *= 10
+    if k_pass is None:
+        out.note = f"no gain up to {k / 10:.4g} 1/s passed every scenario"
+        return _finish(out, t0, errors)
+    k_fail: float | None = None
+    k = k_pass
+    while k_fail is None:
+        k /= 10
+        if k < k_floor:
+            out.bracket = (None, k_pass)
+            out.value = k_pass
+            out.note = f"every gain down to {k_floor:g} 1/s passed"
+            return _finish(out, t0, errors)
+        if passes(k):
+            k_pass = k
+        else:
+            k_fail = k
+    while k_pass / k_fail - 1 > rtol:
+        mid = math.sqrt(k_pass * k_fail)
+        if passes(mid):
+            k_pass = mid
+        else:
+            k_fail = mid
+    out.value, out.bracket, out.status = k_pass, (k_fail, k_pass), "pass"
+    return _finish(out, t0, errors)
+
+
+def _finish(out: EmpiricalGain, t0: float, errors: list[str]) -> EmpiricalGain:
+    if errors:
+        out.status = "solver-error"
+        out.note = (out.note + "; " if out.note else "") + "; ".join(errors[:3])
+    out.seconds = time.perf_counter() - t0
+    return out
+
+
+def _binding(result: EmpiricalGain) -> list[str] | None:
+    """The checks that failed at the bracket's lower end (what sets k_empirical)."""
+    lo = result.bracket[0]
+    for k, passed, _, failed in result.evaluations:
+        if k == lo and not passed:
+            return failed
+    return None
+
+
+def threshold_entry(result: EmpiricalGain, seeds: list[int], others: dict[str, float],
+                    rtol: float = RTOL) -> dict[str, Any]:
+    """``thresholds.k_empirical`` for the certificate (``ratio``: each threshold over it)."""
+    value = result.value
+    term = f"bisection over {len(seeds)} scenarios"
+    return {
+        "value": value,
+        "terms": {term: value} if value is not None else {},
+        "dominant": term,
+        "title": "empirical minimal gain (closed-loop scenarios)",
+        "formula": ("smallest k_v at which every scenario passes Lemma 1, Corollary 2 and "
+                    "the ultimate bound along its run (log bisection)"),
+        "unit": "1/s",
+        "printed": False,
+        "outcome": {"pass": "bracketed"}.get(result.status, result.status),
+        "bracket": list(result.bracket),
+        "rtol": rtol,
+        "scenarios": len(seeds),
+        "seeds": list(seeds),
+        "runs": result.runs,
+        "evaluations": [{"kv": k, "passed": p, "failed_seed": s, "failed_checks": f}
+                        for k, p, s, f in result.evaluations],
+        "binding": _binding(result),
+        "ratio": ({name: v / value for name, v in others.items()} if value else None),
+        "note": result.note or ("an estimate from samples, not a proof: the scenarios sample "
+                                "the uncertainty set, and passing is assumed monotone in "
+                                "k_v"),
+    }

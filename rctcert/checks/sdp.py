@@ -1,0 +1,261 @@
+"""Corollary 2 by semidefinite programming (cvxpy + Clarabel), every solution re-checked.
+
+The LMI of theory.md, at a state,
+
+    X(k_v, ε, t) = [ A(k_v) − tI + (ε/4) M²   μ I ]
+                   [ μ I                      −ε I ]  ≼ 0,   A = sym(C_c) + μM − k_v M_c,
+
+is solved three ways: per state for the smallest k_v (t = 0), per state for the margin at
+the configured k_v (the smallest t: the worst case over L of λmax(sym(ML − k_v M_c + C_c)),
+kg·m²/s), and once over the whole batch for one k_v that serves every state (one ε per
+state). The solver sees a congruent, scaled copy of X (``diag(M_c^-½, c I)/√s``: the gain in
+units of a reference value, ε in units of 2μ/λmax(M), both diagonal blocks of order one); the
+re-check uses X itself.
+
+**Nothing the solver says is trusted.** A returned (k, ε) is accepted only when
+``λmax(X(k + η|k|, ε, 0)) < 0`` (so ``k + η|k|`` provably suffices) and k is not below the
+lower bound of a witness vector (:mod:`rctcert.checks.lmi`); the margin likewise. A solver
+exception, a status other than optimal, or a failed re-check is reported as
+``solver-error``, never as a pass.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+from rctcert.checks.lmi import Bracket, Cor2, sym
+
+SOLVER = "CLARABEL"
+RECHECK_INFLATE = 1e-6
+"""η: the re-check certifies k + η|k| (t + η·max(|t|, ‖A‖) for a margin). Clarabel's default
+relative gap is 1e-8, so a correct solution passes with two orders to spare, and a value
+changed by more than about 1e-6 (relative) fails either the certificate or the witness
+bound."""
+AGREE_RTOL = 1e-5
+"""How far an SDP value may sit from the solver-free golden-section value (relative)."""
+
+
+def _solve(problem: cp.Problem) -> None:
+    """Solve with Clarabel (one place, so that a test can make the solver fail).
+
+    cvxpy's "may be inaccurate" warning is silenced: the status is recorded and the
+    solution re-checked instead.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        problem.solve(solver=SOLVER)
+
+
+@dataclass(frozen=True)
+class SdpSolution:
+    """What one or more SDPs returned, per state, before and after the re-check.
+
+    Attributes:
+        value: The solver's k_v (or t) per state (NaN where it returned none).
+        eps: The solver's ε per state.
+        solver_status: cvxpy's status per state (``"optimal"``, ..., or ``"error: ..."``).
+        certified: The value the re-check proves: k + η|k| (t + η·max(|t|, ‖A‖)).
+        recheck_eig: λmax of the returned block matrix at the certified value.
+        lower: The witness lower bound (solver-free).
+        ok: Per state: solver optimal, block negative definite, value ≥ lower bound.
+
+    """
+
+    value: np.ndarray
+    eps: np.ndarray
+    solver_status: list[str]
+    certified: np.ndarray
+    recheck_eig: np.ndarray
+    lower: np.ndarray
+    ok: np.ndarray
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def all_ok(self) -> bool:
+        """Every state solved and re-checked."""
+        return bool(np.all(self.ok))
+
+    def summary(self) -> dict[str, Any]:
+        """The solver's side of a certificate entry."""
+        statuses = sorted(set(self.solver_status))
+        return {
+            "solver": SOLVER,
+            "solver_status": statuses[0] if len(statuses) == 1 else statuses,
+            "recheck": "passed" if self.all_ok else "failed",
+            "recheck_max_eig": _finite_max(self.recheck_eig),
+            **({"notes": self.notes} if self.notes else {}),
+        }
+
+
+def _finite_max(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(a.max()) if len(a) else None
+
+
+class _StateProblem:
+    """``min z`` s.t. ``sym([[P0 − zI + e·P1, P2], [P2ᵀ, −eI]]) ≼ 0``: one state, re-solvable.
+
+    The data are cvxpy parameters (DPP), so each state costs a solve, not a compilation.
+    """
+
+    def __init__(self, n: int):
+        self.p0 = cp.Parameter((n, n), symmetric=True)
+        self.p1 = cp.Parameter((n, n), symmetric=True)
+        self.p2 = cp.Parameter((n, n))
+        self.z = cp.Variable()
+        self.e = cp.Variable()
+        eye = np.eye(n)
+        x = cp.bmat([[self.p0 - self.z * eye + self.e * self.p1, self.p2],
+                     [self.p2.T, -self.e * eye]])
+        self.problem = cp.Problem(cp.Minimize(self.z), [0.5 * (x + x.T) << 0])
+
+    def solve(self, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray
+              ) -> tuple[float, float, str]:
+        self.p0.value, self.p1.value, self.p2.value = sym(p0), sym(p1), p2
+        try:
+            _solve(self.problem)
+        except (cp.error.SolverError, ValueError, ArithmeticError) as err:
+            return np.nan, np.nan, f"error: {err}"
+        z, e = self.z.value, self.e.value
+        if z is None or e is None:
+            return np.nan, np.nan, str(self.problem.status)
+        return float(z), float(e), str(self.problem.status)
+
+
+def _solve_each(c: Cor2, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Per state, ``min z`` of ``X ≼ 0`` with X congruent to theory.md's block.
+
+    ``p0`` is the ε-free top-left block (in units of ``s``), ``p1`` multiplies ε and ``p2``
+    is the off-diagonal block before scaling; the second block row is scaled by
+    ``c = √(s/ε₀)`` so that ε (in units of ε₀ = :meth:`Cor2.eps_unit`) meets ``−eI``.
+    Returns z·s and ε per state, and the solver statuses.
+    """
+    eps0 = c.eps_unit()
+    sp = _StateProblem(c.M.shape[-1])
+    value, eps = np.full(len(s), np.nan), np.full(len(s), np.nan)
+    status: list[str] = []
+    for i in range(len(s)):
+        cc = np.sqrt(s[i] / eps0[i])
+        z, e, st = sp.solve(p0[i] / s[i], eps0[i] / s[i] * p1[i], c.mu * cc / s[i] * p2[i])
+        value[i], eps[i] = z * s[i], e * eps0[i]
+        status.append(st)
+    return value, eps, status
+
+
+def gain_per_state(c: Cor2, reference: np.ndarray) -> SdpSolution:
+    """Smallest k_v of Corollary 2 at each state (one SDP each), re-checked.
+
+    Args:
+        c: The states.
+        reference: A positive gain scale per state (e.g. the golden-section value).
+
+    """
+    b, g, _, w = c.whitened()
+    s = np.maximum(np.abs(reference), 1e-12)
+    value, eps, status = _solve_each(c, b, g, w, s)
+    return recheck_gain(c, value, eps, status, s)
+
+
+def gain_batch(c: Cor2, reference: float) -> SdpSolution:
+    """One SDP: the smallest k_v for which Corollary 2 holds at every state (own ε each)."""
+    n, size = c.M.shape[-1], len(c.M)
+    b, g, _, w = c.whitened()
+    eps0 = c.eps_unit()
+    s = max(abs(reference), 1e-12)
+    z = cp.Variable()
+    e = cp.Variable(size)
+    eye = np.eye(n)
+    cons = []
+    for i in range(size):
+        cc = np.sqrt(s / eps0[i])
+        off = c.mu * cc / s * w[i]
+        x = cp.bmat([[sym(b[i]) / s - z * eye + e[i] * (eps0[i] / s) * sym(g[i]), off],
+                     [off.T, -e[i] * eye]])
+        cons.append(0.5 * (x + x.T) << 0)
+    problem = cp.Problem(cp.Minimize(z), cons)
+    try:
+        _solve(problem)
+        st = str(problem.status)
+    except (cp.error.SolverError, ValueError, ArithmeticError) as err:
+        st = f"error: {err}"
+    if z.value is None or e.value is None:
+        k, eps = np.nan, np.full(size, np.nan)
+    else:
+        k, eps = float(z.value) * s, np.asarray(e.value, float) * eps0
+    return recheck_gain(c, np.full(size, k), eps, [st] * size, np.full(size, s), batch=True)
+
+
+def margin_per_state(c: Cor2, kv: float) -> SdpSolution:
+    """Worst case over L of λmax(sym(ML − k_v M_c + C_c)) at each state (kg·m²/s), re-checked."""
+    a = c.A(kv)
+    s = np.maximum(np.abs(np.linalg.eigvalsh(sym(a))).max(axis=-1), 1e-12)
+    eye = np.broadcast_to(np.eye(c.M.shape[-1]), a.shape)
+    value, eps, status = _solve_each(c, a, 0.25 * c.M @ c.M, eye, s)
+    return recheck_margin(c, kv, value, eps, status, s)
+
+
+def recheck_margin(c: Cor2, kv: float, value: np.ndarray, eps: np.ndarray,
+                   status: list[str], scale: np.ndarray) -> SdpSolution:
+    """Re-check margins t with multipliers ε.
+
+    Accepted: ``λmax(X(k_v, ε, t + η·max(|t|, scale))) < 0`` and t not below the witness
+    bound (1) of :mod:`rctcert.checks.lmi`.
+    """
+    certified = value + RECHECK_INFLATE * np.maximum(np.abs(value), scale)
+    eig = _block_eig(c, kv, eps, certified)
+    lower = c.margin_lower(kv, c.margin_witness(kv, eps))
+    ok = _accept(status, eig, value, lower, certified)
+    return SdpSolution(value, eps, status, certified, eig, lower, ok)
+
+
+def _block_eig(c: Cor2, kv: float | np.ndarray, eps: np.ndarray, shift: np.ndarray | float
+               ) -> np.ndarray:
+    """λmax of theory.md's block matrix per state (NaN where ε is not a positive number)."""
+    good = np.isfinite(eps) & (eps > 0) & np.isfinite(np.broadcast_to(shift, eps.shape))
+    out = np.full(len(eps), np.nan)
+    if good.any():
+        kvs = np.broadcast_to(np.asarray(kv, float), eps.shape)[good]
+        sh = np.broadcast_to(np.asarray(shift, float), eps.shape)[good]
+        sub = Cor2(c.M[good], c.Mc[good], c.Cc[good], c.mu)
+        out[good] = np.linalg.eigvalsh(sym(sub.block(kvs, eps[good], sh)))[:, -1]
+    return out
+
+
+def recheck_gain(c: Cor2, value: np.ndarray, eps: np.ndarray, status: list[str],
+                 scale: np.ndarray, batch: bool = False) -> SdpSolution:
+    """Re-check gains k with multipliers ε.
+
+    Accepted: ``λmax(X(k + η·max(|k|, scale), ε, 0)) < 0`` and k not below the witness
+    bound of :mod:`rctcert.checks.lmi` (the largest over the states for a ``batch`` gain).
+    """
+    certified = value + RECHECK_INFLATE * np.maximum(np.abs(value), scale)
+    eig = _block_eig(c, certified, eps, 0.0)
+    x = c.gain_witness(eps)  # the solver's ε (or the unit ε where it gave none)
+    lower = c.gain_lower(x)
+    if batch:
+        # One k for all: it must reach the largest witness bound.
+        lower = np.full_like(lower, lower.max())
+    ok = _accept(status, eig, value, lower, certified)
+    return SdpSolution(value, eps, status, certified, eig, lower, ok)
+
+
+def _accept(status: list[str], eig: np.ndarray, value: np.ndarray, lower: np.ndarray,
+            certified: np.ndarray) -> np.ndarray:
+    """Solver optimal, block matrix negative definite, value not below the witness bound."""
+    optimal = np.array([s == cp.OPTIMAL for s in status])
+    tol = RECHECK_INFLATE * np.maximum(np.abs(lower), np.abs(value))
+    with np.errstate(invalid="ignore"):
+        return optimal & (eig < 0) & (value >= lower - tol) & np.isfinite(certified)
+
+
+def agreement(solution: SdpSolution, bracket: Bracket, scale: np.ndarray | None = None
+              ) -> np.ndarray:
+    """Distance of the SDP values from the golden-section ones, relative to max(|golden|, scale)."""
+    ref = np.abs(bracket.upper) if scale is None else np.maximum(np.abs(bracket.upper), scale)
+    return np.abs(solution.value - bracket.upper) / np.maximum(ref, 1e-300)

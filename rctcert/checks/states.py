@@ -1,0 +1,290 @@
+"""The states a check is run at, and how the worst ones are chosen.
+
+A *state* is a configuration q, a velocity q̇ and a real robot (mass scales, payload mass
+and position). Its matrices (the real M and Coriolis matrix C, the controller's M_c and
+C_c) come from the same CasADi mirror and controller model as the bound engine's, so a
+check and the closed-form thresholds see the same robot.
+
+The worst states are chosen in three steps (:func:`select_states`):
+
+1. **Configurations**: every witness configuration of the engine's bounds (``at.q``), the
+   refined witnesses where a refinement ran (passed in as ``extra``), and the samples that
+   score worst on a quick bound of Corollary 2's gain over the velocity box
+   (:func:`candidate_configurations`).
+2. **Velocity**: at each, every vertex of the velocity box (both signs: sym(C_c) is odd in
+   q̇), with the all-upper mass vertex; Corollary 2's worst case over L is convex in
+   (q̇, parameters), so its maximum over the boxes is at a vertex.
+3. **Parameters**: at the worst velocity, every vertex of the parameter box when there are
+   at most ``param_budget`` of them (and every payload position the engine enumerates),
+   else the all-upper, all-lower and single-flip vertices.
+
+Each candidate is scored by a quick upper bound on the smallest Corollary 2 gain there
+(:func:`rctcert.checks.lmi.screen_gain`); the witnesses are always kept, the rest filled
+by score.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rctcert.bounds import BoundEngine
+from rctcert.checks.lmi import Cor2, screen_gain
+from rctcert.problem import Problem
+from rctcert.symbolic import Basis, christoffel
+from rctcert.vertices import sign_patterns
+
+DEFAULT_STATES = 64
+PARAM_BUDGET = 256
+
+
+@dataclass(frozen=True)
+class States:
+    """A batch of N states and their matrices (SI units).
+
+    Attributes:
+        q, qdot: (N, n) configuration and velocity.
+        scales: (N, K) mass scale per inertial body.
+        payload_mass: (N,) kg.
+        payload_offset: (N, 3) m, in the payload frame.
+        M, C: (N, n, n) the real robot's inertia and Coriolis (Christoffel) matrices.
+        Mc, Cc: (N, n, n) the controller's.
+        origin: Why each state was chosen (``witness:<bound>`` or ``top:<score>``).
+        score: The screening score (quick Corollary 2 gain bound), 1/s.
+
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    scales: np.ndarray
+    payload_mass: np.ndarray
+    payload_offset: np.ndarray
+    M: np.ndarray
+    C: np.ndarray
+    Mc: np.ndarray
+    Cc: np.ndarray
+    origin: tuple[str, ...]
+    score: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    def cor2(self, mu: float) -> Cor2:
+        """Corollary 2's data at these states."""
+        return Cor2(self.M, self.Mc, self.Cc, mu)
+
+    def entry(self, i: int, joint_names: tuple[str, ...]) -> dict[str, Any]:
+        """State ``i`` as a JSON-ready dict."""
+        return {
+            "origin": self.origin[i],
+            "q": dict(zip(joint_names, self.q[i].tolist(), strict=True)),
+            "qdot": dict(zip(joint_names, self.qdot[i].tolist(), strict=True)),
+            "mass_scales": self.scales[i].tolist(),
+            "payload_mass": float(self.payload_mass[i]),
+            "payload_offset": self.payload_offset[i].tolist(),
+        }
+
+
+class StateModel:
+    """Evaluates the matrices of states in batches (mirror + the engine's controller)."""
+
+    def __init__(self, problem: Problem, basis: Basis | None = None):
+        robot = problem.robot
+        self.problem = problem
+        self.basis = basis or Basis(robot.model, robot.payload_joint, robot.payload_placement)
+        self.engine = BoundEngine(problem, self.basis)
+        self.n = robot.dof
+        self.n_bodies = len(self.basis.body_joints)
+
+    def evaluate(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
+                 payload_mass: np.ndarray, payload_offset: np.ndarray,
+                 origin: tuple[str, ...] | None = None,
+                 score: np.ndarray | None = None) -> States:
+        """The matrices of N states (every argument has N rows)."""
+        q, qdot = np.atleast_2d(q).astype(float), np.atleast_2d(qdot).astype(float)
+        m, dm, mc, cc = self._matrices(q, qdot, scales, payload_mass, payload_offset,
+                                       real_coriolis=True)
+        assert dm is not None
+        c = np.einsum("nijk,nk->nij", christoffel(dm), qdot)
+        size = len(q)
+        return States(q, qdot, np.asarray(scales, float), np.asarray(payload_mass, float),
+                      np.atleast_2d(payload_offset).astype(float), m, c, mc, cc,
+                      origin or ("given",) * size,
+                      np.full(size, np.nan) if score is None else score)
+
+    def cor2(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
+             payload_mass: np.ndarray, payload_offset: np.ndarray) -> Cor2:
+        """Corollary 2's data only (no real Coriolis matrix): cheaper, for screening."""
+        m, _, mc, cc = self._matrices(np.atleast_2d(q), np.atleast_2d(qdot), scales,
+                                      payload_mass, payload_offset, real_coriolis=False)
+        return Cor2(m, mc, cc, float(self.problem.spec.controller.mu))
+
+    def _matrices(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
+                  payload_mass: np.ndarray, payload_offset: np.ndarray, *,
+                  real_coriolis: bool
+                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+        """M, ∂M/∂q (if asked), M_c and C_c; the model is evaluated once per distinct q."""
+        uq, inv = np.unique(q, axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        bt = self.basis.bodies(uq)
+        m = np.einsum("nk,nkij->nij", scales, bt.M[inv])
+        dm = np.einsum("nk,nkijl->nijl", scales, bt.dM[inv]) if real_coriolis else None
+        offsets = np.broadcast_to(np.asarray(payload_offset, float), (len(q), 3))
+        mass = np.broadcast_to(np.asarray(payload_mass, float), (len(q),))
+        for off in np.unique(offsets, axis=0):
+            rows = np.flatnonzero(np.all(offsets == off, axis=1) & (mass > 0))
+            if len(rows):
+                pt = self.basis.payload(uq, off)
+                m[rows] += mass[rows, None, None] * pt.M[inv[rows], 0]
+                if dm is not None:
+                    dm[rows] += mass[rows, None, None, None] * pt.dM[inv[rows], 0]
+        mc, _, gamma_c, _ = self.engine._controller(bt.M.sum(axis=1), bt.dM.sum(axis=1),
+                                                    bt.g.sum(axis=1))
+        cc = np.einsum("nijk,nk->nij", gamma_c[inv], qdot)
+        return m, dm, np.array(mc)[inv], cc
+
+    # -- the parameter and velocity vertices --------------------------------------------
+    def velocity_vertices(self) -> np.ndarray:
+        """Every vertex of the velocity box, both signs, (V, n)."""
+        half = self.engine.velocity_vertices
+        both = np.vstack([half, -half])
+        return np.unique(both, axis=0)
+
+    def upper_vertex(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All-upper mass vertex per configuration, the payload where λmax(M) is largest."""
+        e = self.engine
+        nq = len(qs)
+        scales = np.full((nq, self.n_bodies), 1 + e.x)
+        mass = np.full(nq, e.m_hi)
+        positions = e.payload_positions if e.has_payload else np.zeros((1, 3))
+        if len(positions) == 1:
+            return scales, mass, np.repeat(positions, nq, axis=0)
+        lam = np.stack([np.linalg.eigvalsh(self.cor2(
+            qs, np.zeros_like(qs), scales, mass, np.repeat(c[None], nq, axis=0)).M)[:, -1]
+            for c in positions])
+        return scales, mass, positions[np.argmax(lam, axis=0)]
+
+    def param_vertices(self, budget: int = PARAM_BUDGET) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray, str]:
+        """Parameter candidates: (scales (P, K), payload mass (P,), offset (P, 3), basis).
+
+        Every vertex of the box (times every payload position of the engine) when they
+        fit in ``budget``, else the all-upper, all-lower and single-flip vertices.
+        """
+        e = self.engine
+        k = self.n_bodies
+        active = [i for i in range(k + 1) if e.radii[i] > 0]
+        positions = e.payload_positions if e.has_payload else np.zeros((1, 3))
+        if 2 ** len(active) * len(positions) <= budget:
+            signs = np.zeros((2 ** len(active), k + 1))
+            signs[:, active] = sign_patterns(len(active))
+            how = "every vertex of the parameter box"
+        else:
+            flips = -np.ones((k + 1, k + 1)) + 2 * np.eye(k + 1)
+            signs = np.vstack([np.ones(k + 1), -np.ones(k + 1), -flips])
+            how = ("the all-upper, all-lower and single-flip vertices (the box has "
+                   f"{2 ** len(active)} vertices, above the budget of {budget})")
+        scales = 1 + e.x * signs[:, :k]
+        mass = e.m_mid + e.radii[k] * signs[:, k]
+        p = len(signs)
+        scales = np.repeat(scales, len(positions), axis=0)
+        mass = np.repeat(mass, len(positions))
+        offsets = np.tile(positions, (p, 1))
+        return scales, mass, offsets, how
+
+
+def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.ndarray,
+                             count: int, extra: Mapping[str, np.ndarray] | None = None
+                             ) -> tuple[np.ndarray, list[str]]:
+    """Witness configurations of every bound, the ``extra`` ones, then the worst samples.
+
+    ``extra`` maps labels to configurations (the refined witnesses, ``refined:<bound>``).
+
+    Every sample is scored at the all-upper mass vertex: ``κ₀`` is the quick Corollary 2
+    gain at q̇ = 0 (in the velocity box, so the worst case over q̇ is at least that) and
+    ``κ₀ + ‖C_c‖‖M_c⁻¹‖`` bounds it over q̇ (``‖C_c‖``, ``‖M_c⁻¹‖``: the engine's
+    per-sample values). The ``count`` samples with the largest bound and the ``count/2``
+    with the largest ``κ₀`` are kept.
+    """
+    p = model.problem
+    names = p.joint_names
+    qs: list[np.ndarray] = []
+    origin: list[str] = []
+    for name, b in result_bounds.items():
+        qs.append(np.array([b.at["q"][j] for j in names], dtype=float))
+        origin.append(f"witness:{name}")
+    for label, q in (extra or {}).items():
+        qs.append(np.asarray(q, dtype=float))
+        origin.append(label)
+    scales, mass, offsets = model.upper_vertex(samples)
+    at_rest = screen_gain(model.cor2(samples, np.zeros_like(samples), scales, mass, offsets))
+    over_v = at_rest + result_bounds["Cc_max"].per_sample * result_bounds["Mcinv_max"].per_sample
+    for label, score, take in (("gain_bound", over_v, count), ("gain_at_rest", at_rest,
+                                                                count // 2)):
+        for i in np.argsort(score)[::-1][:take]:
+            qs.append(np.asarray(samples[i], dtype=float))
+            origin.append(f"top:{label}")
+    q = np.array(qs)
+    _, first = np.unique(np.round(q, 12), axis=0, return_index=True)
+    keep = np.sort(first)
+    return q[keep], [origin[i] for i in keep]
+
+
+def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
+                  count: int = DEFAULT_STATES, param_budget: int = PARAM_BUDGET,
+                  extra: Mapping[str, np.ndarray] | None = None
+                  ) -> tuple[States, dict[str, Any]]:
+    """The ``count`` worst states (see the module docstring) and how they were chosen.
+
+    The witnesses (``witness:*`` and the ``extra`` configurations) are always kept.
+    """
+    qs, origin = candidate_configurations(model, result_bounds, samples, count, extra)
+    nq = len(qs)
+    vel = model.velocity_vertices()
+    scales, mass, offsets, how = model.param_vertices(param_budget)
+
+    # Step 2: every velocity vertex at the all-upper mass vertex.
+    up_s, up_m, up_o = model.upper_vertex(qs)
+    c2 = model.cor2(np.repeat(qs, len(vel), axis=0), np.tile(vel, (nq, 1)),
+                    np.repeat(up_s, len(vel), axis=0), np.repeat(up_m, len(vel)),
+                    np.repeat(up_o, len(vel), axis=0))
+    score_v = screen_gain(c2).reshape(nq, len(vel))
+    worst_v = vel[np.argmax(score_v, axis=1)]
+
+    # Step 3: every parameter candidate at that velocity, for the witnesses and the
+    # configurations that scored worst so far.
+    count = max(count, 1)
+    witnesses = [i for i, o in enumerate(origin) if not o.startswith("top:")]
+    first = score_v.max(axis=1)
+    ranked = witnesses + [int(i) for i in np.argsort(first)[::-1] if i not in set(witnesses)]
+    keep = np.array(ranked[:max(count, len(witnesses))])
+    npar, nk = len(scales), len(keep)
+    c2 = model.cor2(np.repeat(qs[keep], npar, axis=0), np.repeat(worst_v[keep], npar, axis=0),
+                    np.tile(scales, (nk, 1)), np.tile(mass, nk), np.tile(offsets, (nk, 1)))
+    score_p = screen_gain(c2).reshape(nk, npar)
+    worst_p = np.argmax(score_p, axis=1)
+    score = score_p[np.arange(nk), worst_p]
+
+    is_witness = np.array([not origin[i].startswith("top:") for i in keep])
+    order = list(np.flatnonzero(is_witness)) + [j for j in np.argsort(score)[::-1]
+                                               if not is_witness[j]]
+    chosen = np.array(sorted(order[:count], key=lambda j: -score[j]))
+    rows = keep[chosen]
+    states = model.evaluate(qs[rows], worst_v[rows], scales[worst_p[chosen]],
+                            mass[worst_p[chosen]], offsets[worst_p[chosen]],
+                            tuple(origin[i] for i in rows), score[chosen])
+    info = {
+        "count": len(states),
+        "configurations_screened": nq,
+        "velocity_vertices": len(vel),
+        "parameter_candidates": npar,
+        "parameters": how,
+        "selection": ("the engine's witness configurations (refined where a refinement "
+                      "ran) and the samples with the largest quick Corollary 2 gain bounds; "
+                      "at each, the worst velocity vertex and then the worst parameter "
+                      "vertex by that bound"),
+    }
+    return states, info
