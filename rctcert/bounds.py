@@ -32,6 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from rctcert.kernels import (
+    available,
+    sym_eig_extremes,
+    vertex_spectral_norms,
+    vertex_sym_abs_max,
+)
 from rctcert.problem import Problem
 from rctcert.symbolic import Basis, BodyTerms, christoffel
 from rctcert.vertices import (
@@ -39,6 +45,7 @@ from rctcert.vertices import (
     SOUND,
     box_vertices,
     contract,
+    sign_patterns,
     spectral_norm,
     sup_norm_affine,
     vector_norm,
@@ -171,6 +178,7 @@ class BoundEngine:
         self.params_exact = n_vertices * len(self.velocity_vertices) <= exact_limit
         self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
         self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
+        available()  # build the small-eigenproblem kernels once, before workers fork
         self._constant_mc: np.ndarray | None = None
         if problem.spec.controller.inertia == "constant":
             centre = basis.bodies(problem.q_centre[None, :])
@@ -223,7 +231,7 @@ class BoundEngine:
         # M_max and kappa_relax: all-upper vertex, worst payload position (convex in c).
         m_up = (1 + self.x) * m0
         m_hi = [m_up + self.m_hi * pt.M[:, 0] for pt in payloads] or [m_up]
-        lam_max = np.stack([np.linalg.eigvalsh(m)[:, -1] for m in m_hi])
+        lam_max = np.stack([sym_eig_extremes(m)[1] for m in m_hi])
         vals["M_max"] = lam_max.max(axis=0)
         wit["M_max"] = {"payload_position": lam_max.argmax(axis=0)}
 
@@ -232,11 +240,10 @@ class BoundEngine:
         m_lo = (1 - self.x) * m0
         if self.m_lo > 0 and len(self.payload_positions) == 1:
             m_lo = m_lo + self.m_lo * payloads[0].M[:, 0]
-        vals["sigma"] = np.linalg.eigvalsh(m_lo)[:, 0]
+        vals["sigma"] = sym_eig_extremes(m_lo)[0]
         vals["Minv_max"] = 1.0 / vals["sigma"]
 
-        eig_c = np.linalg.eigvalsh(mc)
-        vals["Mc_max"], vals["sigma_c"] = eig_c[:, -1], eig_c[:, 0]
+        vals["sigma_c"], vals["Mc_max"] = sym_eig_extremes(mc)
         vals["Mcinv_max"] = 1.0 / vals["sigma_c"]
         vals["kappa_life"] = vals["M_max"] / vals["sigma_c"]
         wit["kappa_life"] = wit["M_max"]
@@ -245,17 +252,16 @@ class BoundEngine:
         relax = []
         for m in m_hi:
             half = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, m), -1, -2))
-            relax.append(np.linalg.eigvalsh(0.5 * (half + np.swapaxes(half, -1, -2)))[:, -1])
+            relax.append(sym_eig_extremes(0.5 * (half + np.swapaxes(half, -1, -2)))[1])
         relax_arr = np.stack(relax)
         vals["kappa_relax"] = relax_arr.max(axis=0)
         wit["kappa_relax"] = {"payload_position": relax_arr.argmax(axis=0)}
 
         # Velocity-vertex constants: C_c, Ṁ_c.
         v = self.velocity_vertices
-        cc = spectral_norm(contract(gamma_c, v, out_axis=1))
+        cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
         vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": cc.argmax(axis=1)}
-        mcdot = np.abs(np.linalg.eigvalsh(contract(dmc, v, out_axis=1)))
-        mcdot = mcdot.max(axis=-1)
+        mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
         vals["Mcdot_max"], wit["Mcdot_max"] = mcdot.max(axis=1), {"qdot": mcdot.argmax(axis=1)}
 
         # ΔC over velocity vertices and the parameter box.
@@ -291,24 +297,38 @@ class BoundEngine:
                  v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
         gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
-        gamma_nom = gamma_k.sum(axis=1)
-        c_k = contract(gamma_k, v, out_axis=1)
-        base0 = contract(gamma_nom - gamma_c, v, out_axis=1)
+        gamma_b0 = gamma_k.sum(axis=1) - gamma_c  # C − C_c at the centre is gamma_b0 · q̇
+        r = self.radii  # (K + 1,): the bodies, then the payload mass
+        keep = np.flatnonzero(r > 0)
+        rows = np.arange(len(gamma_k))
+        # Sound bound: the body norms ‖Γ_k·v‖ do not depend on the payload position.
+        norm_k = None if self.params_exact else vertex_spectral_norms(gamma_k, v)  # (N, K, P)
         out: list[np.ndarray] = []
         att: list[np.ndarray] = []
         which: list[np.ndarray] = []
         for pt in self._payload_options(payloads):
-            if pt is None:
-                c_p, base = None, base0
-            else:
-                c_p = contract(christoffel(pt.dM[:, 0]), v, out_axis=1)[:, :, None]
-                base = base0 + self.m_mid * c_p[:, :, 0]
-            res = sup_norm_affine(base, self._param_terms(c_k, c_p), self.radii, matrix=True,
-                                  exact_limit=self.exact_limit, per_config=len(v), worst_over=1)
-            out.append(res.value)
-            att.append(res.attained)
-            assert res.which is not None
-            which.append(res.which)
+            gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
+            gamma_b = gamma_b0 + self.m_mid * gamma_p
+            if norm_k is None:  # exact: every parameter vertex, every velocity vertex
+                dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
+                dirs = dirs * r[keep][:, None, None, None]
+                corners = gamma_b[:, None] + np.moveaxis(
+                    np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+                norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
+                worst = norms.argmax(axis=1)
+                out.append(norms[rows, worst])
+                att.append(norms[rows, worst])
+            else:  # sound: ‖B(v)‖ + Σ_k r_k ‖C_k(v)‖ per velocity vertex
+                value = vertex_spectral_norms(gamma_b, v) + np.einsum("k,bkp->bp", r[:-1], norm_k)
+                if pt is not None and r[-1] > 0:
+                    value = value + r[-1] * vertex_spectral_norms(gamma_p, v)
+                worst = value.argmax(axis=1)
+                # Attained: the two uniform parameter vertices, at the worst velocity vertex.
+                total = np.einsum("k,bk...->b...", r[:-1], gamma_k) + r[-1] * gamma_p
+                c_b, c_t = (np.einsum("bilj,bj->bil", g, v[worst]) for g in (gamma_b, total))
+                out.append(value[rows, worst])
+                att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
+            which.append(worst)
         return np.stack(out), np.stack(att), np.stack(which)
 
     def _delta_m_accel(self, bt: BodyTerms, dm_nom: np.ndarray, payloads: list[BodyTerms]
