@@ -18,9 +18,15 @@ import numpy as np
 from rctcert import __version__
 from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
+from rctcert.confidence import (
+    DEFAULT_CONFIDENCE,
+    Assessment,
+    assess,
+    sample_with_iid,
+    scenario_epsilon,
+)
 from rctcert.options import CheckOptions
 from rctcert.problem import Problem, resolve
-from rctcert.samples import sample_region
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.symbolic import Basis
 from rctcert.theorems import (
@@ -90,13 +96,23 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
 
     t0 = time.perf_counter()
     s = spec.sampling
-    qs = sample_region(problem.q_min, problem.q_max, s.samples, seed=s.seed, method=s.method)
+    opts = options or CheckOptions()
     engine = BoundEngine(problem, basis, exact_limit=exact_limit)
     report = None if progress is None else (lambda done, total: progress("bounds", done, total))
-    bounds = engine.run(qs, progress=report)
+    count = s.samples
+    while True:
+        qs, iid_mask = sample_with_iid(problem.q_min, problem.q_max, count, s.seed, s.method)
+        bounds = engine.run(qs, progress=report)
+        # The decision to double is taken on the Sobol points' history only, which leaves
+        # the iid set independent of it (confidence.sample_with_iid).
+        done = all(assess(b, iid_mask).converged for b in bounds.values())
+        if not opts.until_converged or done or 2 * count > opts.max_samples:
+            break
+        count *= 2
     timings["bounds"] = time.perf_counter() - t0
 
     values = {name: b.value for name, b in bounds.items()}
+    assessments = {name: assess(b, iid_mask, value=values[name]) for name, b in bounds.items()}
     c = spec.controller
     sigma = values["sigma"]
     if c.alpha is not None:
@@ -119,7 +135,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "gating_theorem": gate,
         "margin": margin,
         "summary": _summary(verdict, gate, ths, c.kv, margin),
-        "basis": _basis(bounds, s.samples, s.method, engine.exact_limit),
+        "basis": _basis(bounds, count, int(iid_mask.sum()), s.method, engine.exact_limit),
         "robot": {
             "name": robot.name,
             "urdf": robot.urdf.path,
@@ -134,13 +150,17 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
                  "includes": [{"path": p, "sha256": h} for p, h in spec.includes],
                  "resolved": problem.resolved()},
         "sampling": {
-            "samples": s.samples,
+            "samples": count,
+            "iid_samples": int(iid_mask.sum()),
+            "evaluated": len(qs),
             "seed": s.seed,
-            "method": "scrambled Sobol" if s.method == "sobol" else "iid uniform",
+            "method": ("scrambled Sobol, plus as many iid uniform points for the scenario "
+                       "bound" if s.method == "sobol" else "iid uniform"),
+            "until_converged": opts.until_converged,
             "over": "joint positions q in the region box; every other set is handled per "
                     "configuration (see bounds.*.method)",
         },
-        "bounds": {name: _bound_entry(b) for name, b in bounds.items()},
+        "bounds": {name: _bound_entry(b, assessments[name]) for name, b in bounds.items()},
         "w_terms": _w_terms(engine, bounds["w_max"]),
         "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
         "comparison": _comparison(ths),
@@ -158,9 +178,9 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     }
     data["versions"]["rctcert"] = __version__
     result = Result(problem, qs, bounds, ths, Certificate(data), timings)
-    opts = options or CheckOptions()
     data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
-                   "empirical": opts.empirical}
+                   "empirical": opts.empirical, "refine": opts.refine,
+                   "until_converged": opts.until_converged}
     if opts.sdp or opts.riccati or opts.scenarios:
         _run_checks(result, opts, seed=s.seed)
     return result
@@ -198,21 +218,27 @@ def _trace_entry(trace: Any) -> dict[str, Any]:
     }
 
 
-def _bound_entry(b: Bound) -> dict[str, Any]:
+def _bound_entry(b: Bound, a: Assessment, refined: dict[str, Any] | None = None
+                 ) -> dict[str, Any]:
+    """One bound in the certificate: the value used, how it was obtained, what it rests on."""
     d = b.definition
     entry: dict[str, Any] = {
-        "value": b.value,
+        "value": b.value if refined is None else refined["value"],
         "symbol": d.symbol,
         "unit": d.unit,
         "kind": d.kind,
         "at": b.at,
         "method": b.method,
-        "over_q": "sampled",
+        "over_q": "sampled" if refined is None else "sampled+refined",
         "basis": b.basis,
+        "sampled": b.value,
+        "refined": None if refined is None else refined["refined"],
     }
+    if refined is not None:
+        entry["refinement"] = refined
     if b.attained is not None:
         entry["attained"] = b.attained
-    entry["history"] = [[n, v] for n, v in b.history()]
+    entry.update(a.entry())
     return entry
 
 
@@ -258,19 +284,26 @@ def _summary(verdict: str, gate: str, ths: Mapping[str, Threshold], kv: float | 
             f"(margin k_v/threshold = {margin:.3g}).")
 
 
-def _basis(bounds: Mapping[str, Bound], samples: int, method: str, exact_limit: int) -> dict:
+def _basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
+           exact_limit: int) -> dict:
     groups: dict[str, list[str]] = {}
     for name, b in bounds.items():
         groups.setdefault(b.method, []).append(name)
+    eps = scenario_epsilon(n_iid)
+    drawn = (f"{samples} scrambled Sobol and {n_iid} independent uniform configurations"
+             if method == "sobol" else f"{n_iid} independent uniform configurations")
     return {
         "statement": (
-            f"Every bound is the worst case over {samples} sampled configurations "
-            f"({'scrambled Sobol' if method == 'sobol' else 'iid uniform'}): a sampled "
-            "estimate of the sup over the region, not a proof over q. At each configuration "
-            "the velocity, trajectory, parameter and disturbance sets are handled exactly "
-            "(vertex enumeration, or nothing uncertain) or by a sound bound, as listed."),
+            f"Every bound is the worst case over {drawn}: a sampled estimate of the sup "
+            "over the region, not a proof over q. By the scenario bound over the independent "
+            f"points, with confidence {DEFAULT_CONFIDENCE:.0%} the configurations at which a "
+            f"constant is worse than its certified value fill less than {eps:.3g} of the "
+            "region (each bound states it). At each configuration the velocity, trajectory, "
+            "parameter and disturbance sets are handled exactly (vertex enumeration, or "
+            "nothing uncertain), by a sound bound, or by sampling, as listed."),
         "methods": groups,
         "vertex_budget": exact_limit,
+        "scenario": {"n_iid": n_iid, "epsilon": eps, "confidence": DEFAULT_CONFIDENCE},
     }
 
 

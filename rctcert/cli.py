@@ -98,6 +98,11 @@ def check(
     empirical: Annotated[bool, typer.Option(
         "--empirical", help="Bisect k_v for the smallest gain every scenario passes "
         "(k_empirical; needs --scenarios > 0).")] = False,
+    until_converged: Annotated[bool, typer.Option(
+        "--until-converged", help="Double the samples until every constant's last doubling "
+        "moved it by at most 1 % (or --max-samples is reached).")] = False,
+    max_samples: Annotated[int, typer.Option(
+        min=2, help="Cap of --until-converged (Sobol points; as many iid again).")] = 65536,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table, no progress.")] = False,
 ) -> None:
     """Compute the bound constants and thresholds, and gate k_v against them."""
@@ -110,11 +115,14 @@ def check(
         overrides = {"controller.kv": kv, "controller.mu": mu, "sampling.samples": samples,
                      "sampling.seed": seed, "controller.theorem": theorem, "robot": robot}
         loaded = load_spec(spec_path, overrides)
-        options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical)
+        options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical,
+                               until_converged=until_converged, max_samples=max_samples)
         command = _command_line(target, spec, {
             "--kv": kv, "--mu": mu, "--samples": samples, "--seed": seed, "--theorem": theorem,
             "--scenarios": scenarios, "--no-sdp": None if sdp else "",
-            "--no-riccati": None if riccati else "", "--empirical": "" if empirical else None})
+            "--no-riccati": None if riccati else "", "--empirical": "" if empirical else None,
+            "--until-converged": "" if until_converged else None,
+            "--max-samples": max_samples if until_converged else None})
         cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet,
                                     options=options)
     except InputError as err:
@@ -165,7 +173,8 @@ def _certificate(loaded: Spec, overrides: Mapping[str, object], command: str, *,
         with _progress() as bar:
             task = bar.add_task("bounds", total=loaded.sampling.samples)
             result = run_check(loaded, command=command, options=opts,
-                               progress=lambda _s, done, _t: bar.update(task, completed=done))
+                               progress=lambda _s, done, total: bar.update(task, completed=done,
+                                                                            total=total))
     cert = Certificate(seal(result.certificate.data))
     try:
         cache.store(key, cert.data)

@@ -18,6 +18,10 @@ class CheckOptions:
         riccati: Frozen-time Riccati solves at the same states (and along the runs).
         scenarios: Closed-loop simulations of real robots from the uncertainty set.
         empirical: Bisect k_v for the smallest gain at which every scenario passes.
+        refine: Push every q-dependent worst case further by local NLPs (IPOPT).
+        until_converged: Double the sample count until every constant's last doubling
+            moved it by at most 1 %, or ``max_samples`` is reached.
+        max_samples: Cap of the Sobol count (the iid set has as many again).
 
     """
 
@@ -25,3 +29,6 @@ class CheckOptions:
     riccati: bool = True
     scenarios: int = 4
     empirical: bool = False
+    refine: bool = True
+    until_converged: bool = False
+    max_samples: int = 65536

@@ -270,9 +270,12 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
     values = bound_values(cert)
     for name, b in cert["bounds"].items():
         hist = b.get("history")
-        if hist and "refined" not in b and "sampled" not in b:
-            rep._expect(f"bounds.{name}.value", _as_float(b["value"]), _as_float(hist[-1][1]),
-                        "the last entry of its running worst case (history)")
+        if "sampled" not in b:
+            if hist:
+                rep._expect(f"bounds.{name}.value", _as_float(b["value"]),
+                            _as_float(hist[-1][1]), "the last entry of its running worst case")
+            continue
+        _check_sampled(name, b, rep)
 
     g = cert["gains"]
     mu, alpha, kv = _as_float(g["mu"]), _as_float(g["alpha"]), g.get("kv")
@@ -345,6 +348,33 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
     for i, row in enumerate(cert.get("reaching_time", {}).get("table", [])):
         rep._expect(f"reaching_time.table[{i}].T_b", row.get("T_b"),
                     reaching_time(alpha, mu, m_max, _as_float(row["s0_norm"])))
+
+
+def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
+    """Check a sampled bound's own consistency.
+
+    Its value is the worse of sampled and refined, and sampled is no better than the Sobol
+    running worst case (``history``) or the iid worst case it rests on.
+    """
+    sup = b.get("kind", "sup") == "sup"
+    sampled = _as_float(b["sampled"])
+    refined = b.get("refined")
+    expected = sampled if refined is None else (
+        max(sampled, _as_float(refined)) if sup else min(sampled, _as_float(refined)))
+    rep._expect(f"bounds.{name}.value", _as_float(b["value"]), expected,
+                "the worse of its sampled and refined values")
+    for label, ref in (("history", (b.get("history") or [[0, None]])[-1][1]),
+                       ("iid_worst", b.get("iid_worst"))):
+        if ref is None:
+            continue
+        ok = sampled >= _as_float(ref) if sup else sampled <= _as_float(ref)
+        where = f"bounds.{name}.sampled"
+        if ok:
+            rep.checked.append(where)
+        else:
+            rep.mismatches.append(Mismatch(where, sampled, _as_float(ref),
+                                           f"better than its own {label}, which it is the "
+                                           "worst case of"))
 
 
 def _as_float(v: Any) -> float:

@@ -12,6 +12,7 @@ import json
 import math
 import re
 import shutil
+from html import escape as html_escape
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
@@ -237,7 +238,9 @@ def test_every_bound_is_shown_with_where_it_was_attained(cert: dict[str, Any],
         assert svg.fmt_number(b["value"], 6) in bounds, name
         for q in b["at"]["q"].values():
             assert svg.fmt_number(q, 4) in bounds, (name, q)
-    assert "No confidence estimates in this certificate" in bounds
+    assert "No confidence estimates in this certificate" not in bounds
+    for b in cert["bounds"].values():  # the scenario statement a reviewer can quote
+        assert html_escape(b["statement"], quote=False) in bounds
 
 
 def test_every_threshold_has_its_terms_and_a_bar(cert: dict[str, Any], page: str) -> None:

@@ -256,6 +256,7 @@ def _bounds(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
             "method": b.get("method", "?"),
             "over_q": b.get("over_q", ""),
             "attained": b.get("attained"),
+            "statement": b.get("statement"),
             "basis": b.get("basis", ""),
             "sample": sample,
             "q": [q.get(j) for j in joints] if joints else list(q.values()),
