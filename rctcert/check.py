@@ -27,6 +27,7 @@ from rctcert.confidence import (
 )
 from rctcert.options import CheckOptions
 from rctcert.problem import Problem, resolve
+from rctcert.refine import Refinement, refine
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.symbolic import Basis
 from rctcert.theorems import (
@@ -111,7 +112,15 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         count *= 2
     timings["bounds"] = time.perf_counter() - t0
 
-    values = {name: b.value for name, b in bounds.items()}
+    refinements: dict[str, Refinement] = {}
+    if opts.refine:
+        t0 = time.perf_counter()
+        if progress is not None:
+            progress("refine", 0, 1)
+        refinements = refine(engine, bounds, qs)
+        timings["refine"] = time.perf_counter() - t0
+    values = {name: (refinements[name].value if name in refinements else b.value)
+              for name, b in bounds.items()}
     assessments = {name: assess(b, iid_mask, value=values[name]) for name, b in bounds.items()}
     c = spec.controller
     sigma = values["sigma"]
@@ -160,8 +169,9 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             "over": "joint positions q in the region box; every other set is handled per "
                     "configuration (see bounds.*.method)",
         },
-        "bounds": {name: _bound_entry(b, assessments[name]) for name, b in bounds.items()},
-        "w_terms": _w_terms(engine, bounds["w_max"]),
+        "bounds": {name: _bound_entry(b, assessments[name], refinements.get(name))
+                   for name, b in bounds.items()},
+        "w_terms": _w_terms(engine, bounds["w_max"], refinements.get("w_max")),
         "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
         "comparison": _comparison(ths),
         "gains": {
@@ -218,26 +228,26 @@ def _trace_entry(trace: Any) -> dict[str, Any]:
     }
 
 
-def _bound_entry(b: Bound, a: Assessment, refined: dict[str, Any] | None = None
-                 ) -> dict[str, Any]:
+def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None) -> dict[str, Any]:
     """One bound in the certificate: the value used, how it was obtained, what it rests on."""
     d = b.definition
+    improved = r is not None and r.improved
     entry: dict[str, Any] = {
-        "value": b.value if refined is None else refined["value"],
+        "value": b.value if r is None else r.value,
         "symbol": d.symbol,
         "unit": d.unit,
         "kind": d.kind,
-        "at": b.at,
+        "at": r.at if improved and r is not None else b.at,
         "method": b.method,
-        "over_q": "sampled" if refined is None else "sampled+refined",
+        "over_q": "sampled, then refined by NLP" if improved else "sampled",
         "basis": b.basis,
         "sampled": b.value,
-        "refined": None if refined is None else refined["refined"],
+        "refined": None,
     }
-    if refined is not None:
-        entry["refinement"] = refined
     if b.attained is not None:
         entry["attained"] = b.attained
+    if r is not None:
+        entry.update(r.entry())  # sampled, refined, refined_at, refined_by, status, details
     entry.update(a.entry())
     return entry
 
@@ -254,11 +264,15 @@ def _threshold_entry(t: Threshold) -> dict[str, Any]:
     }
 
 
-def _w_terms(engine: BoundEngine, w: Bound) -> dict[str, float]:
+def _w_terms(engine: BoundEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
     """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
-    i = int(w.at["sample"])
     names = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
-    return {k: float(v) for k, v in zip(names, engine.w_terms[i], strict=True)}
+    parts = r.details.get("w_terms") if r is not None and r.improved else None
+    if parts is None:
+        parts = engine.w_terms[int(w.at["sample"])]
+    if isinstance(parts, dict):
+        return {k: float(v) for k, v in parts.items()}
+    return {k: float(v) for k, v in zip(names, parts, strict=True)}
 
 
 def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:

@@ -98,6 +98,9 @@ def check(
     empirical: Annotated[bool, typer.Option(
         "--empirical", help="Bisect k_v for the smallest gain every scenario passes "
         "(k_empirical; needs --scenarios > 0).")] = False,
+    refine: Annotated[bool, typer.Option(
+        "--refine/--no-refine", help="Push each q-dependent worst case further by local "
+        "NLPs (IPOPT) from the worst samples.")] = True,
     until_converged: Annotated[bool, typer.Option(
         "--until-converged", help="Double the samples until every constant's last doubling "
         "moved it by at most 1 % (or --max-samples is reached).")] = False,
@@ -116,12 +119,14 @@ def check(
                      "sampling.seed": seed, "controller.theorem": theorem, "robot": robot}
         loaded = load_spec(spec_path, overrides)
         options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical,
-                               until_converged=until_converged, max_samples=max_samples)
+                               until_converged=until_converged, max_samples=max_samples,
+                               refine=refine)
         command = _command_line(target, spec, {
             "--kv": kv, "--mu": mu, "--samples": samples, "--seed": seed, "--theorem": theorem,
             "--scenarios": scenarios, "--no-sdp": None if sdp else "",
             "--no-riccati": None if riccati else "", "--empirical": "" if empirical else None,
             "--until-converged": "" if until_converged else None,
+            "--no-refine": None if refine else "",
             "--max-samples": max_samples if until_converged else None})
         cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet,
                                     options=options)

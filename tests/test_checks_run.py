@@ -172,7 +172,7 @@ def test_refined_witnesses_are_checked(result: Result) -> None:
     data = json.loads(json.dumps(_clean(result.certificate.data)))
     data["bounds"]["kappa_life"]["refined_at"] = {"q": q}
     refined = replace(result, certificate=type(result.certificate)(data))
-    rep = run_checks(refined, kv=None, states=8, riccati=False)
+    rep = run_checks(refined, kv=None, states=64, riccati=False)  # room for every witness
     assert rep.states is not None
     i = rep.states.origin.index("refined:kappa_life")
     np.testing.assert_array_equal(rep.states.q[i], [0.123, -0.456])

@@ -103,9 +103,9 @@ def test_consistent_thresholds_are_invariant(pair):
 
 def test_printed_thresholds_are_not(pair):
     original, heavy = pair
-    b0 = original.bounds
+    b0 = original.certificate.data["bounds"]  # the values the thresholds use (refined)
     # Only the κ_life·‖ΔC‖ term moves, and by exactly the factor λ.
-    moved = b0["kappa_life"].value * b0["dC_max"].value * (LAMBDA - 1)
+    moved = b0["kappa_life"]["value"] * b0["dC_max"]["value"] * (LAMBDA - 1)
     for name in PRINTED:
         a, b = original.thresholds[name].value, heavy.thresholds[name].value
         assert abs(b - a) > TOL["printed_changes"] * abs(a), name
