@@ -40,15 +40,24 @@ AGREE_RTOL = 1e-5
 """How far an SDP value may sit from the solver-free golden-section value (relative)."""
 
 
+RETRY_SETTINGS = {"max_iter": 400, "equilibrate_max_iter": 50}
+"""Clarabel settings for a second attempt when the first is not optimal. On ur5's batch of
+64 states the default ends ``optimal_inaccurate``; more equilibration reaches ``optimal``
+(and the re-check, which alone decides acceptance, passes)."""
+
+
 def _solve(problem: cp.Problem) -> None:
     """Solve with Clarabel (one place, so that a test can make the solver fail).
 
-    cvxpy's "may be inaccurate" warning is silenced: the status is recorded and the
-    solution re-checked instead.
+    A non-optimal first attempt is retried once with :data:`RETRY_SETTINGS`. cvxpy's
+    "may be inaccurate" warning is silenced: the status is recorded and the solution
+    re-checked instead.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         problem.solve(solver=SOLVER)
+        if problem.status != cp.OPTIMAL:
+            problem.solve(solver=SOLVER, **RETRY_SETTINGS)
 
 
 @dataclass(frozen=True)
