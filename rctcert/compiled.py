@@ -77,6 +77,37 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
+def shared_library(source: str, name: str) -> ctypes.CDLL | None:
+    """Compile C ``source`` into a shared library once per machine and load it.
+
+    The library is cached in :func:`cache_dir` under ``name`` and the hash of the source and
+    flags, and written atomically, so concurrent runs never load half a file.
+
+    Returns:
+        The loaded library, or None when no compiler is found or compilation fails (the
+        callers then fall back to Python/numpy paths with identical semantics).
+
+    """
+    cc = _compiler()
+    if cc is None:
+        return None
+    digest = hashlib.sha256((source + " ".join(_FLAGS)).encode()).hexdigest()[:24]
+    target = cache_dir() / f"{name}-{digest}.so"
+    if not target.exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            src = Path(tmp) / f"{name}.c"
+            src.write_text(source)
+            out = Path(tmp) / f"{name}.so"
+            cmd = [cc, *_FLAGS, str(src), "-o", str(out), "-lm"]
+            if subprocess.run(cmd, capture_output=True).returncode != 0:
+                return None
+            tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
+            shutil.copy(out, tmp_target)
+            os.replace(tmp_target, target)
+    return ctypes.CDLL(str(target))
+
+
 class BatchFunction:
     """A CasADi function evaluated row by row over numpy batches.
 
@@ -120,25 +151,9 @@ class BatchFunction:
         }
 
     def _build(self) -> ctypes.CDLL | None:
-        cc = _compiler()
-        if cc is None:
+        lib = shared_library(self._source(), self.fn.name())
+        if lib is None:
             return None
-        source = self._source()
-        digest = hashlib.sha256((source + " ".join(_FLAGS)).encode()).hexdigest()[:24]
-        target = cache_dir() / f"{self.fn.name()}-{digest}.so"
-        if not target.exists():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory() as tmp:
-                src = Path(tmp) / "fn.c"
-                src.write_text(source)
-                out = Path(tmp) / "fn.so"
-                cmd = [cc, *_FLAGS, str(src), "-o", str(out), "-lm"]
-                if subprocess.run(cmd, capture_output=True).returncode != 0:
-                    return None
-                tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
-                shutil.copy(out, tmp_target)
-                os.replace(tmp_target, target)  # atomic: concurrent runs never see half a file
-        lib = ctypes.CDLL(str(target))
         lib.rct_batch.restype = ctypes.c_int
         lib.rct_batch.argtypes = [
             np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS"),

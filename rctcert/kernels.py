@@ -37,17 +37,12 @@ with the same scaling; the two paths agree to ~1e-15 relative.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from rctcert.compiled import _FLAGS, _compiler, cache_dir
+from rctcert.compiled import _compiler, shared_library
 
 N_MAX = 16
 """Largest matrix size the C kernels handle (numpy takes over above it)."""
@@ -386,24 +381,9 @@ _LIB_FAILED = False
 
 def _build() -> ctypes.CDLL | None:
     """Compile (or load from the cache) the kernel library; None when it cannot be built."""
-    cc = _compiler()
-    if cc is None:
+    lib = shared_library(_SOURCE, "rct_kernels")
+    if lib is None:
         return None
-    digest = hashlib.sha256((_SOURCE + " ".join(_FLAGS)).encode()).hexdigest()[:24]
-    target = cache_dir() / f"rct_kernels-{digest}.so"
-    if not target.exists():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            src = Path(tmp) / "kernels.c"
-            src.write_text(_SOURCE)
-            out = Path(tmp) / "kernels.so"
-            cmd = [cc, *_FLAGS, str(src), "-o", str(out), "-lm"]
-            if subprocess.run(cmd, capture_output=True).returncode != 0:
-                return None
-            tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copy(out, tmp_target)
-            os.replace(tmp_target, target)  # atomic: concurrent runs never see half a file
-    lib = ctypes.CDLL(str(target))
     arr = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
     long = ctypes.c_long
     lib.rct_vertex_spectral_norms.argtypes = [arr, arr, arr, long, long, long]
