@@ -121,15 +121,6 @@ class Bound:
         """Symbol, unit and meaning."""
         return CONSTANT_BY_NAME[self.name]
 
-    def history(self) -> list[tuple[int, float]]:
-        """Running worst case at 1, 2, 4, ... samples and at the last sample."""
-        kind = self.definition.kind
-        acc = (np.maximum if kind == "sup" else np.minimum).accumulate(self.per_sample)
-        counts = [2**k for k in range(int(np.log2(len(acc))) + 1)]
-        if counts[-1] != len(acc):
-            counts.append(len(acc))
-        return [(c, float(acc[c - 1])) for c in counts]
-
 
 @dataclass
 class _Chunk:

@@ -104,10 +104,11 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     while True:
         qs, iid_mask = sample_with_iid(problem.q_min, problem.q_max, count, s.seed, s.method)
         bounds = engine.run(qs, progress=report)
+        if not opts.until_converged or 2 * count > opts.max_samples:
+            break
         # The decision to double is taken on the Sobol points' history only, which leaves
         # the iid set independent of it (confidence.sample_with_iid).
-        done = all(assess(b, iid_mask).converged for b in bounds.values())
-        if not opts.until_converged or done or 2 * count > opts.max_samples:
+        if all(assess(b, iid_mask).converged for b in bounds.values()):
             break
         count *= 2
     timings["bounds"] = time.perf_counter() - t0
