@@ -10,26 +10,16 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import traceback
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from cli_output import explain
 from typer.testing import Result
 
 # --------------------------------------------------------------------------------------
 # Helpers
 # --------------------------------------------------------------------------------------
-
-
-def explain(result: Result) -> str:
-    """The output of a run, and the traceback of an exception that escaped, if any."""
-    text = f"exit code {result.exit_code}\n--- output ---\n{result.output}"
-    exc = result.exception
-    if exc is not None and not isinstance(exc, SystemExit):
-        text += "\n--- exception ---\n" + "".join(
-            traceback.format_exception(type(exc), exc, exc.__traceback__))
-    return text
 
 
 def assert_bad_input(result: Result, *needles: str, out: Path | None = None) -> None:

@@ -9,12 +9,12 @@ import shutil
 import subprocess
 import sys
 import tomllib
-import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
+from cli_output import explain
 from typer.testing import CliRunner, Result
 
 import rctcert
@@ -43,16 +43,6 @@ payload_mass = [0.0, 0.5]
 samples = 64
 """
 NO_KV = 'robot = "planar_2link"\n' + NO_ROBOT
-
-
-def explain(result: Result) -> str:
-    """The output of a run, and the traceback of an exception that escaped, if any."""
-    text = f"exit code {result.exit_code}\n--- output ---\n{result.output}"
-    exc = result.exception
-    if exc is not None and not isinstance(exc, SystemExit):
-        text += "\n--- exception ---\n" + "".join(
-            traceback.format_exception(type(exc), exc, exc.__traceback__))
-    return text
 
 
 def run_check(cli: Callable[..., Result], *args: str | Path, out: Path,
