@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -456,6 +457,37 @@ def _rows_per_chunk(per_row: int) -> int:
     return max(1, _CHUNK_ELEMENTS // max(per_row, 1))
 
 
+def _sym_abs_max_numpy(a: np.ndarray) -> np.ndarray:
+    """Max |λ| of sym(a) for a batch ``(..., n, n)``."""
+    eig = np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
+    return np.maximum(np.abs(eig[..., 0]), np.abs(eig[..., -1]))
+
+
+def _per_vertex(x: np.ndarray, vertices: np.ndarray, what: str, c_name: str,
+                reduce_numpy: Callable[[np.ndarray], np.ndarray], backend: Backend
+                ) -> np.ndarray:
+    """``reduce(Σ_j v_j x[..., :, :, j])`` for every vertex v: in C, else in numpy chunks.
+
+    ``c_name`` is the C entry point computing the same reduction in one pass.
+    """
+    x, lead = _as_batch(x, 3, what)
+    n = x.shape[-1]
+    v = _as_vertices(vertices, n)
+    flat = x.reshape(-1, n, n, n)
+    nb, npv = flat.shape[0], v.shape[0]
+    out = np.empty((nb, npv))
+    lib = _select(backend, n)
+    if nb * npv == 0:
+        return out.reshape(*lead, npv)
+    if lib is not None and getattr(lib, c_name)(flat, v, out, nb, npv, n) == 0:
+        return out.reshape(*lead, npv)
+    step = _rows_per_chunk(2 * npv * n * n)
+    for lo in range(0, nb, step):
+        a = np.moveaxis(np.tensordot(flat[lo:lo + step], v, axes=([3], [1])), -1, 1)
+        out[lo:lo + step] = reduce_numpy(a)
+    return out.reshape(*lead, npv)
+
+
 def vertex_spectral_norms(gamma: np.ndarray, vertices: np.ndarray, *,
                           backend: Backend = "auto") -> np.ndarray:
     """``‖Σ_j v_j Γ[..., :, :, j]‖₂`` for every leading index and every vertex v.
@@ -470,22 +502,8 @@ def vertex_spectral_norms(gamma: np.ndarray, vertices: np.ndarray, *,
         ``(..., P)``: the largest singular value, as ``sqrt(λmax(AᵀA))``.
 
     """
-    gamma, lead = _as_batch(gamma, 3, "gamma")
-    n = gamma.shape[-1]
-    v = _as_vertices(vertices, n)
-    flat = gamma.reshape(-1, n, n, n)
-    nb, npv = flat.shape[0], v.shape[0]
-    out = np.empty((nb, npv))
-    lib = _select(backend, n)
-    if nb * npv == 0:
-        return out.reshape(*lead, npv)
-    if lib is not None and lib.rct_vertex_spectral_norms(flat, v, out, nb, npv, n) == 0:
-        return out.reshape(*lead, npv)
-    step = _rows_per_chunk(2 * npv * n * n)
-    for lo in range(0, nb, step):
-        a = np.moveaxis(np.tensordot(flat[lo:lo + step], v, axes=([3], [1])), -1, 1)
-        out[lo:lo + step] = _spectral_norms_numpy(a)
-    return out.reshape(*lead, npv)
+    return _per_vertex(gamma, vertices, "gamma", "rct_vertex_spectral_norms",
+                       _spectral_norms_numpy, backend)
 
 
 def vertex_sym_abs_max(d: np.ndarray, vertices: np.ndarray, *,
@@ -504,23 +522,7 @@ def vertex_sym_abs_max(d: np.ndarray, vertices: np.ndarray, *,
         ``(..., P)``.
 
     """
-    d, lead = _as_batch(d, 3, "d")
-    n = d.shape[-1]
-    v = _as_vertices(vertices, n)
-    flat = d.reshape(-1, n, n, n)
-    nb, npv = flat.shape[0], v.shape[0]
-    out = np.empty((nb, npv))
-    lib = _select(backend, n)
-    if nb * npv == 0:
-        return out.reshape(*lead, npv)
-    if lib is not None and lib.rct_vertex_sym_abs_max(flat, v, out, nb, npv, n) == 0:
-        return out.reshape(*lead, npv)
-    step = _rows_per_chunk(2 * npv * n * n)
-    for lo in range(0, nb, step):
-        a = np.moveaxis(np.tensordot(flat[lo:lo + step], v, axes=([3], [1])), -1, 1)
-        eig = np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
-        out[lo:lo + step] = np.maximum(np.abs(eig[..., 0]), np.abs(eig[..., -1]))
-    return out.reshape(*lead, npv)
+    return _per_vertex(d, vertices, "d", "rct_vertex_sym_abs_max", _sym_abs_max_numpy, backend)
 
 
 def sym_eig_extremes(a: np.ndarray, *, backend: Backend = "auto"
