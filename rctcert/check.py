@@ -61,6 +61,7 @@ class Result:
         thresholds: The thresholds by name.
         certificate: The certificate document.
         timings: Seconds per stage (not part of the certificate: it is deterministic).
+        basis: The model evaluator the bounds were computed with (reused by the checks).
 
     """
 
@@ -70,6 +71,7 @@ class Result:
     thresholds: Mapping[str, Threshold]
     certificate: Certificate
     timings: dict[str, float] = field(default_factory=dict)
+    basis: Basis | None = field(default=None, repr=False)
 
 
 def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EXACT_LIMIT,
@@ -188,7 +190,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "command": command,
     }
     data["versions"]["rctcert"] = __version__
-    result = Result(problem, qs, bounds, ths, Certificate(data), timings)
+    result = Result(problem, qs, bounds, ths, Certificate(data), timings, basis)
     data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
                    "empirical": opts.empirical, "refine": opts.refine,
                    "until_converged": opts.until_converged}

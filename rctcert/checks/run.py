@@ -91,7 +91,7 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
 
     if sdp or riccati:
         t0 = time.perf_counter()
-        model = StateModel(problem)
+        model = StateModel(problem, result.basis)  # the check's own, when it carries one
         st, selection = select_states(model, result.bounds, result.samples, count=states,
                                       extra=refined_configurations(result))
         report.states = st
