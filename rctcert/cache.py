@@ -18,7 +18,6 @@ import functools
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from rctcert import __version__
 from rctcert.catalog import bundled
 from rctcert.certificate import SCHEMA, Certificate
 from rctcert.errors import InputError
+from rctcert.files import write_atomic
 from rctcert.spec import Spec
 
 
@@ -124,16 +124,7 @@ def store(key: str, cert: Mapping[str, Any]) -> Path:
     """Store ``cert`` under ``key`` (atomically: readers never see half a file)."""
     path = _path(key)
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = Certificate(dict(cert)).to_json()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:12]}-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, Certificate(dict(cert)).to_json())
 
 
 __all__ = ["cache_dir", "cache_key", "file_sha256", "lookup", "spec_cache_key", "store"]

@@ -16,7 +16,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-SCHEMA = "rctcert.certificate/1"
+from rctcert.files import write_atomic
+
+SCHEMA = "rctcert.certificate/2"
 VERDICTS = ("pass", "fail", "no-gains")
 
 
@@ -70,8 +72,7 @@ class Certificate:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         path = out / "certificate.json"
-        path.write_text(self.to_json(), encoding="utf-8")
-        return path
+        return write_atomic(path, self.to_json())
 
     @classmethod
     def read(cls, path: str | Path) -> Certificate:

@@ -22,23 +22,25 @@ from rctcert.confidence import (
     DEFAULT_CONFIDENCE,
     Assessment,
     assess,
+    joint_scenario_epsilon,
     sample_with_iid,
     scenario_epsilon,
+    stopping_looks,
 )
 from rctcert.options import CheckOptions
 from rctcert.problem import Problem, resolve
 from rctcert.refine import Refinement, refine
+from rctcert.rounding import eigenvalue_allowance, exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.symbolic import Basis
 from rctcert.theorems import (
     THEOREM_KEYS,
+    Robustness,
     Threshold,
-    alpha_from_ultimate_bound,
     gating,
-    reaching_time,
     reaching_time_printed,
+    robustness,
     thresholds,
-    ultimate_bound_from_alpha,
 )
 
 Progress = Callable[[str, int, int], None]
@@ -47,7 +49,9 @@ Progress = Callable[[str, int, int], None]
 TRACE_POINTS = 200
 """Points kept per trace in the certificate (the full run is written by ``simulate``)."""
 
-
+LOWER_EIGEN_BOUNDS = {"sigma": "M_max", "sigma_c": "Mc_max"}
+"""The eigenvalue lower bounds lowered by their rounding allowance, with the norm it scales
+with (:func:`rctcert.rounding.eigenvalue_allowance`)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,8 @@ class Result:
         certificate: The certificate document.
         timings: Seconds per stage (not part of the certificate: it is deterministic).
         basis: The model evaluator the bounds were computed with (reused by the checks).
+        robustness: α, ultimate bound and reaching time per theorem (threshold key).
+        gate: The gating threshold's key.
 
     """
 
@@ -72,6 +78,13 @@ class Result:
     certificate: Certificate
     timings: dict[str, float] = field(default_factory=dict)
     basis: Basis | None = field(default=None, repr=False)
+    robustness: Mapping[str, Robustness] = field(default_factory=dict)
+    gate: str = "k_relax"
+
+    @property
+    def gating_robustness(self) -> Robustness:
+        """α and the ultimate bound of the gating theorem (what the runs check)."""
+        return self.robustness[self.gate]
 
 
 def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EXACT_LIMIT,
@@ -122,23 +135,30 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             progress("refine", 0, 1)
         refinements = refine(engine, bounds, qs)
         timings["refine"] = time.perf_counter() - t0
-    values = {name: (refinements[name].value if name in refinements else b.value)
-              for name, b in bounds.items()}
-    assessments = {name: assess(b, iid_mask, value=values[name]) for name, b in bounds.items()}
+    computed = {name: (refinements[name].value if name in refinements else b.value)
+                for name, b in bounds.items()}
+    looks = (stopping_looks(s.samples, opts.max_samples)
+             if opts.until_converged and s.method == "iid" else 1)
+    assessments = {name: assess(b, iid_mask, value=computed[name], looks=looks)
+                   for name, b in bounds.items()}
+    allowances = {name: float(eigenvalue_allowance(robot.dof, computed[norm]))
+                  for name, norm in LOWER_EIGEN_BOUNDS.items()}
+    values = {name: v - allowances.get(name, 0.0) for name, v in computed.items()}
     c = spec.controller
-    sigma = values["sigma"]
-    if c.alpha is not None:
-        alpha, ultimate = c.alpha, ultimate_bound_from_alpha(c.alpha, sigma)
-    else:
-        ultimate = c.ultimate_bound if c.ultimate_bound is not None else DEFAULT_ULTIMATE_BOUND
-        alpha = alpha_from_ultimate_bound(ultimate, sigma)
-    ths = thresholds(values, mu=c.mu, alpha=alpha, n=robot.dof)
+    rob = robustness(values, alpha=c.alpha, ultimate_bound=None if c.alpha is not None else (
+        c.ultimate_bound if c.ultimate_bound is not None else DEFAULT_ULTIMATE_BOUND))
+    ths = thresholds(values, mu=c.mu, alpha={k: r.alpha for k, r in rob.items()}, n=robot.dof)
     gate = gating(c.theorem, ths)
+    g = rob[gate]
     if c.kv is None:
         verdict, margin = "no-gains", None
     else:
         margin = c.kv / ths[gate].value
-        verdict = "pass" if c.kv > ths[gate].value else "fail"
+        verdict = "pass" if exceeds(c.kv, ths[gate].value) else "fail"
+    basis_entry = _basis(bounds, count, int(iid_mask.sum()), s.method, engine.exact_limit,
+                         looks)
+    basis_entry["assumptions"] = assumptions(problem)
+    basis_entry["floating_point"] = _floating_point(allowances)
 
     data: dict[str, Any] = {
         "schema": SCHEMA,
@@ -146,8 +166,9 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "verdict": verdict,
         "gating_theorem": gate,
         "margin": margin,
-        "summary": _summary(verdict, gate, ths, c.kv, margin),
-        "basis": _basis(bounds, count, int(iid_mask.sum()), s.method, engine.exact_limit),
+        "summary": _summary(verdict, gate, ths, c.kv, margin, basis_entry),
+        "basis": basis_entry,
+        "warnings": list(problem.warnings),
         "robot": {
             "name": robot.name,
             "urdf": robot.urdf.path,
@@ -172,7 +193,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             "over": "joint positions q in the region box; every other set is handled per "
                     "configuration (see bounds.*.method)",
         },
-        "bounds": {name: _bound_entry(b, assessments[name], refinements.get(name))
+        "bounds": {name: _bound_entry(b, assessments[name], refinements.get(name),
+                                      allowances.get(name, 0.0))
                    for name, b in bounds.items()},
         "w_terms": _w_terms(engine, bounds["w_max"], refinements.get("w_max")),
         "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
@@ -181,16 +203,18 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             "kv": c.kv,
             "mu": c.mu,
             "kp": None if c.kv is None else c.mu * c.kv,
-            "alpha": alpha,
-            "ultimate_bound": ultimate,
+            "alpha": g.alpha,
+            "ultimate_bound": g.ultimate_bound,
+            "lyapunov": g.lyapunov.function,
+            "by_theorem": {k: r.entry() for k, r in rob.items()},
         },
-        "reaching_time": _reaching(alpha, c.mu, values["M_max"], ultimate),
-        "audit": _audit(ths, alpha, c.mu, values["M_max"], ultimate),
+        "reaching_time": _reaching(g, c.mu),
+        "audit": _audit(ths, rob["k_life"], c.mu),
         "versions": versions(),
         "command": command,
     }
     data["versions"]["rctcert"] = __version__
-    result = Result(problem, qs, bounds, ths, Certificate(data), timings, basis)
+    result = Result(problem, qs, bounds, ths, Certificate(data), timings, basis, rob, gate)
     data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
                    "empirical": opts.empirical, "refine": opts.refine,
                    "until_converged": opts.until_converged}
@@ -226,17 +250,23 @@ def _trace_entry(trace: Any) -> dict[str, Any]:
         "passed": trace.passed,
         "t": trace.t[pick].tolist(),
         "s_norm": trace.s_norm[pick].tolist(),
+        "s_measure": trace.s_measure[pick].tolist(),
         "L_ratio": trace.L_ratio[pick].tolist(),
         "cor2_eig": trace.cor2_eig[pick].tolist(),
     }
 
 
-def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None) -> dict[str, Any]:
-    """One bound in the certificate: the value used, how it was obtained, what it rests on."""
+def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
+                 allowance: float = 0.0) -> dict[str, Any]:
+    """One bound in the certificate: the value used, how it was obtained, what it rests on.
+
+    ``allowance`` is the rounding allowance taken off an eigenvalue lower bound
+    (:data:`LOWER_EIGEN_BOUNDS`); ``value`` is then the worse of sampled and refined, less it.
+    """
     d = b.definition
     improved = r is not None and r.improved
     entry: dict[str, Any] = {
-        "value": b.value if r is None else r.value,
+        "value": (b.value if r is None else r.value) - allowance,
         "symbol": d.symbol,
         "unit": d.unit,
         "kind": d.kind,
@@ -247,6 +277,8 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None) -> dict[s
         "sampled": b.value,
         "refined": None,
     }
+    if allowance:
+        entry["fp_allowance"] = allowance
     if b.attained is not None:
         entry["attained"] = b.attained
     if r is not None:
@@ -256,7 +288,7 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None) -> dict[s
 
 
 def _threshold_entry(t: Threshold) -> dict[str, Any]:
-    return {
+    entry = {
         "value": t.value,
         "title": t.title,
         "formula": t.formula,
@@ -265,6 +297,10 @@ def _threshold_entry(t: Threshold) -> dict[str, Any]:
         "printed": t.printed,
         "unit": "1/s",
     }
+    if t.alpha is not None:
+        entry["alpha"] = t.alpha
+        entry["lyapunov"] = t.lyapunov
+    return entry
 
 
 def _w_terms(engine: BoundEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
@@ -292,50 +328,110 @@ def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
 
 
 def _summary(verdict: str, gate: str, ths: Mapping[str, Threshold], kv: float | None,
-             margin: float | None) -> str:
+             margin: float | None, basis: Mapping[str, Any]) -> str:
     th = ths[gate].value
+    joint = basis["scenario"]
+    caveat = (f" It rests on bounds sampled over q (all together, with confidence "
+              f"{joint['confidence']:.0%}, they hold on all but {joint['joint_epsilon']:.3g} "
+              "of the region by volume) and assumes the closed loop stays in the region (H4; "
+              "basis.assumptions lists every assumption).")
     if verdict == "no-gains":
-        return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate})."
+        return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate}).{caveat}"
     word = "exceeds" if verdict == "pass" else "does not exceed"
     return (f"k_v = {kv:.4g} 1/s {word} {gate} = {th:.4g} 1/s "
-            f"(margin k_v/threshold = {margin:.3g}).")
+            f"(margin k_v/threshold = {margin:.3g}).{caveat}")
 
 
 def _basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
-           exact_limit: int) -> dict:
+           exact_limit: int, looks: int = 1) -> dict[str, Any]:
     groups: dict[str, list[str]] = {}
     for name, b in bounds.items():
         groups.setdefault(b.method, []).append(name)
-    eps = scenario_epsilon(n_iid)
+    eps = scenario_epsilon(n_iid, looks=looks)
+    d = len(bounds)
+    joint = joint_scenario_epsilon(n_iid, d, looks=looks)
     drawn = (f"{samples} scrambled Sobol and {n_iid} independent uniform configurations"
              if method == "sobol" else f"{n_iid} independent uniform configurations")
+    looked = ("" if looks == 1 else
+              f" The sample count was chosen by looking at these same points (doubling until "
+              f"converged, {looks} possible stops), so ε spends the miss probability over the "
+              "looks (union bound).")
+    joint_statement = (
+        f"With confidence {DEFAULT_CONFIDENCE:.0%}, the configurations at which any of the "
+        f"{d} constants is worse than its certified value fill less than {joint:.3g} of the "
+        f"region (by volume): the scenario bound for the {d} worst cases as one scenario "
+        f"program with {d} decision variables (Campi & Garatti 2008: ε solves "
+        f"Σ_(i<{d}) C(N,i) ε^i (1−ε)^(N−i) = {1 - DEFAULT_CONFIDENCE:.2g}/{looks} with "
+        f"N = {n_iid}), tighter than the union bound over the constants "
+        f"({d * scenario_epsilon(n_iid, 1 - (1 - DEFAULT_CONFIDENCE) / d, looks=looks):.3g})."
+        + looked)
     return {
         "statement": (
             f"Every bound is the worst case over {drawn}: a sampled estimate of the sup "
             "over the region, not a proof over q. By the scenario bound over the independent "
             f"points, with confidence {DEFAULT_CONFIDENCE:.0%} the configurations at which a "
             f"constant is worse than its certified value fill less than {eps:.3g} of the "
-            "region (each bound states it). At each configuration the velocity, trajectory, "
-            "parameter and disturbance sets are handled exactly (vertex enumeration, or "
-            "nothing uncertain), by a sound bound, or by sampling, as listed."),
+            f"region (each bound states it), and those at which any constant is fill less "
+            f"than {joint:.3g} (basis.scenario.joint_statement). At each configuration the "
+            "velocity, trajectory, parameter and disturbance sets are handled exactly (vertex "
+            "enumeration, or nothing uncertain), by a sound bound, or by sampling, as listed. "
+            "σ and σ_c are lowered by their floating-point allowance (basis.floating_point)."
+            + looked),
         "methods": groups,
         "vertex_budget": exact_limit,
-        "scenario": {"n_iid": n_iid, "epsilon": eps, "confidence": DEFAULT_CONFIDENCE},
+        "scenario": {"n_iid": n_iid, "epsilon": eps, "confidence": DEFAULT_CONFIDENCE,
+                     "looks": looks, "constants": d, "joint_epsilon": joint,
+                     "joint_statement": joint_statement},
     }
 
 
-def _reaching(alpha: float, mu: float, m_max: float, ultimate: float) -> dict[str, Any]:
-    rows = [{"s0_norm": k * ultimate, "T_b": reaching_time(alpha, mu, m_max, k * ultimate)}
-            for k in (2.0, 10.0, 100.0)]
+def assumptions(problem: Problem) -> list[str]:
+    """What every threshold and check of the certificate assumes, one sentence each."""
+    u, c = problem.spec.uncertainty, problem.spec.controller
+    out = [
+        "H4: the closed loop stays in the region (q in [q_min, q_max], |q̇_i| ≤ q̇_max,i) and "
+        "the desired trajectory in its box (|q̇_d,i| ≤ q̇_d,max,i, |q̈_d,i| ≤ q̈_d,max,i); "
+        "every bound constant holds only there, and no theorem here proves that the motion "
+        "stays in the region.",
+        f"The real robot lies in the uncertainty set: link inertias within ±{u.mass_scale:g} "
+        f"of the URDF's (each link scaled as a whole), a payload of {u.payload_mass[0]:g} to "
+        f"{u.payload_mass[1]:g} kg at {problem.robot.payload_frame!r}, friction within the "
+        f"stated bounds and a disturbance with ‖d‖ ≤ {u.disturbance:g} N·m.",
+        "H2: the gains are K_v = k_v I and K_p = μ k_v I with constant k_v and μ; H1/H3: M "
+        f"and the controller's model (inertia {c.inertia!r}, Coriolis {c.coriolis!r}, "
+        f"gravity {c.gravity!r}) are continuous and positive definite on the region.",
+        "The bound constants are sampled over q, not proven (basis.scenario).",
+    ]
+    return out + list(getattr(problem.robot, "assumptions", ()))
+
+
+def _floating_point(allowances: Mapping[str, float]) -> dict[str, Any]:
     return {
-        "formula": "T_b = max(0, ln(α√‖M‖ ‖s(0)‖)/μ)  (s, theory.md; ‖s(0)‖ in rad/s)",
+        "statement": ("Eigenvalues are computed in double precision by backward-stable "
+                      "solvers; each one used as a lower bound (σ, σ_c) is lowered, and each "
+                      "one compared with zero (the SDP re-check, Corollary 2 along the runs) "
+                      "is raised, by n²·ε·‖A‖ (ε = 2⁻⁵²); a gain passes only when it exceeds "
+                      "the threshold by its relative rounding allowance 64ε "
+                      "(rctcert.rounding)."),
+        "allowances": dict(allowances),
+    }
+
+
+def _reaching(g: Robustness, mu: float) -> dict[str, Any]:
+    ubar = g.ultimate_bound
+    rows = [{"s0_norm": k * ubar, "T_b": g.reaching_time(mu, k * ubar)}
+            for k in (2.0, 10.0, 100.0)]
+    p = g.lyapunov.metric
+    return {
+        "theorem": g.theorem,
+        "formula": (f"T_b = max(0, ln(α√‖{p}‖ ‖s(0)‖)/μ)  (s, theory.md; ‖s(0)‖ in rad/s; "
+                    f"{g.lyapunov.function}, the gating theorem's)"),
         "table": rows,
     }
 
 
-def _audit(ths: Mapping[str, Threshold], alpha: float, mu: float, m_max: float,
-           ultimate: float) -> list[dict[str, Any]]:
-    s0 = 10.0 * ultimate
+def _audit(ths: Mapping[str, Threshold], life: Robustness, mu: float) -> list[dict[str, Any]]:
+    s0 = 10.0 * life.ultimate_bound
     return [
         {
             "quantity": "k_life",
@@ -352,12 +448,13 @@ def _audit(ths: Mapping[str, Threshold], alpha: float, mu: float, m_max: float,
         },
         {
             "quantity": f"T_b at ‖s(0)‖ = {s0:.3g} rad/s",
-            "consistent": reaching_time(alpha, mu, m_max, s0),
-            "printed": reaching_time_printed(alpha, mu, m_max, s0),
+            "consistent": life.reaching_time(mu, s0),
+            "printed": reaching_time_printed(life.alpha, mu, life.norm, s0),
             "note": "eq. (70) ‖M^½s(0)‖/(μα²) is not a time; the consistent form follows from "
-                    "V̇ ≤ −2μV outside the ball (theory.md, Lemma 2).",
+                    "V̇ ≤ −2μV outside the ball (theory.md, Lemma 2; living choice, "
+                    "V = ½ sᵀ M s, its α and s̄).",
         },
     ]
 
 
-__all__ = ["CheckOptions", "Result", "check"]
+__all__ = ["CheckOptions", "Result", "assumptions", "check"]

@@ -22,6 +22,7 @@ from rich.table import Table
 
 from rctcert import __version__
 from rctcert.errors import InputError
+from rctcert.files import write_atomic
 
 if TYPE_CHECKING:
     from rctcert.certificate import Certificate
@@ -139,9 +140,11 @@ def check(
             write_report(cert.data, folder)
         if junit is not None:
             junit.parent.mkdir(parents=True, exist_ok=True)
-            junit.write_text(render_junit(cert.data), encoding="utf-8")
+            write_atomic(junit, render_junit(cert.data))
     except OSError as err:
         raise _fail_input(_write_error(folder, err)) from None
+    for warning in cert.data.get("warnings", []):
+        err_console.print(f"warning: {warning}", highlight=False, markup=False)
     if not quiet:
         if result is not None:
             _render(result)
@@ -273,7 +276,7 @@ def report(
         data = read_certificate(certificate)
         path = write_report(data, folder)
         if junit is not None:
-            junit.write_text(render_junit(data), encoding="utf-8")
+            write_atomic(junit, render_junit(data))
     except InputError as err:
         raise _fail_input(err) from None
     except OSError as err:
@@ -343,11 +346,13 @@ def tune(
     except InputError as err:
         raise _fail_input(err) from None
     text = result.to_toml(command=command)
+    for warning in result.warnings:
+        err_console.print(f"warning: {warning}", highlight=False, markup=False)
     try:
         if out is None:
             sys.stdout.write(text)
         else:
-            out.write_text(text, encoding="utf-8")
+            write_atomic(out, text)
             err_console.print(f"wrote {out}", highlight=False, markup=False)
         if report_dir is not None:
             tuned = Certificate(seal({**cert.data, "tune": result.to_dict()}))
@@ -443,7 +448,7 @@ def init(
         sys.stdout.write(text)
         return
     try:
-        out.write_text(text, encoding="utf-8")
+        write_atomic(out, text)
     except OSError as err:
         raise _fail_input(_write_error(out, err)) from None
     err_console.print(f"wrote {out}", highlight=False, markup=False)

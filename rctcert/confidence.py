@@ -68,6 +68,70 @@ def scenario_epsilon(n_iid: int, confidence: float = DEFAULT_CONFIDENCE, *,
     return -math.expm1(math.log(miss) / n_iid)
 
 
+def joint_scenario_epsilon(n_iid: int, constants: int,
+                           confidence: float = DEFAULT_CONFIDENCE, *, looks: int = 1) -> float:
+    """ε for ``constants`` sampled worst cases at once: the scenario result with d variables.
+
+    The d worst cases ``t_j = max_i f_j(q_i)`` are the unique solution of the scenario
+    program ``min Σ_j t_j  s.t.  t_j ≥ f_j(q_i)`` for all i, j: convex, with d decision
+    variables. Its violation probability is the volume fraction of
+    ``{q : f_j(q) > t_j for some j}``, the set where any constant is worse than its
+    certified value (and a certified value at least as bad as ``t_j`` only shrinks it). By
+    Campi & Garatti (SIAM J. Optim. 19(3), 2008, Thm. 1), which needs no assumption on the
+    f_j beyond existence and uniqueness of the solution, the probability over the N iid
+    samples that it exceeds ε is at most ``Σ_{i<d} C(N, i) ε^i (1 − ε)^(N−i)``; ε is the
+    root of that binomial tail at the miss probability ``(1 − β)/looks``. For d = 1 it is
+    :func:`scenario_epsilon`.
+
+    Args:
+        n_iid: N, the independent uniform samples (≥ ``constants``).
+        constants: d, the number of constants stated together (≥ 1).
+        confidence: β in (0, 1).
+        looks: As in :func:`scenario_epsilon`.
+
+    """
+    from scipy.special import betaincinv
+
+    if constants < 1:
+        raise ValueError(f"constants must be at least 1, got {constants}")
+    if n_iid < constants:
+        raise ValueError(f"the joint scenario bound needs at least {constants} iid samples, "
+                         f"got {n_iid}")
+    scenario_epsilon(n_iid, confidence, looks=looks)  # the same argument checks
+    miss = (1.0 - confidence) / looks
+    # BinomCDF(d − 1; N, ε) = I_{1−ε}(N − d + 1, d): solve I_x(N − d + 1, d) = miss for x,
+    # then step ε up until the tail, summed independently, is within the miss probability
+    # (it decreases in ε), so that rounding in the inversion never states too small an ε.
+    eps = float(1.0 - betaincinv(n_iid - constants + 1, constants, miss))
+    for _ in range(64):
+        if binomial_tail(n_iid, constants, eps) <= miss:
+            break
+        eps = min(1.0, eps * (1.0 + 1e-12) + 1e-300)
+    return eps
+
+
+def binomial_tail(n_iid: int, constants: int, epsilon: float) -> float:
+    """``Σ_{i<d} C(N, i) ε^i (1 − ε)^(N−i)``, the miss of :func:`joint_scenario_epsilon`.
+
+    Summed in log space term by term (an independent route from the incomplete beta).
+    """
+    total = 0.0
+    for i in range(constants):
+        log_term = (math.lgamma(n_iid + 1) - math.lgamma(i + 1) - math.lgamma(n_iid - i + 1)
+                    + i * math.log(epsilon) + (n_iid - i) * math.log1p(-epsilon))
+        total += math.exp(log_term)
+    return total
+
+
+def stopping_looks(start: int, max_samples: int) -> int:
+    """Sample counts at which doubling from ``start`` up to ``max_samples`` may stop (≥ 1)."""
+    looks, count = 1, start
+    while 2 * count <= max_samples:
+        count *= 2
+        looks += 1
+    return looks
+
+
 def scenario_confidence(n_iid: int, epsilon: float) -> float:
     """The confidence ``1 − (1 − ε)^N`` that less than ε of the region is worse."""
     if n_iid < 1:
@@ -244,8 +308,8 @@ class Assessment:
 
 
 def assess(bound: Bound, iid_mask: np.ndarray, *, value: float | None = None,
-           confidence: float = DEFAULT_CONFIDENCE, rtol: float = CONVERGENCE_RTOL
-           ) -> Assessment:
+           confidence: float = DEFAULT_CONFIDENCE, rtol: float = CONVERGENCE_RTOL,
+           looks: int = 1) -> Assessment:
     """The scenario statement and the convergence record of one sampled bound.
 
     Args:
@@ -256,6 +320,9 @@ def assess(bound: Bound, iid_mask: np.ndarray, *, value: float | None = None,
             worst over the union or worse).
         confidence: Of the scenario statement.
         rtol: Convergence tolerance of the last doubling.
+        looks: Sample counts the procedure could have stopped at, when the decision looked
+            at the iid points themselves (``sampling.method = "iid"`` with doubling until
+            converged); see :func:`scenario_epsilon`.
 
     The history is taken over the Sobol points alone when there are any (their
     power-of-two prefixes are balanced nets, and a decision to stop doubling taken on them
@@ -274,7 +341,7 @@ def assess(bound: Bound, iid_mask: np.ndarray, *, value: float | None = None,
         raise ValueError(f"{bound.name}: value {value!r} is better than the iid worst case "
                          f"{worst!r}; the scenario statement does not cover it")
     n_iid = int(mask.sum())
-    eps = scenario_epsilon(n_iid, confidence)
+    eps = scenario_epsilon(n_iid, confidence, looks=looks)
     sobol = bound.per_sample[~mask]
     history = running_worst(sobol if len(sobol) else bound.per_sample, d.kind)
     return Assessment(
@@ -347,6 +414,7 @@ def sample_with_iid(q_min: np.ndarray, q_max: np.ndarray, count: int, seed: int,
     return np.vstack([sobol, iid]), mask
 
 
-__all__ = ["CONVERGENCE_RTOL", "DEFAULT_CONFIDENCE", "Assessment", "assess", "converged",
-           "iid_worst", "last_change", "running_worst", "sample_with_iid",
-           "scenario_confidence", "scenario_epsilon", "statement"]
+__all__ = ["CONVERGENCE_RTOL", "DEFAULT_CONFIDENCE", "Assessment", "assess", "binomial_tail",
+           "converged", "iid_worst", "joint_scenario_epsilon", "last_change", "running_worst",
+           "sample_with_iid", "scenario_confidence", "scenario_epsilon", "statement",
+           "stopping_looks"]

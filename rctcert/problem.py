@@ -17,6 +17,12 @@ from rctcert.errors import InputError
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot
 from rctcert.spec import Spec, resolve_joint_values
 
+TRAJECTORY_SPEED_SHARE = 0.8
+"""Default ``trajectory.qdot_max`` as a share of ``region.qdot_max``. The real velocity is
+q̇ = q̇_d − ė: a desired trajectory allowed the region's whole speed would leave the region
+as soon as the tracking error has a rate, and every bound holds only inside the region
+(H4). The default leaves 20 % of each joint's speed to ė."""
+
 
 @dataclass(frozen=True, eq=False)
 class Problem:
@@ -32,6 +38,8 @@ class Problem:
         viscous: Per-joint viscous friction bound (N·m·s/rad).
         coulomb: Per-joint Coulomb friction bound (N·m).
         sources: Where each resolved value came from: key path -> spec|flag|default|urdf.
+        warnings: Sentences about the inputs a reader of the certificate should see
+            (values that exceed the URDF's limits, a trajectory as fast as the region).
 
     """
 
@@ -45,6 +53,7 @@ class Problem:
     viscous: np.ndarray
     coulomb: np.ndarray
     sources: MappingProxyType[str, str] = field(repr=False)
+    warnings: tuple[str, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -127,8 +136,8 @@ def resolve(spec: Spec) -> Problem:
     qdot_max = per_joint("region.qdot_max", spec.region.qdot_max, limits["velocity"])
     _positive(qdot_max, names, "[region].qdot_max", src, strict=False)
     if spec.trajectory.qdot_max is None:
-        qd_dot_max = qdot_max.copy()
-        sources["trajectory.qdot_max"] = "default"  # the default is region.qdot_max
+        qd_dot_max = TRAJECTORY_SPEED_SHARE * qdot_max
+        sources["trajectory.qdot_max"] = "default"
     else:
         qd_dot_max = per_joint("trajectory.qdot_max", spec.trajectory.qdot_max, None)
     _positive(qd_dot_max, names, "[trajectory].qdot_max", src, strict=False)
@@ -143,8 +152,41 @@ def resolve(spec: Spec) -> Problem:
                        source=src)
     if spec.uncertainty.payload_frame is None:
         sources["uncertainty.payload_frame"] = "default"
+    warnings = (*beyond_urdf_limits(names, limits, q_min, q_max, qdot_max),
+                *trajectory_as_fast_as_region(names, qdot_max, qd_dot_max))
     return Problem(spec, robot, q_min, q_max, qdot_max, qd_dot_max, qd_ddot_max, viscous,
-                   coulomb, MappingProxyType(sources))
+                   coulomb, MappingProxyType(sources), warnings)
+
+
+def beyond_urdf_limits(names: list[str], limits: Any, q_min: np.ndarray, q_max: np.ndarray,
+                       qdot_max: np.ndarray) -> list[str]:
+    """A warning per joint and limit where the region exceeds the URDF's (the spec wins)."""
+    out = []
+    checks = (("q_min", q_min, limits["lower"], np.less, "below the URDF's lower limit", "rad"),
+              ("q_max", q_max, limits["upper"], np.greater, "above the URDF's upper limit",
+               "rad"),
+              ("qdot_max", qdot_max, limits["velocity"], np.greater,
+               "above the URDF's velocity limit", "rad/s"))
+    for key, value, urdf, beyond, words, unit in checks:
+        with np.errstate(invalid="ignore"):
+            bad = np.flatnonzero(np.isfinite(urdf) & beyond(value, urdf))
+        out += [f"Joint {names[j]!r}: the region's {key} = {value[j]:.6g} {unit} is {words} "
+                f"({urdf[j]:.6g} {unit}); the spec's value is used, so the certificate covers "
+                "motion the URDF declares impossible." for j in bad]
+    return out
+
+
+def trajectory_as_fast_as_region(names: list[str], qdot_max: np.ndarray,
+                                 qd_dot_max: np.ndarray) -> list[str]:
+    """A warning when the desired speed bound reaches the region's for some joint."""
+    bad = [names[j] for j in np.flatnonzero(qd_dot_max >= qdot_max)]
+    if not bad:
+        return []
+    return [f"[trajectory].qdot_max is not below [region].qdot_max for joint(s) "
+            f"{', '.join(map(repr, bad))}: the real velocity q̇ = q̇_d − ė then leaves the "
+            "region as soon as the tracking error has a rate, and every bound holds only in "
+            f"the region (H4). Leave headroom, e.g. the default {TRAJECTORY_SPEED_SHARE:g} × "
+            "[region].qdot_max."]
 
 
 def _positive(values: np.ndarray, names: list[str], key: str, source: str, *, strict: bool) -> None:

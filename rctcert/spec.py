@@ -144,7 +144,8 @@ class Trajectory:
     """The desired trajectories the controller may be asked to track.
 
     Attributes:
-        qdot_max: Bound on ``|q̇_d,i|``, rad/s; ``None`` means ``region.qdot_max``.
+        qdot_max: Bound on ``|q̇_d,i|``, rad/s; ``None`` means 0.8 × ``region.qdot_max``
+            (:data:`rctcert.problem.TRAJECTORY_SPEED_SHARE`).
         qddot_max: Bound on ``|q̈_d,i|``, rad/s².
 
     """
@@ -1377,7 +1378,8 @@ def init_spec_text(
               "the URDF has no velocity limit; give the highest speed to certify")
     w("")
     w("[trajectory]  # the desired trajectories the controller may be asked to track")
-    w("# qdot_max = [...]  # rad/s: bound on |q̇_d,i|; default: [region].qdot_max")
+    w("# qdot_max = [...]  # rad/s: bound on |q̇_d,i|; default: 0.8 x [region].qdot_max,")
+    w("#                  # leaving 20 % of the speed to the tracking error rate (H4)")
     w("# edit: your trajectories' acceleration bound (the starter is 2 x velocity limit)")
     per_joint("qddot_max", "rad/s^2", "bound on |q̈_d,i| (required)", 3, 2.0,
               "no velocity limit to derive a starter from; give your acceleration bound")

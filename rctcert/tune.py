@@ -5,14 +5,17 @@ region and the uncertainty, **not on μ or α**: those enter only the thresholds
 explicit functions of them (:func:`rctcert.theorems.thresholds`). So tuning needs no new
 sampling: for each theorem, threshold(μ) is evaluated in closed form and minimised over μ.
 
-α comes from the requested ultimate bound s̄ on ‖s‖ (rad/s) and σ: α = 1/(s̄√σ) (eq. 36),
-so it does not depend on μ either. Then every threshold is affine in μ with a positive
-slope (its 3μ, μ√(‖M‖/σ), ... terms), and **the minimising μ is the smallest admissible
-one**: the lower end of ``mu_range``, or the μ that meets a requested reaching time
-T_b = ln(α√‖M‖‖s(0)‖)/μ (theory.md, Lemma 2) when one is given. The minimiser below does
-not rely on that shape (a log-spaced grid, then a golden-section search around the best
-grid point, endpoints included), so it stays right if a later threshold depends on μ
-otherwise. It needs nothing beyond numpy, so a report renders without importing SciPy.
+α comes from the requested ultimate bound s̄ on ‖s‖ (rad/s) and each theorem's own
+Lyapunov function (theory.md): α = 1/(s̄√σ) for the living choice (V = ½ sᵀ M s, eq. 36),
+α = 1/(s̄√σ_c) for the relaxed and original theorems (V = ½ sᵀ M_c s); so it does not
+depend on μ either. Then every threshold is affine in μ with a positive slope (its 3μ,
+μ√(‖M‖/σ), ... terms), and **the minimising μ is the smallest admissible one**: the lower
+end of ``mu_range``, or the μ that meets a requested reaching time
+T_b = ln(α√‖P‖‖s(0)‖)/μ (P = M or M_c, theory.md, Lemma 2) when one is given. The
+minimiser below does not rely on that shape (a log-spaced grid, then a golden-section
+search around the best grid point, endpoints included), so it stays right if a later
+threshold depends on μ otherwise. It needs nothing beyond numpy, so a report renders
+without importing SciPy.
 
 The gain is the threshold times ``1 + margin`` (k_v must exceed it strictly), rounded up to
 four significant digits; μ is rounded up likewise (never below a reaching-time floor), and
@@ -30,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.errors import InputError
-from rctcert.theorems import THEOREM_KEYS, alpha_from_ultimate_bound, reaching_time, thresholds
+from rctcert.theorems import THEOREM_KEYS, robustness, thresholds
 from rctcert.verify import bound_values
 
 DEFAULT_MARGIN = 0.05
@@ -56,11 +59,13 @@ class TheoremGain:
         mu: μ (1/s), rounded up to :data:`SIGNIFICANT` digits.
         threshold: The threshold at ``mu`` (1/s).
         kv: The gain to use (1/s): ``(1 + margin) × threshold``, rounded up.
-        reaching_time: T_b (s) at ``mu`` from ‖s(0)‖ = ``s0_norm`` of the result.
+        reaching_time: T_b (s) at ``mu`` from ‖s(0)‖ = ``s0_norm`` of the result, under
+            the theorem's own Lyapunov function.
         limited_by: What set μ: ``mu_min`` / ``mu_max`` (an end of the range),
             ``reaching_time`` (the μ floor it imposes) or ``interior`` (a minimum inside).
         feasible: False when no gain satisfies the constraints.
         reason: Why not, when infeasible.
+        alpha: The theorem's α for the ultimate bound (s/√(kg·m²)).
 
     """
 
@@ -73,6 +78,7 @@ class TheoremGain:
     limited_by: str
     feasible: bool = True
     reason: str = ""
+    alpha: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -84,7 +90,8 @@ class TuneResult:
         gains: Tuned gain per theorem considered.
         best: The chosen one (lowest k_v among the feasible), or None.
         ultimate_bound: s̄ (rad/s).
-        alpha: α = 1/(s̄√σ) (s/√(kg·m²)).
+        alpha: α of the chosen theorem (of the living choice when none is feasible),
+            s/√(kg·m²); each gain carries its own.
         margin: Relative margin over the threshold.
         mu_range: Where μ was searched (1/s).
         max_reaching_time: The requested T_b bound (s), or None.
@@ -108,6 +115,18 @@ class TuneResult:
     kv_max: float | None
     tradeoff: Mapping[str, tuple[tuple[float, float, float], ...]]
     source: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def warnings(self) -> list[str]:
+        """What a user should know before using the gains: μ at its floor, unconstrained."""
+        b = self.best
+        if b is None or b.limited_by != "mu_min" or self.max_reaching_time is not None:
+            return []
+        return [f"μ ended at the lower end of its range, {_g(self.mu_range[0])} 1/s: for a "
+                "fixed ultimate bound every threshold grows with μ, so nothing else limits "
+                f"it, and the reaching time is T_b = {b.reaching_time:.4g} s from "
+                f"‖s(0)‖ = {_g(self.s0_norm)} rad/s. Pass --max-reaching-time to trade "
+                "gain for a faster approach."]
 
     @property
     def exit_code(self) -> int:
@@ -152,7 +171,7 @@ class TuneResult:
             f"({b.threshold:.6g})",
             f"mu = {_toml_float(b.mu)}{' ' * 4}# 1/s, K_p = μ k_v",
             f"ultimate_bound = {_toml_float(self.ultimate_bound)}{' ' * 4}# rad/s, ‖s‖ after "
-            f"T_b; sets α = {self.alpha:.6g}",
+            f"T_b; sets {b.key}'s α = {b.alpha:.6g}",
             f'theorem = "{b.theorem}"{" " * 4}# the theorem this gain was tuned for',
             "",
         ]
@@ -171,6 +190,7 @@ class TuneResult:
             "max_reaching_time": self.max_reaching_time,
             "s0_norm": self.s0_norm,
             "kv_max": self.kv_max,
+            "warnings": self.warnings,
             "tradeoff": {k: [list(r) for r in rows] for k, rows in self.tradeoff.items()},
             "source": dict(self.source),
         }
@@ -264,7 +284,6 @@ def tune(cert: Mapping[str, Any], *, theorem: str = "best", ultimate_bound: floa
         raise InputError(f"max_reaching_time = {max_reaching_time} must be > 0 (s)",
                          where="tune --max-reaching-time")
     values = bound_values(cert)
-    sigma, m_max = values["sigma"], values["M_max"]
     n = int(cert["robot"]["dof"])
     ubar = float(cert["gains"]["ultimate_bound"] if ultimate_bound is None else ultimate_bound)
     if not ubar > 0:
@@ -275,19 +294,21 @@ def tune(cert: Mapping[str, Any], *, theorem: str = "best", ultimate_bound: floa
 
     def solve(name: str, u: float) -> TheoremGain:
         key = THEOREM_KEYS[name]
-        alpha = alpha_from_ultimate_bound(u, sigma)
+        rob = robustness(values, ultimate_bound=u)
+        alphas = {k: r.alpha for k, r in rob.items()}
+        alpha = alphas[key]
         floor, limited = lo, "mu_min"
         if max_reaching_time is not None:
-            need = math.log(alpha * math.sqrt(m_max) * s0) / max_reaching_time
+            need = math.log(alpha * math.sqrt(rob[key].norm) * s0) / max_reaching_time
             if need > lo:
                 floor, limited = need, "reaching_time"
         if floor > hi:
             return TheoremGain(name, key, floor, math.inf, math.inf, max_reaching_time or 0.0,
                                limited, False, f"T_b ≤ {max_reaching_time} s needs μ ≥ "
-                               f"{floor:.4g} 1/s, above the range's {hi:g}")
+                               f"{floor:.4g} 1/s, above the range's {hi:g}", alpha)
 
         def f(mu: float) -> float:
-            return thresholds(values, mu=mu, alpha=alpha, n=n)[key].value
+            return thresholds(values, mu=mu, alpha=alphas, n=n)[key].value
 
         mu, _ = minimise_over_mu(f, floor, hi)
         if mu >= hi * (1 - 1e-9):
@@ -297,14 +318,14 @@ def tune(cert: Mapping[str, Any], *, theorem: str = "best", ultimate_bound: floa
         mu = min(_ceil_sig(mu), hi)
         th = f(mu)
         kv = _ceil_sig(th * (1.0 + margin))
-        t_b = reaching_time(alpha, mu, m_max, s0)
+        t_b = rob[key].reaching_time(mu, s0)
         if not math.isfinite(th):
             return TheoremGain(name, key, mu, th, kv, t_b, limited, False,
-                               "the threshold is not finite (a bound is infinite or NaN)")
+                               "the threshold is not finite (a bound is infinite or NaN)", alpha)
         if kv_max is not None and kv > kv_max:
             return TheoremGain(name, key, mu, th, kv, t_b, limited, False,
-                               f"k_v = {kv:.4g} exceeds kv_max = {kv_max:.4g}")
-        return TheoremGain(name, key, mu, th, kv, t_b, limited)
+                               f"k_v = {kv:.4g} exceeds kv_max = {kv_max:.4g}", alpha)
+        return TheoremGain(name, key, mu, th, kv, t_b, limited, alpha=alpha)
 
     gains = {name: solve(name, ubar) for name in names}
     feasible = [g for g in gains.values() if g.feasible]
@@ -317,8 +338,10 @@ def tune(cert: Mapping[str, Any], *, theorem: str = "best", ultimate_bound: floa
     source = {"spec_path": spec.get("path"), "spec_sha256": spec.get("sha256", ""),
               "urdf_sha256": cert.get("robot", {}).get("urdf_sha256", ""),
               "created": cert.get("created")}
-    return TuneResult(theorem, gains, best, ubar, alpha_from_ultimate_bound(ubar, sigma),
-                      margin, (lo, hi), max_reaching_time, s0, kv_max, trade, source)
+    alpha = (best.alpha if best is not None
+             else robustness(values, ultimate_bound=ubar)["k_life"].alpha)
+    return TuneResult(theorem, gains, best, ubar, alpha, margin, (lo, hi), max_reaching_time,
+                      s0, kv_max, trade, source)
 
 
 def threshold_vs_ultimate_bound(cert: Mapping[str, Any], ultimate_bounds: Sequence[float], *,
@@ -329,7 +352,8 @@ def threshold_vs_ultimate_bound(cert: Mapping[str, Any], ultimate_bounds: Sequen
     n = int(cert["robot"]["dof"])
     out: dict[str, list[float]] = {k: [] for k in THEOREM_KEYS.values()}
     for u in ultimate_bounds:
-        ths = thresholds(values, mu=mu, alpha=alpha_from_ultimate_bound(u, values["sigma"]), n=n)
+        rob = robustness(values, ultimate_bound=u)
+        ths = thresholds(values, mu=mu, alpha={k: r.alpha for k, r in rob.items()}, n=n)
         for k in out:
             out[k].append(ths[k].value)
     return out

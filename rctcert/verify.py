@@ -5,8 +5,10 @@ constants, from which these thresholds follow, so this gain passes or fails. ``v
 re-derives everything that can be re-derived without re-running the sampling:
 
 - the SHA-256 of the URDF and of the spec file, read again from disk;
-- every threshold, from the stored bound values, μ, α and n (:func:`rctcert.theorems.thresholds`);
-- α against the ultimate bound and σ, K_p = μ k_v, the gating theorem, the verdict and the margin;
+- α per theorem from the resolved ultimate bound (or α) and the stored σ, σ_c
+  (:func:`rctcert.theorems.robustness`), and every threshold from the stored bound values,
+  μ, those α and n (:func:`rctcert.theorems.thresholds`);
+- K_p = μ k_v, the gating theorem, the verdict and the margin;
 - the comparison, the derivation audit and the reaching-time table;
 - each bound's value against the last entry of its running worst case (``history``);
 - the integrity digest (:func:`certificate_digest`), when the certificate carries one.
@@ -31,13 +33,15 @@ from typing import Any
 from rctcert.catalog import BUNDLED
 from rctcert.certificate import SCHEMA, Certificate
 from rctcert.errors import InputError
+from rctcert.rounding import exceeds
+from rctcert.spec import DEFAULT_ULTIMATE_BOUND
 from rctcert.theorems import (
     THEOREM_KEYS,
+    Robustness,
     gating,
-    reaching_time,
     reaching_time_printed,
+    robustness,
     thresholds,
-    ultimate_bound_from_alpha,
 )
 
 REL_TOL = 1e-12
@@ -73,11 +77,22 @@ def bound_values(cert: Mapping[str, Any]) -> dict[str, float]:
     return {name: _as_float(b["value"]) for name, b in cert["bounds"].items()}
 
 
+def recompute_robustness(cert: Mapping[str, Any]) -> dict[str, Robustness]:
+    """α per theorem from the resolved ``controller.alpha`` or ``ultimate_bound`` and the bounds."""
+    resolved = cert.get("spec", {}).get("resolved", {})
+    alpha = resolved.get("controller.alpha", {}).get("value")
+    if alpha is not None:
+        return robustness(bound_values(cert), alpha=_as_float(alpha))
+    ubar = resolved.get("controller.ultimate_bound", {}).get("value")
+    return robustness(bound_values(cert), ultimate_bound=_as_float(
+        DEFAULT_ULTIMATE_BOUND if ubar is None else ubar))
+
+
 def recompute_thresholds(cert: Mapping[str, Any]) -> dict[str, Any]:
-    """The thresholds that follow from the stored bounds, μ, α and n (``robot.dof``)."""
-    g = cert["gains"]
-    return thresholds(bound_values(cert), mu=_as_float(g["mu"]), alpha=_as_float(g["alpha"]),
-                      n=int(cert["robot"]["dof"]))
+    """The thresholds that follow from the stored bounds, μ, each theorem's α and n."""
+    rob = recompute_robustness(cert)
+    return thresholds(bound_values(cert), mu=_as_float(cert["gains"]["mu"]),
+                      alpha={k: r.alpha for k, r in rob.items()}, n=int(cert["robot"]["dof"]))
 
 
 @dataclass(frozen=True)
@@ -267,7 +282,6 @@ def _check_file(rep: VerifyReport, where: str, stored: Any, candidates: list[Pat
 
 
 def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
-    values = bound_values(cert)
     for name, b in cert["bounds"].items():
         hist = b.get("history")
         if "sampled" not in b:
@@ -278,7 +292,7 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
         _check_sampled(name, b, rep)
 
     g = cert["gains"]
-    mu, alpha, kv = _as_float(g["mu"]), _as_float(g["alpha"]), g.get("kv")
+    mu, kv = _as_float(g["mu"]), g.get("kv")
     resolved = cert.get("spec", {}).get("resolved", {})
 
     def setting(key: str) -> Any:
@@ -287,18 +301,24 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
     rep._expect("gains.mu", mu, setting("controller.mu"), "spec.resolved controller.mu")
     rep._expect("gains.kv", kv, setting("controller.kv"), "spec.resolved controller.kv")
     rep._expect("gains.kp", g.get("kp"), None if kv is None else mu * kv, "K_p = μ k_v")
-    sigma = values["sigma"]
-    ultimate = _as_float(g["ultimate_bound"])
-    rep._expect("gains.ultimate_bound", ultimate, ultimate_bound_from_alpha(alpha, sigma),
-                "1/(α√σ) with the stored α and σ (eq. 36)")
-    if setting("controller.alpha") is not None:
-        rep._expect("gains.alpha", alpha, setting("controller.alpha"),
-                    "spec.resolved controller.alpha")
-    elif setting("controller.ultimate_bound") is not None:
-        rep._expect("gains.ultimate_bound", ultimate, setting("controller.ultimate_bound"),
-                    "spec.resolved controller.ultimate_bound")
+    rob = recompute_robustness(cert)
+    for key, r in rob.items():
+        stored_r = (g.get("by_theorem") or {}).get(key)
+        if stored_r is None:
+            rep.mismatches.append(Mismatch(f"gains.by_theorem.{key}", None, r.alpha,
+                                           "α of this theorem", kind="missing"))
+            continue
+        note = (f"{r.rule} with the stored {r.lyapunov.sigma} ({r.lyapunov.function}, "
+                "theory.md)")
+        rep._expect(f"gains.by_theorem.{key}.alpha", stored_r.get("alpha"), r.alpha, note)
+        rep._expect(f"gains.by_theorem.{key}.ultimate_bound", stored_r.get("ultimate_bound"),
+                    r.ultimate_bound, note)
 
     ths = recompute_thresholds(cert)
+    for key in THEOREM_KEYS.values():
+        if key in cert["thresholds"]:
+            rep._expect(f"thresholds.{key}.alpha", cert["thresholds"][key].get("alpha"),
+                        rob[key].alpha, "the α of the theorem's own Lyapunov function")
     stored = cert["thresholds"]
     for name, t in ths.items():
         if name not in stored:
@@ -318,11 +338,15 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
     gate = gating(theorem, ths)
     rep._expect("gating_theorem", cert.get("gating_theorem"), gate,
                 f"theorem = {theorem!r} over the recomputed thresholds")
+    gr = rob[gate]
+    rep._expect("gains.alpha", _as_float(g["alpha"]), gr.alpha, f"the gating {gate}'s α")
+    rep._expect("gains.ultimate_bound", _as_float(g["ultimate_bound"]), gr.ultimate_bound,
+                f"the gating {gate}'s ultimate bound, {gr.conclusion}")
     if kv is None:
         verdict, margin = "no-gains", None
     else:
         margin = kv / ths[gate].value
-        verdict = "pass" if kv > ths[gate].value else "fail"
+        verdict = "pass" if exceeds(kv, ths[gate].value) else "fail"
     rep._expect("verdict", cert.get("verdict"), verdict,
                 f"k_v = {_show(kv)} against {gate} = {_show(ths[gate].value)}")
     rep._expect("margin", cert.get("margin"), margin, "k_v / gating threshold")
@@ -333,21 +357,23 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
         rep._expect("comparison.values", _floats(comp.get("values", {})), vals)
         rep._expect("comparison.lowest", comp.get("lowest"), min(vals, key=lambda k: vals[k]))
 
-    m_max = values["M_max"]
+    life = rob["k_life"]
     for row in cert.get("audit", []):
         q = row.get("quantity", "")
         if q in ("k_life", "k_1"):
             rep._expect(f"audit[{q}].consistent", row.get("consistent"), ths[q].value)
             rep._expect(f"audit[{q}].printed", row.get("printed"), ths[f"{q}_printed"].value)
         elif q.startswith("T_b"):
-            s0 = 10.0 * ultimate
+            s0 = 10.0 * life.ultimate_bound
             rep._expect(f"audit[{q}].consistent", row.get("consistent"),
-                        reaching_time(alpha, mu, m_max, s0))
+                        life.reaching_time(mu, s0))
             rep._expect(f"audit[{q}].printed", row.get("printed"),
-                        reaching_time_printed(alpha, mu, m_max, s0))
-    for i, row in enumerate(cert.get("reaching_time", {}).get("table", [])):
+                        reaching_time_printed(life.alpha, mu, life.norm, s0))
+    reaching = cert.get("reaching_time", {})
+    rep._expect("reaching_time.theorem", reaching.get("theorem"), gate, "the gating theorem")
+    for i, row in enumerate(reaching.get("table", [])):
         rep._expect(f"reaching_time.table[{i}].T_b", row.get("T_b"),
-                    reaching_time(alpha, mu, m_max, _as_float(row["s0_norm"])))
+                    gr.reaching_time(mu, _as_float(row["s0_norm"])))
 
 
 def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
@@ -361,8 +387,13 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
     refined = b.get("refined")
     expected = sampled if refined is None else (
         max(sampled, _as_float(refined)) if sup else min(sampled, _as_float(refined)))
-    rep._expect(f"bounds.{name}.value", _as_float(b["value"]), expected,
-                "the worse of its sampled and refined values")
+    allowance = _as_float(b.get("fp_allowance", 0.0))
+    if allowance < 0 or (allowance and sup):
+        rep.mismatches.append(Mismatch(f"bounds.{name}.fp_allowance", allowance, None,
+                                       "a rounding allowance only lowers a lower bound"))
+    rep._expect(f"bounds.{name}.value", _as_float(b["value"]), expected - allowance,
+                "the worse of its sampled and refined values"
+                + (", less its rounding allowance" if allowance else ""))
     for label, ref in (("history", (b.get("history") or [[0, None]])[-1][1]),
                        ("iid_worst", b.get("iid_worst"))):
         if ref is None:

@@ -49,7 +49,8 @@ def test_without_a_gain(result: Result) -> None:
     assert d["corollary2_sdp"]["margin"] is None and d["corollary2_sdp"]["k_min"] > 0
     assert d["riccati_frozen"]["status"] == "inconclusive"
     assert d["riccati_frozen"]["max_ratio"] is None
-    assert d["riccati_frozen"]["at_k_1"]["lemma1_consistent"]
+    assert d["riccati_frozen"]["at_k_1"]["below_one"]
+    assert d["riccati_frozen"]["k_1_frozen"] == result.thresholds["k_1_frozen"].value
     assert d["simulation"]["status"] == "inconclusive"
     assert d["riccati_trajectories"]["max_ratio"] is None
     assert rep.thresholds["k_sdp"]["value"] > 0
@@ -105,7 +106,7 @@ def _fake(threshold: float, fail_integrator: bool = False):
         ok = kv >= threshold + seed
         checks = {"passed": ok, "integrator": "failed: test" if fail_integrator else "ok"}
         return Trace(t, t[:, None], t[:, None], t[:, None], t[:, None], t[:, None],
-                     t[:, None], t, t, t, t[:, None], checks)
+                     t[:, None], t, t, t, t[:, None], t, checks)
     return runner
 
 
@@ -128,11 +129,13 @@ def test_bisection_reports_what_it_could_not_find(result: Result) -> None:
     assert broken.status == "solver-error"
 
 
-def test_alpha_is_taken_from_the_certificate(result: Result) -> None:
-    """The runs use gains.alpha: a larger α (smaller ultimate bound) fails the s-bound."""
-    data = dict(result.certificate.data)
-    data["gains"] = {**data["gains"], "alpha": data["gains"]["alpha"] * 1e4}
-    strict = replace(result, certificate=type(result.certificate)(data))
+def test_alpha_is_the_gating_theorems(result: Result) -> None:
+    """The runs use the gating theorem's α: a larger α (smaller ultimate bound) fails."""
+    gr = result.gating_robustness
+    assert result.certificate.data["gains"]["alpha"] == gr.alpha
+    assert result.certificate.data["checks"]["simulation"]["alpha"] == gr.alpha
+    strict = replace(result, robustness={**result.robustness,
+                                         result.gate: replace(gr, alpha=gr.alpha * 1e4)})
     rep = run_checks(strict, kv=result.problem.spec.controller.kv, sdp=False, riccati=False,
                      scenarios=1)
     assert rep.checks["simulation"]["status"] == "fail"

@@ -93,7 +93,7 @@ def test_certificate_has_every_required_key(planar: tuple[Result, dict, Path],
     for key in ("schema", "created", "verdict", "gating_theorem", "margin", "robot", "spec",
                 "sampling", "bounds", "thresholds", "gains", "versions"):
         assert key in cert, key
-    assert cert["schema"] == "rctcert.certificate/1"
+    assert cert["schema"] == "rctcert.certificate/2"
     assert cert["verdict"] == "pass"
     assert cert["gating_theorem"] in cert["thresholds"]
     assert is_number(cert["margin"]) and cert["margin"] > 1
@@ -146,6 +146,21 @@ def test_certificate_has_every_required_key(planar: tuple[Result, dict, Path],
         assert key in gains, key
     assert gains["kv"] == 30000.0 and gains["mu"] == 2.0 and gains["ultimate_bound"] == 0.2
     assert is_number(gains["alpha"]) and gains["alpha"] > 0
+    # α is the gating theorem's: 1/(s̄√σ) for the living choice, 1/(s̄√σ_c) otherwise.
+    sigma_key = "sigma" if cert["gating_theorem"] == "k_life" else "sigma_c"
+    assert gains["alpha"] == pytest.approx(
+        1 / (0.2 * math.sqrt(cert["bounds"][sigma_key]["value"])), rel=1e-12)
+    assert cert["thresholds"][cert["gating_theorem"]]["alpha"] == gains["alpha"]
+    for key, sigma_key in (("k_life", "sigma"), ("k_relax", "sigma_c"),
+                           ("k_original", "sigma_c")):
+        by = gains["by_theorem"][key]
+        assert by["ultimate_bound"] == pytest.approx(0.2, rel=1e-12)
+        assert by["alpha"] == cert["thresholds"][key]["alpha"] == pytest.approx(
+            1 / (0.2 * math.sqrt(cert["bounds"][sigma_key]["value"])), rel=1e-12)
+    assert cert["basis"]["assumptions"] and all(isinstance(a, str) and a.endswith(".")
+                                                for a in cert["basis"]["assumptions"])
+    assert any(a.startswith("H4") for a in cert["basis"]["assumptions"])
+    assert isinstance(cert["warnings"], list)
 
     gate = cert["thresholds"][cert["gating_theorem"]]["value"]
     assert cert["margin"] == pytest.approx(gains["kv"] / gate)

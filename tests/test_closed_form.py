@@ -68,7 +68,8 @@ TOL = {
 # --------------------------------------------------------------------------------------
 Q_MIN = np.array([-1.0, -2.0])
 Q_MAX = np.array([2.0, 2.4])  # asymmetric in q2, and contains q2 = 0 and ±π/2
-QDOT_MAX = np.array([1.0, 1.5])  # region velocity; the trajectory's defaults to it
+QDOT_MAX = np.array([1.0, 1.5])  # region velocity
+QD_DOT_MAX = 0.8 * QDOT_MAX  # the trajectory's default: 80 % of the region's speed
 QDDOT_MAX = np.array([2.0, 2.0])
 MASS_SCALE = 0.1
 PAYLOAD_MASS = (0.0, 0.5)
@@ -194,7 +195,7 @@ def reference(qs: np.ndarray, *, inertia: str = "nominal", coriolis: str = "nomi
 
     dma = np.stack([np.linalg.norm(np.einsum("nij,j->ni", r.M - mc, a), axis=1)
                     for r in real for a in acc]).max(axis=0)
-    dcq = out["dC_max"] * np.linalg.norm(QDOT_MAX)  # ‖q̇_d,max‖: trajectory = region
+    dcq = out["dC_max"] * np.linalg.norm(QD_DOT_MAX)
     dg = np.stack([np.linalg.norm(r.g - gc, axis=1) for r in real]).max(axis=0)
     friction = (np.linalg.norm(VISCOUS * QDOT_MAX) + np.linalg.norm(np.full(2, COULOMB))
                 + DISTURBANCE)

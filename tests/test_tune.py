@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from rctcert.errors import InputError
-from rctcert.theorems import THEOREM_KEYS, alpha_from_ultimate_bound, gating, thresholds
+from rctcert.theorems import THEOREM_KEYS, gating, thresholds
 from rctcert.tune import TuneResult, minimise_over_mu, threshold_vs_ultimate_bound, tune
 from rctcert.verify import bound_values
 
@@ -34,10 +34,17 @@ def cert(specs_dir: Path) -> dict[str, Any]:
     return json.loads(check(spec).certificate.to_json())
 
 
-def threshold_at(cert: dict[str, Any], key: str, mu: float, ubar: float) -> float:
+def alphas_for(cert: dict[str, Any], ubar: float) -> dict[str, float]:
+    """Each theorem's α for the ultimate bound s̄ (theory.md): σ for V = ½sᵀMs, σ_c for M_c."""
     values = bound_values(cert)
-    alpha = alpha_from_ultimate_bound(ubar, values["sigma"])
-    return thresholds(values, mu=mu, alpha=alpha, n=cert["robot"]["dof"])[key].value
+    return {"k_life": 1 / (ubar * math.sqrt(values["sigma"])),
+            "k_relax": 1 / (ubar * math.sqrt(values["sigma_c"])),
+            "k_original": 1 / (ubar * math.sqrt(values["sigma_c"]))}
+
+
+def threshold_at(cert: dict[str, Any], key: str, mu: float, ubar: float) -> float:
+    return thresholds(bound_values(cert), mu=mu, alpha=alphas_for(cert, ubar),
+                      n=cert["robot"]["dof"])[key].value
 
 
 @pytest.mark.parametrize("theorem", list(THEOREM_KEYS))
@@ -51,8 +58,10 @@ def test_tuned_mu_minimises_the_threshold_on_a_dense_grid(
     grid = np.geomspace(lo, hi, 20001)
     ubar = result.ultimate_bound
     if max_reaching_time is not None:  # the reaching time puts a floor under μ
-        m = bound_values(cert)["M_max"]
-        floor = math.log(result.alpha * math.sqrt(m) * result.s0_norm) / max_reaching_time
+        m = bound_values(cert)["M_max" if g.key == "k_life" else "Mc_max"]
+        alpha = alphas_for(cert, ubar)[g.key]
+        assert g.alpha == pytest.approx(alpha, rel=1e-12)
+        floor = math.log(alpha * math.sqrt(m) * result.s0_norm) / max_reaching_time
         assert g.limited_by == "reaching_time" and g.mu >= floor
         assert g.reaching_time <= max_reaching_time
         grid = grid[grid >= floor]
@@ -72,7 +81,8 @@ def test_the_tuned_gain_passes_when_rechecked(cert: dict[str, Any]) -> None:
         assert th < g.kv <= th * (1 + result.margin) * (1 + 1e-3)
     best = result.best
     assert best is not None and best.kv == min(g.kv for g in result.gains.values())
-    ths = thresholds(bound_values(cert), mu=best.mu, alpha=result.alpha, n=cert["robot"]["dof"])
+    ths = thresholds(bound_values(cert), mu=best.mu, alpha=alphas_for(cert, result.ultimate_bound),
+                     n=cert["robot"]["dof"])
     assert gating(best.theorem, ths) == best.key and best.kv > ths[best.key].value
 
 

@@ -93,7 +93,9 @@ def test_a_consistently_edited_bound_is_caught_by_history_or_digest(
         edited["thresholds"][name]["value"] = t.value
         edited["thresholds"][name]["terms"] = dict(t.terms)
     report = verify(write(edited, tmp_path))
-    assert {"bounds.sigma.value", "digest", "gains.ultimate_bound"} <= wheres(report)
+    # σ sets the living choice's α (α = 1/(s̄√σ)); the gating k_relax's comes from σ_c.
+    assert {"bounds.sigma.value", "digest", "gains.by_theorem.k_life.alpha",
+            "thresholds.k_life.alpha"} <= wheres(report)
 
 
 @pytest.mark.parametrize(("path", "value", "expected"), [

@@ -54,7 +54,7 @@ class EmpiricalGain:
 
 
 def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | None,
-                 seeds: list[int], k_start: float, rtol: float = RTOL,
+                 seeds: list[int], k_start: float, metric: str = "M", rtol: float = RTOL,
                  k_floor: float = 1e-3, max_raise: int = 3,
                  config: ScenarioConfig | None = None,
                  runner: Runner | None = None) -> EmpiricalGain:
@@ -63,10 +63,12 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
     Args:
         problem: The resolved spec and robot.
         mu: μ (1/s).
-        alpha: α of Lemma 2.
-        sigma: σ of the ultimate bound (None: each run's own).
+        alpha: α of the gating theorem.
+        sigma: σ_P of the ultimate bound (None: each run's own).
         seeds: The scenarios.
         k_start: First gain tried (1/s).
+        metric: The gating theorem's Lyapunov metric (``"M"`` or ``"M_c"``), whose own
+            ultimate bound each run must meet (:func:`run_scenario`).
         rtol: Stop when ``k_pass/k_fail − 1 < rtol``.
         k_floor: Lowest gain tried.
         max_raise: Times k_start may be raised by 10× to find a passing gain.
@@ -77,7 +79,8 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
     t0 = time.perf_counter()
 
     def default_runner(kv: float, seed: int) -> Trace:
-        return run_scenario(problem, kv, mu, alpha, seed, sigma=sigma, config=config)
+        return run_scenario(problem, kv, mu, alpha, seed, sigma=sigma, metric=metric,
+                            config=config)
 
     run = runner or default_runner
     out = EmpiricalGain(None, (None, None), "inconclusive")

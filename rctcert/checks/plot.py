@@ -126,9 +126,12 @@ def plot_trace(trace: Trace, path: str | Path, joint_names: tuple[str, ...] | No
     panels = [
         Panel("tracking error e (rad)", [(names[j], t, trace.e[:, j]) for j in range(n)],
               vlines=[("T_b", t_b)]),
-        Panel("‖s‖ = ‖ė + L e‖ (rad/s)", [("‖s‖", t, trace.s_norm)],
-              hlines=[("1/(α√σ)", float(c.get("s_bound", np.nan)))], vlines=[("T_b", t_b)],
-              log=True),
+        Panel("s = ė + L e (rad/s)",
+              [("‖s‖", t, trace.s_norm),
+               *([(str(c["s_measure"]), t, trace.s_measure)]
+                 if c.get("s_measure", "‖s‖") != "‖s‖" else [])],
+              hlines=[("ultimate bound", float(c.get("s_bound", np.nan)))],
+              vlines=[("T_b", t_b)], log=True),
         Panel("‖L − μI‖/μ (Lemma 1: < 1)", [("ratio", t, trace.L_ratio)],
               hlines=[("1", 1.0)], log=True),
         Panel("λmax sym(M L − k_v M_c + C_c) (Corollary 2: < 0), kg·m²/s",

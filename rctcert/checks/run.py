@@ -27,6 +27,7 @@ from rctcert.checks.empirical import minimal_gain, threshold_entry
 from rctcert.checks.plot import plot_trace
 from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 from rctcert.checks.states import DEFAULT_STATES, StateModel, States, select_states
+from rctcert.theorems import Robustness
 
 if TYPE_CHECKING:  # pragma: no cover
     from rctcert.check import Result
@@ -86,7 +87,7 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
     report = ChecksReport()
     problem = result.problem
     mu = float(problem.spec.controller.mu)
-    alpha, sigma = _alpha_sigma(result)
+    gr = result.gating_robustness
     names = problem.joint_names
 
     if sdp or riccati:
@@ -112,28 +113,24 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
     if scenarios > 0:
         t0 = time.perf_counter()
         if kv is not None:
-            report.traces = [run_scenario(problem, kv, mu, alpha, s, sigma=sigma, config=config)
+            report.traces = [run_scenario(problem, kv, mu, gr.alpha, s, sigma=gr.sigma,
+                                          metric=gr.lyapunov.metric, config=config)
                              for s in seeds]
-        sim, traj = _simulation(report.traces, seeds, kv, config or ScenarioConfig())
+        sim, traj = _simulation(report.traces, seeds, kv, config or ScenarioConfig(), gr)
         report.timings["simulation"] = time.perf_counter() - t0
         report.checks["riccati_trajectories"] = traj
         report.checks["simulation"] = sim
         if empirical:
             start = min(result.thresholds[k].value for k in THEOREMS)
-            emp = minimal_gain(problem, mu=mu, alpha=alpha, sigma=sigma, seeds=seeds,
-                               k_start=start, config=config)
+            emp = minimal_gain(problem, mu=mu, alpha=gr.alpha, sigma=gr.sigma,
+                               metric=gr.lyapunov.metric, seeds=seeds, k_start=start,
+                               config=config)
             others = {k: result.thresholds[k].value for k in THEOREMS}
             if "k_sdp" in report.thresholds and report.thresholds["k_sdp"]["value"]:
                 others["k_sdp"] = report.thresholds["k_sdp"]["value"]
             report.thresholds["k_empirical"] = threshold_entry(emp, seeds, others)
             report.timings["empirical"] = emp.seconds
     return report
-
-
-def _alpha_sigma(result: Result) -> tuple[float, float]:
-    """α and σ as the certificate uses them (``gains.alpha``, ``bounds.sigma.value``)."""
-    data = result.certificate.data
-    return float(data["gains"]["alpha"]), float(data["bounds"]["sigma"]["value"])
 
 
 def refined_configurations(result: Result) -> dict[str, np.ndarray]:
@@ -257,11 +254,22 @@ def _k_sdp_entry(k_sdp: float | None, entry: dict[str, Any], result: Result) -> 
 
 def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, ...],
                     result: Result) -> dict[str, Any]:
+    """The frozen-time Riccati solve at the worst states: evidence, not a test of Lemma 1.
+
+    Lemma 1's k_1 rests on passivity along the motion; with frozen coefficients Ṁ = 0 and
+    k_v > k_1 predicts nothing (theory.md's counterexample). What the frozen flow does
+    admit is ``k_1_frozen`` (:mod:`rctcert.theorems`): above it a ratio ≥ 1 contradicts
+    the derivation (``fail``); below it a ratio ≥ 1 is ``inconclusive``.
+    """
     data = riccati.FrozenData.from_matrices(st.M, st.Mc, st.C, st.Cc, mu)
     k1 = float(result.thresholds["k_1"].value)
+    k_frozen = float(result.thresholds["k_1_frozen"].value)
     at_k1 = riccati.solve_frozen(data, k1)
     entry: dict[str, Any] = {
         "status": "inconclusive",
+        "role": ("evidence: with frozen coefficients Ṁ = 0, so Lemma 1's passivity step does "
+                 "not apply and k_v > k_1 does not imply a ratio below 1; the frozen flow "
+                 "admits k_1_frozen (k_1 with ‖C_c‖ replaced by ‖ΔC‖) instead"),
         "max_ratio": None,
         "kv": kv,
         "samples": len(st),
@@ -271,27 +279,33 @@ def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, .
         "method": "continuation in k_v with Newton steps (Sylvester equations)",
         "residual_tol": riccati.RESIDUAL_TOL,
         "k_1": k1,
+        "k_1_frozen": k_frozen,
         "at_k_1": {"max_ratio": _num(at_k1.ratio.max()),
                    "without_solution": int((~at_k1.exists).sum()),
-                   "lemma1_consistent": bool(np.all(at_k1.ratio < 1))},
+                   "below_one": bool(np.all(at_k1.ratio < 1))},
     }
     if kv is None:
         entry["reason"] = "no gain given (the ratio at k_1 is reported under at_k_1)"
         return entry
     sol = riccati.solve_frozen(data, kv)
     worst = int(np.argmax(sol.ratio))
+    predicted = kv > k_frozen
     entry.update({
         "max_ratio": _num(sol.ratio.max()),
         "without_solution": int((~sol.exists).sum()),
         "max_residual": _num(sol.residual[sol.exists].max()) if sol.exists.any() else None,
-        "lemma1_predicts": ("ratio < 1 (k_v > k_1)" if kv > k1
-                            else "nothing (k_v ≤ k_1)"),
+        "predicts": ("ratio < 1 (k_v > k_1_frozen)" if predicted
+                     else "nothing (k_v ≤ k_1_frozen)"),
         "worst": {**st.entry(worst, names), "ratio": _num(sol.ratio[worst])},
     })
-    entry["status"] = "pass" if bool(np.all(sol.exists) and np.all(sol.ratio < 1)) else "fail"
+    held = bool(np.all(sol.exists) and np.all(sol.ratio < 1))
+    entry["status"] = "pass" if held else ("fail" if predicted else "inconclusive")
     if not np.all(sol.exists):
         entry["reason"] = (f"at {int((~sol.exists).sum())} states the μI branch has no real "
                            "solution at this gain (it folds above k_v)")
+    elif not held and not predicted:
+        entry["reason"] = ("the frozen ratio reaches 1 below k_1_frozen, where nothing "
+                           "predicts it stays below")
     return entry
 
 
@@ -309,12 +323,16 @@ def _badness(trace: Trace) -> float:
 
 
 def _simulation(traces: list[Trace], seeds: list[int], kv: float | None,
-                config: ScenarioConfig) -> tuple[dict[str, Any], dict[str, Any]]:
+                config: ScenarioConfig, gr: Robustness
+                ) -> tuple[dict[str, Any], dict[str, Any]]:
     base: dict[str, Any] = {"kv": kv, "scenarios": len(seeds), "seeds": seeds}
     sim: dict[str, Any] = {"status": "inconclusive", **base, "worst_seed": None,
                            "config": config.to_dict(),
+                           "theorem": gr.theorem, "alpha": gr.alpha,
+                           "ultimate_bound": gr.ultimate_bound,
                            "checks": ["Lemma 1: ‖L(t) − μI‖ < μ", "Corollary 2 along the run",
-                                      "‖s(t)‖ ≤ 1/(α√σ) for t ≥ T_b", "q, q̇ in the region"]}
+                                      f"{gr.theorem}'s conclusion: {gr.conclusion}",
+                                      "q, q̇ in the region"]}
     traj: dict[str, Any] = {"status": "inconclusive", **base, "max_ratio": None,
                             "worst_seed": None, "method": "SciPy BDF, analytic Jacobian, "
                             "along each run, L(0) = μI"}
@@ -358,7 +376,7 @@ def _num(v: Any) -> float | None:
 def simulate_result(result: Result, seed: int, *, kv: float | None = None,
                     duration: float | None = None, config: ScenarioConfig | None = None
                     ) -> Trace:
-    """Run the scenario ``seed`` with the certificate's μ, α and σ.
+    """Run the scenario ``seed`` with the certificate's μ and the gating theorem's α.
 
     The gain is ``kv`` if given, else the spec's, else the lowest closed-form threshold
     (so that a spec without gains still shows a certified run).
@@ -367,9 +385,10 @@ def simulate_result(result: Result, seed: int, *, kv: float | None = None,
     gain = kv if kv is not None else spec_kv
     if gain is None:
         gain = min(result.thresholds[k].value for k in THEOREMS)
-    alpha, sigma = _alpha_sigma(result)
+    gr = result.gating_robustness
     return run_scenario(result.problem, float(gain), float(result.problem.spec.controller.mu),
-                        alpha, seed, duration, sigma=sigma, config=config)
+                        gr.alpha, seed, duration, sigma=gr.sigma, metric=gr.lyapunov.metric,
+                        config=config)
 
 
 def write_trace(trace: Trace, folder: str | Path, *, fmt: str = "csv",

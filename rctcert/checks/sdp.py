@@ -13,7 +13,8 @@ units of a reference value, ε in units of 2μ/λmax(M), both diagonal blocks of
 re-check uses X itself.
 
 **Nothing the solver says is trusted.** A returned (k, ε) is accepted only when
-``λmax(X(k + η|k|, ε, 0)) < 0`` (so ``k + η|k|`` provably suffices) and k is not below the
+``λmax(X(k + η|k|, ε, 0)) < 0`` with the eigenvalue's rounding allowance added (so
+``k + η|k|`` provably suffices) and k is not below the
 lower bound of a witness vector (:mod:`rctcert.checks.lmi`); the margin likewise. A solver
 exception, a status other than optimal, or a failed re-check is reported as
 ``solver-error``, never as a pass.
@@ -29,6 +30,7 @@ import cvxpy as cp
 import numpy as np
 
 from rctcert.checks.lmi import Bracket, Cor2, sym
+from rctcert.rounding import eigenvalue_allowance
 
 SOLVER = "CLARABEL"
 RECHECK_INFLATE = 1e-6
@@ -225,14 +227,19 @@ def recheck_margin(c: Cor2, kv: float, value: np.ndarray, eps: np.ndarray,
 
 def _block_eig(c: Cor2, kv: float | np.ndarray, eps: np.ndarray, shift: np.ndarray | float
                ) -> np.ndarray:
-    """λmax of theory.md's block matrix per state (NaN where ε is not a positive number)."""
+    """An upper bound of λmax of theory.md's block matrix per state (NaN where ε is not > 0).
+
+    The computed λmax plus its rounding allowance (:func:`rctcert.rounding.eigenvalue_allowance`
+    of the 2n×2n block), so that ``< 0`` holds for the exact matrix too.
+    """
     good = np.isfinite(eps) & (eps > 0) & np.isfinite(np.broadcast_to(shift, eps.shape))
     out = np.full(len(eps), np.nan)
     if good.any():
         kvs = np.broadcast_to(np.asarray(kv, float), eps.shape)[good]
         sh = np.broadcast_to(np.asarray(shift, float), eps.shape)[good]
         sub = Cor2(c.M[good], c.Mc[good], c.Cc[good], c.mu)
-        out[good] = np.linalg.eigvalsh(sym(sub.block(kvs, eps[good], sh)))[:, -1]
+        lam = np.linalg.eigvalsh(sym(sub.block(kvs, eps[good], sh)))
+        out[good] = lam[:, -1] + eigenvalue_allowance(lam.shape[-1], np.abs(lam).max(axis=-1))
     return out
 
 

@@ -18,9 +18,15 @@ records e, ė, s = ė + L e, ‖L − μI‖/μ and λmax(sym(M L − k_v M_c + 
 
 1. Lemma 1: ``‖L(t) − μI‖ < μ`` throughout;
 2. Corollary 2: ``sym(M L − k_v M_c + C_c) ≺ 0`` throughout;
-3. Lemma 2: ``‖s(t)‖ ≤ 1/(α√σ)`` for ``t ≥ T_b = max(0, ln(α‖M^½ s(0)‖)/μ)``;
+3. the gating theorem's ultimate bound after ``T_b = max(0, ln(α‖P^½ s(0)‖)/μ)``, with P
+   its Lyapunov metric (theory.md): for the living choice (P = M) ``‖s(t)‖ ≤ 1/(α√σ)``
+   (eq. 36); for the relaxed and original theorems (P = M_c) their own conclusion
+   ``‖M_c^½ s(t)‖ ≤ 1/α``, recorded in rad/s as ``‖M_c^½ s‖/√σ_c ≤ 1/(α√σ_c)``;
 
 and that the run stayed in the region (q in the box, |q̇| ≤ q̇_max), where the theorems apply.
+A run whose Riccati solution left its ball (the trace of L stops there) or whose
+integration failed never counts as meeting the ultimate bound: the bound is checked only
+on a complete trace.
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from rctcert.checks.models import (
 )
 from rctcert.checks.riccati import RATIO_CAP, integrate
 from rctcert.problem import Problem
+from rctcert.rounding import eigenvalue_allowance
 
 KINDS = ("vertex", "interior")
 
@@ -177,6 +184,8 @@ class Trace:
         cor2_eig: ``λmax(sym(M L − k_v M_c + C_c))`` (T,), kg·m²/s.
         s_norm: ``‖s(t)‖`` (T,).
         tau: Controller torque (T, n).
+        s_measure: What the ultimate bound is checked on (T,), rad/s: ``‖s‖`` for the
+            living choice, ``‖M_c^½ s‖/√σ_c`` for the relaxed and original theorems.
         checks: The run's verdicts and margins (see :func:`run_scenario`).
         scenario: What the run was drawn from.
 
@@ -193,10 +202,12 @@ class Trace:
     cor2_eig: np.ndarray
     s_norm: np.ndarray
     tau: np.ndarray
+    s_measure: np.ndarray
     checks: dict[str, Any] = field(default_factory=dict)
     scenario: dict[str, Any] = field(default_factory=dict)
 
-    ARRAYS = ("t", "q", "qdot", "qd", "e", "edot", "s", "L_ratio", "cor2_eig", "s_norm", "tau")
+    ARRAYS = ("t", "q", "qdot", "qd", "e", "edot", "s", "L_ratio", "cor2_eig", "s_norm", "tau",
+              "s_measure")
 
     @property
     def passed(self) -> bool:
@@ -241,7 +252,7 @@ def output_times(duration: float, kv: float, samples: int) -> np.ndarray:
 
 
 def reaching_time(alpha: float, mu: float, m0: np.ndarray, s0: np.ndarray) -> float:
-    """``T_b = max(0, ln(α‖M^½ s(0)‖)/μ)`` (theory.md, Lemma 2) with the run's own M(q(0)).
+    """``T_b = max(0, ln(α‖P^½ s(0)‖)/μ)`` (theory.md, Lemma 2) with the run's own P(q(0)).
 
     :func:`rctcert.theorems.reaching_time` is the certificate's version, which bounds
     ``‖M^½ s(0)‖`` by ``√‖M‖ ‖s(0)‖`` for a table of ``‖s(0)‖``.
@@ -252,28 +263,35 @@ def reaching_time(alpha: float, mu: float, m0: np.ndarray, s0: np.ndarray) -> fl
 
 def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int,
                  duration: float | None = None, *, sigma: float | None = None,
-                 config: ScenarioConfig | None = None) -> Trace:
+                 metric: str = "M", config: ScenarioConfig | None = None) -> Trace:
     """Simulate the scenario of ``seed`` at gain ``kv`` and check it.
 
     Args:
         problem: The resolved spec and robot.
         kv: k_v (1/s).
         mu: μ (1/s).
-        alpha: α of Lemma 2 (s/√(kg·m²)), e.g. the certificate's ``gains.alpha``.
+        alpha: α of the gating theorem (s/√(kg·m²)), e.g. the certificate's ``gains.alpha``.
         seed: Scenario seed (the same seed replays the same run bit for bit).
         duration: Simulated time (s); default ``T_b + settle``.
-        sigma: σ of the ultimate bound ``1/(α√σ)``; default the smallest eigenvalue of the
-            real M along the run (its own, tighter, σ).
+        sigma: σ_P, inf λmin of the metric (σ for ``M``, σ_c for ``M_c``): the ultimate
+            bound in rad/s is ``1/(α√σ_P)``; default the smallest eigenvalue of P along the
+            run (its own, tighter, value). For ``M_c`` it only scales the recorded measure:
+            the check ``α‖M_c^½ s‖ ≤ 1`` does not depend on it.
+        metric: The gating theorem's Lyapunov metric P, ``"M"`` (living choice) or ``"M_c"``
+            (relaxed, original).
         config: How the scenario is drawn and integrated.
 
     Returns:
         The trace, with ``checks``: ``riccati_max_ratio``, ``cor2_max_eig``,
         ``s_bound``, ``s_ratio`` (max of ‖s‖/bound after T_b), ``T_b``, ``in_region``,
         ``integrator``, the verdicts ``riccati_ok``, ``cor2_ok``, ``s_ok`` and ``passed``.
-        A run that ends before T_b (an explicit short ``duration``) has ``s_checked``
-        false and does not pass.
+        A run that ends before T_b (an explicit short ``duration``), or whose trace of s
+        is incomplete after T_b (the Riccati solution left its ball, the integrator
+        failed), has ``s_checked`` false and does not pass.
 
     """
+    if metric not in ("M", "M_c"):
+        raise ValueError(f"metric must be 'M' or 'M_c', got {metric!r}")
     config = config or ScenarioConfig()
     sc = draw_scenario(problem, seed, config)
     n = problem.robot.dof
@@ -296,7 +314,11 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
     qd0, qd_dot0, _ = sc.trajectory(0.0)
     q0, v0 = qd0 - sc.e0, qd_dot0 - sc.edot0
     s0 = sc.edot0 + mu * sc.e0
-    t_b = reaching_time(alpha, mu, real.mass(q0), s0)
+
+    def lyapunov_metric(qq: np.ndarray) -> np.ndarray:
+        return real.mass(qq) if metric == "M" else ctrl.mass(qq)
+
+    t_b = reaching_time(alpha, mu, lyapunov_metric(q0), s0)
     if duration is None:
         duration = t_b + max(config.settle, 3.0 / mu)
     t_eval = output_times(duration, kv, config.samples)
@@ -323,22 +345,30 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
     s = edot + np.einsum("tij,tj->ti", ric.L, e)
     cor2 = np.full(len(t), np.nan)
     lam_min = np.inf
+    energy = np.full(len(t), np.nan)  # ‖P^½ s‖
     tau = np.empty_like(q)
     for i, ti in enumerate(t):
         m = real.mass(q[i])
-        lam_min = min(lam_min, float(np.linalg.eigvalsh(m)[0]))
+        p = m if metric == "M" else ctrl.mass(q[i])
+        lam_min = min(lam_min, float(np.linalg.eigvalsh(p)[0]))
+        energy[i] = math.sqrt(max(float(s[i] @ p @ s[i]), 0.0))
         tau[i] = torque(ti, q[i], v[i])
         if np.all(np.isfinite(ric.L[i])):
-            a = m @ ric.L[i] - kv * ctrl.mass(q[i]) + ctrl.coriolis(q[i], v[i])
-            cor2[i] = np.linalg.eigvalsh(sym(a))[-1]
+            a = sym(m @ ric.L[i] - kv * ctrl.mass(q[i]) + ctrl.coriolis(q[i], v[i]))
+            lam = np.linalg.eigvalsh(a)
+            # An upper bound of the true λmax: the computed one plus its rounding allowance.
+            cor2[i] = lam[-1] + eigenvalue_allowance(n, np.abs(lam).max())
     s_norm = np.linalg.norm(s, axis=1)
-    bound = 1.0 / (alpha * math.sqrt(sigma if sigma is not None else lam_min))
+    sigma_p = sigma if sigma is not None else lam_min
+    bound = 1.0 / (alpha * math.sqrt(sigma_p))
+    s_measure = s_norm if metric == "M" else energy / math.sqrt(sigma_p)
     after = t >= t_b
-    s_ratio = float(np.nanmax(s_norm[after]) / bound) if after.any() else float("nan")
+    finished = sol.status == 0 and ric.status == "ok"
+    complete = bool(after.any() and finished and np.all(np.isfinite(s_measure[after])))
+    s_ratio = float(np.max(s_measure[after]) / bound) if complete else float("nan")
     slack = 1e-9
     in_region = bool(np.all(q >= problem.q_min - slack) and np.all(q <= problem.q_max + slack)
                      and np.all(np.abs(v) <= problem.qdot_max + slack))
-    finished = sol.status == 0 and ric.status == "ok"
     checks = {
         "riccati_max_ratio": ric.max_ratio,
         "riccati_status": ric.status,
@@ -347,11 +377,13 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
         "cor2_ok": bool(finished and np.all(cor2 < 0)),
         "T_b": t_b,
         "s_bound": bound,
-        "sigma": sigma if sigma is not None else lam_min,
-        "sigma_source": "given" if sigma is not None else "λmin(M) along the run",
+        "s_measure": "‖s‖" if metric == "M" else "‖M_c^½ s‖/√σ_c",
+        "metric": metric,
+        "sigma": sigma_p,
+        "sigma_source": "given" if sigma is not None else f"λmin({metric}) along the run",
         "s_ratio": s_ratio,
-        "s_checked": bool(after.any()),
-        "s_ok": bool(sol.status == 0 and after.any() and s_ratio <= 1),
+        "s_checked": complete,
+        "s_ok": bool(complete and s_ratio <= 1),
         "in_region": in_region,
         "integrator": integrator,
         "duration": float(duration),
@@ -361,5 +393,5 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
                             and in_region and sol.status == 0)
     if ric.status == "left-ball":
         checks["riccati_max_ratio"] = max(ric.max_ratio, RATIO_CAP)
-    return Trace(t, q, v, qd, e, edot, s, ric.ratio, cor2, s_norm, tau, checks,
+    return Trace(t, q, v, qd, e, edot, s, ric.ratio, cor2, s_norm, tau, s_measure, checks,
                  {**sc.to_dict(), "config": config.to_dict()})

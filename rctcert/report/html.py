@@ -37,8 +37,10 @@ import jinja2
 from markupsafe import Markup
 
 from rctcert import __version__
+from rctcert.files import write_atomic
 from rctcert.report import svg
 from rctcert.report.junit import CHECKS, status_class
+from rctcert.rounding import exceeds
 from rctcert.theorems import THEOREM_KEYS, thresholds
 from rctcert.tune import threshold_vs_ultimate_bound, tune
 from rctcert.verify import bound_values
@@ -132,8 +134,7 @@ def write_report(cert: Mapping[str, Any], out_dir: str | Path) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / REPORT_NAME
-    path.write_text(render_html(cert), encoding="utf-8")
-    return path
+    return write_atomic(path, render_html(cert))
 
 
 # ------------------------------------------------------------------------------------------
@@ -197,6 +198,9 @@ def _verdict(cert: Mapping[str, Any]) -> dict[str, Any]:
         "summary": cert.get("summary", ""),
         "comparison_note": cert.get("comparison", {}).get("note", ""),
         "statement": cert.get("basis", {}).get("statement", ""),
+        "joint_statement": cert.get("basis", {}).get("scenario", {}).get("joint_statement", ""),
+        "assumptions": list(cert.get("basis", {}).get("assumptions", [])),
+        "warnings": list(cert.get("warnings", [])),
     }
 
 
@@ -298,7 +302,7 @@ def _thresholds(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
         if kv is None or value is None:
             status = "none"
         else:
-            status = "pass" if kv > value else "fail"
+            status = "pass" if exceeds(kv, value) else "fail"
         out.append({
             "name": name, "title": t.get("title", ""), "formula": t.get("formula", ""),
             "value": t.get("value"), "unit": t.get("unit", "1/s"),
@@ -318,9 +322,11 @@ def _audit(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _bound_inputs(cert: Mapping[str, Any]) -> tuple[dict[str, float], float, float, int]:
-    g = cert["gains"]
-    return (bound_values(cert), float(g["mu"]), float(g["alpha"]), int(cert["robot"]["dof"]))
+def _bound_inputs(cert: Mapping[str, Any]
+                  ) -> tuple[dict[str, float], float, dict[str, float], int]:
+    """Bound values, μ, each theorem's α (as its threshold entry records it) and n."""
+    alphas = {k: float(cert["thresholds"][k]["alpha"]) for k in THEOREM_KEYS.values()}
+    return (bound_values(cert), float(cert["gains"]["mu"]), alphas, int(cert["robot"]["dof"]))
 
 
 def _mu_plot(cert: Mapping[str, Any]) -> dict[str, Any]:
@@ -419,7 +425,8 @@ def _run_label(run: Mapping[str, Any], i: int) -> str:
 
 
 TRACE_PANELS = (
-    (("s_norm",), "‖s(t)‖ against the ultimate bound", "‖s‖ (rad/s)", "ultimate", True),
+    (("s_measure", "s_norm"), "‖s(t)‖ against the ultimate bound (as the gating theorem "
+     "measures it: ‖s‖, or ‖M_c^½ s‖/√σ_c)", "rad/s", "ultimate", True),
     (("L_ratio", "L_dev"), "‖L(t) − μI‖/μ (Lemma 1 keeps it below 1)", "‖L − μI‖/μ", 1.0,
      True),
     (("cor2_eig",), "λmax sym(M L − k_v M_c + C_c) (Corollary 2 asks < 0)", "kg·m²/s", 0.0,
