@@ -16,6 +16,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from rctcert.certificate import SCHEMA, Certificate
 from rctcert.report.html import REPORT_NAME, render_html, write_report
@@ -35,23 +36,38 @@ def regenerate(specs_dir: str | Path = "specs", reports_dir: str | Path = "repor
     Paths are recorded relative to the working directory (run it from the repository
     root, as CI runs ``rctcert check``).
     """
-    from rctcert.check import check
-    from rctcert.spec import load_spec
-    from rctcert.verify import seal
-
     out = []
     for spec_path in shipped_specs(specs_dir):
-        rel = Path(os.path.relpath(spec_path))
         folder = Path(reports_dir) / spec_path.stem
-        command = f"rctcert check {rel.as_posix()} --out {folder.as_posix()}"
-        result = check(load_spec(rel), command=command)
-        cert = seal(json.loads(result.certificate.to_json()))
-        Certificate(cert).write(folder)
-        write_report(cert, folder)
+        cert = regenerate_one(Path(os.path.relpath(spec_path)), folder)
         if log is not None:
             log(f"{folder}: {cert['verdict']} ({cert['summary']})")
         out.append(folder)
     return out
+
+
+def regenerate_one(spec_path: Path, folder: Path | None = None, *,
+                   write: bool = True) -> dict[str, Any]:
+    """The sealed certificate of one shipped spec, as ``regenerate`` makes it.
+
+    Args:
+        spec_path: The spec, relative to the working directory (the repository root).
+        folder: Its report folder (default ``reports/<stem>``).
+        write: Write ``certificate.json`` and the report there.
+
+    """
+    from rctcert.check import check
+    from rctcert.spec import load_spec
+    from rctcert.verify import seal
+
+    folder = Path("reports") / spec_path.stem if folder is None else folder
+    command = f"rctcert check {spec_path.as_posix()} --out {folder.as_posix()}"
+    result = check(load_spec(spec_path), command=command)
+    cert = seal(json.loads(result.certificate.to_json()))
+    if write:
+        Certificate(cert).write(folder)
+        write_report(cert, folder)
+    return cert
 
 
 def stale(specs_dir: str | Path = "specs", reports_dir: str | Path = "reports") -> list[str]:
@@ -94,4 +110,4 @@ if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
 
 
-__all__ = ["regenerate", "shipped_specs", "stale"]
+__all__ = ["regenerate", "regenerate_one", "shipped_specs", "stale"]
