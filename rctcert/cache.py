@@ -52,7 +52,7 @@ def code_digest() -> str:
     package = Path(__file__).resolve().parent
     h = hashlib.sha256(__version__.encode())
     for path in sorted(package.rglob("*")):
-        if path.suffix in (".py", ".j2", ".urdf", ".html") and path.is_file():
+        if path.suffix in (".py", ".j2", ".urdf", ".html", ".c", ".in") and path.is_file():
             h.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
 

@@ -26,43 +26,17 @@ import numpy as np
 
 _FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
 
-_BATCH_LOOP = r"""
-#include <stdlib.h>
-#include <string.h>
+NATIVE = Path(__file__).resolve().parent / "native"
+"""The C sources shipped with the package (``rctcert/native/``)."""
 
-static const casadi_int rct_out_rows[] = {%(out_rows)s};
 
-int rct_batch(const casadi_real* in, casadi_real* out, long n_rows) {
-  const casadi_int n_in = %(n_in)d, n_out = %(n_out)d;
-  const casadi_int in_off[] = {%(in_off)s};
-  const casadi_int nnz_off[] = {%(nnz_off)s};   /* n_out + 1 entries */
-  const casadi_int dense_off[] = {%(dense_off)s};
-  const long in_width = %(in_width)d, out_width = %(out_width)d, nnz_total = %(nnz_total)d;
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
-  %(name)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  int failed = 0;
-  {
-    const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > n_in ? sz_arg : n_in));
-    casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > n_out ? sz_res : n_out));
-    casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-    casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-    casadi_real* nz = malloc(sizeof(casadi_real) * (nnz_total > 0 ? nnz_total : 1));
-    long r;
-    for (r = 0; r < n_rows; ++r) {
-      casadi_int k, j;
-      casadi_real* row = out + r * out_width;
-      for (k = 0; k < n_in; ++k) arg[k] = in + r * in_width + in_off[k];
-      for (k = 0; k < n_out; ++k) res[k] = nz + nnz_off[k];
-      failed |= %(name)s(arg, res, iw, w, 0);
-      memset(row, 0, sizeof(casadi_real) * out_width);
-      for (k = 0; k < n_out; ++k)
-        for (j = nnz_off[k]; j < nnz_off[k + 1]; ++j) row[dense_off[k] + rct_out_rows[j]] = nz[j];
-    }
-    free(arg); free(res); free(iw); free(w); free(nz);
-  }
-  return failed;
-}
-"""
+def native_source(name: str) -> str:
+    """The text of ``rctcert/native/<name>`` (part of every compiled library's hash)."""
+    return (NATIVE / name).read_text(encoding="utf-8")
+
+
+_BATCH_LOOP = native_source("batch_loop.c.in")
+"""The batch loop appended to CasADi's generated code (``rctcert/native/batch_loop.c.in``)."""
 
 
 def cache_dir() -> Path:

@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from rctcert.errors import InputError
 
@@ -32,81 +33,8 @@ _STAGE_MARK = "rctcert-probe-stage: "
 # samples, argv[3] the seed. It writes one JSON object on the original stdout; C-level
 # stdout is redirected to stderr so nothing pinocchio prints can corrupt it. Before each
 # stage it prints a marker on stderr, so the parent can tell where a crash happened.
-_CHILD_CODE = r"""
-import json, os, resource, sys
-
-def stage(what):
-    sys.stderr.write("rctcert-probe-stage: " + what + "\n")
-    sys.stderr.flush()
-
-out = os.fdopen(os.dup(1), "w")
-os.dup2(2, 1)
-sys.stdout = sys.stderr
-
-def reply(**kw):
-    out.write(json.dumps(kw))
-    out.flush()
-    sys.exit(0)
-
-limit = int(sys.argv[1]) * 1024 * 1024
-soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-if hard != resource.RLIM_INFINITY:
-    limit = min(limit, hard)
-resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
-samples, seed = int(sys.argv[2]), int(sys.argv[3])
-text = sys.stdin.read()
-
-stage("importing pinocchio")
-try:
-    import numpy as np
-    import pinocchio as pin
-except MemoryError:
-    reply(ok=False, stage="importing pinocchio", kind="memory")
-except Exception as exc:
-    reply(ok=False, stage="importing pinocchio", kind="import", error=repr(exc))
-
-def run(what, fn, *args):
-    stage(what)
-    try:
-        return fn(*args)
-    except MemoryError:
-        reply(ok=False, stage=what, kind="memory")
-    except Exception as exc:
-        reply(ok=False, stage=what, kind="exception", error=type(exc).__name__ + ": " + str(exc))
-
-model = run("building the model (pin.buildModelFromXML)", pin.buildModelFromXML, text)
-names = [str(n) for n in model.names[1:]]
-kinds = [model.joints[i].shortname() for i in range(1, model.njoints)]
-if model.nq != model.nv:
-    extra = [[names[i - 1], kinds[i - 1], model.joints[i].nq, model.joints[i].nv]
-             for i in range(1, model.njoints) if model.joints[i].nq != model.joints[i].nv]
-    reply(ok=False, stage="checking coordinates", kind="nq_nv", nq=model.nq, nv=model.nv,
-          joints=extra)
-data = run("allocating the data (model.createData)", model.createData)
-
-lo = np.array(model.lowerPositionLimit, dtype=float)
-hi = np.array(model.upperPositionLimit, dtype=float)
-bad = ~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi))
-lo[bad], hi[bad] = -np.pi, np.pi
-rng = np.random.default_rng(seed)
-for k in range(samples):
-    q = lo + (hi - lo) * rng.random(model.nq)
-    M = np.array(run("computing the mass matrix (pin.crba)", pin.crba, model, data, q))
-    M = np.triu(M) + np.triu(M, 1).T
-    g = np.array(run("computing gravity (pin.computeGeneralizedGravity)",
-                     pin.computeGeneralizedGravity, model, data, q))
-    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(g))):
-        reply(ok=False, stage="checking the dynamics", kind="nonfinite", q=q.tolist(),
-              M_finite=bool(np.all(np.isfinite(M))), g_finite=bool(np.all(np.isfinite(g))))
-    try:
-        np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        w, v = np.linalg.eigh(M)
-        worst = int(np.argmax(np.abs(v[:, 0])))
-        reply(ok=False, stage="checking the dynamics", kind="not_pd", q=q.tolist(),
-              min_eig=float(w[0]), joint=names[worst] if worst < len(names) else None)
-reply(ok=True, nq=model.nq, nv=model.nv, names=names, kinds=kinds)
-"""
+CHILD = Path(__file__).resolve().parent / "sandbox_child.py"
+"""The child program (:mod:`rctcert.sandbox_child`), run by path in a fresh interpreter."""
 
 
 @dataclass(frozen=True)
@@ -160,7 +88,8 @@ def probe_load(
             (an installation problem, not bad input).
 
     """
-    cmd = [sys.executable, "-P", "-c", _child_code or _CHILD_CODE,
+    program = ["-c", _child_code] if _child_code is not None else [str(CHILD)]
+    cmd = [sys.executable, "-P", *program,
            str(int(memory_mb)), str(PROBE_SAMPLES), str(PROBE_SEED)]
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
                MKL_NUM_THREADS="1")

@@ -1,0 +1,322 @@
+/* Small dense symmetric eigenproblems in bulk: see rctcert/kernels.py for the method,
+   its accuracy and the Python side. Compiled once per machine by rctcert.compiled. */
+#include <math.h>
+#include <float.h>
+
+#define NMAX 16
+#define MAXIT 60
+#define LAGUERRE_MAXIT 16
+
+/* Tests set this to check the QL path on its own. */
+static int force_ql = 0;
+void rct_set_force_ql(int flag) { force_ql = flag; }
+
+/* Power-of-two exponent e with max|x| * 2^-e in [1/2, 1); -1 for a zero or non-finite max. */
+static int scale_exponent(double mx, int *ex) {
+  if (mx == 0.0 || !(mx <= DBL_MAX)) { *ex = 0; return mx == 0.0 ? 0 : -1; }
+  frexp(mx, ex);
+  return 1;
+}
+
+/* Householder reduction of the symmetric s (n x n, row-major, lower triangle read and
+   destroyed) to tridiagonal form: diagonal d[0..n-1], off-diagonal e[0..n-2] (e[i] couples
+   i and i+1), e[n-1] = 0. */
+static void tridiagonalise(double *s, int n, double *d, double *e) {
+  double v[NMAX], p[NMAX];
+  int k, i, j;
+  for (k = 0; k < n - 2; ++k) {
+    const int m = n - k - 1;
+    double x0 = s[(k + 1) * n + k], sigma = 0.0, r, alpha, tau, kk;
+    d[k] = s[k * n + k];
+    for (i = 1; i < m; ++i) {
+      v[i] = s[(k + 1 + i) * n + k];
+      sigma += v[i] * v[i];
+    }
+    if (sigma == 0.0) { e[k] = x0; continue; }  /* column already reduced */
+    r = sqrt(x0 * x0 + sigma);
+    alpha = x0 > 0.0 ? -r : r;                /* x -> alpha e_1, no cancellation in v_0 */
+    v[0] = x0 - alpha;
+    tau = 1.0 / (r * (r + fabs(x0)));         /* 2 / (v'v) */
+    e[k] = alpha;
+    /* p = tau B v on the trailing block B = s[k+1.., k+1..] (lower triangle). */
+    for (i = 0; i < m; ++i) p[i] = 0.0;
+    for (i = 0; i < m; ++i) {
+      const double *row = s + (k + 1 + i) * n + (k + 1);
+      double acc = 0.0;
+      for (j = 0; j < i; ++j) {
+        acc += row[j] * v[j];
+        p[j] += row[j] * v[i];
+      }
+      p[i] += acc + row[i] * v[i];
+    }
+    kk = 0.0;
+    for (i = 0; i < m; ++i) { p[i] *= tau; kk += v[i] * p[i]; }
+    kk *= 0.5 * tau;
+    for (i = 0; i < m; ++i) p[i] -= kk * v[i];   /* w = p - (tau/2)(v'p) v */
+    for (i = 0; i < m; ++i) {                    /* B -= v w' + w v' */
+      double *row = s + (k + 1 + i) * n + (k + 1);
+      for (j = 0; j <= i; ++j) row[j] -= v[i] * p[j] + p[i] * v[j];
+    }
+  }
+  if (n >= 2) {
+    d[n - 2] = s[(n - 2) * n + (n - 2)];
+    e[n - 2] = s[(n - 1) * n + (n - 2)];
+  }
+  d[n - 1] = s[(n - 1) * n + (n - 1)];
+  e[n - 1] = 0.0;
+}
+
+/* Eigenvalues of the symmetric tridiagonal (d, e) by implicit QL with Wilkinson shifts,
+   overwriting d (unsorted). Off-diagonals below eps * max_i(|d_i| + |e_i|) are deflated.
+   Returns 0, or 1 when an eigenvalue needed more than MAXIT iterations (non-finite input). */
+static int tridiagonal_eigenvalues(double *d, double *e, int n) {
+  double tnorm = 0.0, thresh;
+  int l, m, i, iter;
+  for (i = 0; i < n; ++i) {
+    const double t = fabs(d[i]) + fabs(e[i]);
+    if (t > tnorm || t != t) tnorm = t;  /* a NaN sticks */
+  }
+  thresh = DBL_EPSILON * tnorm;
+  for (l = 0; l < n; ++l) {
+    iter = 0;
+    for (;;) {
+      double g, r, s, c, p, f, b;
+      for (m = l; m < n - 1; ++m)
+        if (fabs(e[m]) <= thresh) break;
+      if (m == l) break;
+      if (++iter > MAXIT) return 1;
+      g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+      r = sqrt(g * g + 1.0);
+      g = d[m] - d[l] + e[l] / (g + (g >= 0.0 ? r : -r));
+      s = c = 1.0;
+      p = 0.0;
+      for (i = m - 1; i >= l; --i) {
+        f = s * e[i];
+        b = c * e[i];
+        r = sqrt(f * f + g * g);
+        e[i + 1] = r;
+        if (r == 0.0) { d[i + 1] -= p; e[m] = 0.0; break; }
+        s = f / r;
+        c = g / r;
+        g = d[i + 1] - p;
+        r = (d[i] - g) * s + 2.0 * c * b;
+        p = s * r;
+        d[i + 1] = g + p;
+        g = c * r - b;
+      }
+      if (r == 0.0 && i >= l) continue;
+      d[l] -= p;
+      e[l] = g;
+      e[m] = 0.0;
+    }
+  }
+  return 0;
+}
+
+/* Largest eigenvalue of the unreduced symmetric tridiagonal block (d, e2 = squared
+   off-diagonals, size m) by Laguerre's method from the Gershgorin bound `x`. For a
+   polynomial with only real roots, Laguerre's iteration started above the largest root
+   decreases monotonically to it, cubically for a simple root (linearly, ratio <= 1/2, in a
+   cluster). The characteristic polynomial and its two derivatives come from the
+   three-term recurrence (no division; T is scaled, so for m <= 16 nothing overflows).
+   Stops when a step is below tol. Returns 0, or 1 without convergence. */
+static int laguerre_top(const double *d, const double *e2, int m, double x, double tol,
+                        double *out) {
+  int it, i;
+  if (m == 1) { *out = d[0]; return 0; }
+  for (it = 0; it < LAGUERRE_MAXIT; ++it) {
+    double p = d[0] - x, p1 = -1.0, p2 = 0.0, q = 1.0, q1 = 0.0, q2 = 0.0;
+    double inv, g, h, disc, den, step;
+    for (i = 1; i < m; ++i) {
+      const double a = d[i] - x, b = e2[i - 1];
+      const double np = a * p - b * q, np1 = a * p1 - p - b * q1,
+                   np2 = a * p2 - 2.0 * p1 - b * q2;
+      q = p; q1 = p1; q2 = p2;
+      p = np; p1 = np1; p2 = np2;
+    }
+    if (p == 0.0) break;                      /* x is an eigenvalue: the largest */
+    inv = 1.0 / p;
+    g = p1 * inv;                             /* sum 1/(x - l_k) */
+    h = g * g - p2 * inv;                     /* sum 1/(x - l_k)^2 */
+    disc = (m - 1) * (m * h - g * g);
+    disc = sqrt(disc > 0.0 ? disc : 0.0);
+    den = g >= 0.0 ? g + disc : g - disc;     /* the larger |denominator|: nearest root */
+    step = m / den;
+    if (!(fabs(step) <= DBL_MAX)) return 1;  /* not finite */
+    x -= step;
+    if (fabs(step) <= tol) break;
+  }
+  if (it == LAGUERRE_MAXIT) return 1;
+  *out = x;
+  return 0;
+}
+
+/* Largest eigenvalue of the tridiagonal (d, e) (e[n-1] = 0): off-diagonals below
+   n * eps * ||T|| are deflated (each an absolute perturbation of at most that; it splits
+   exactly repeated eigenvalues apart, which Laguerre would approach only linearly), then
+   each block whose Gershgorin bound exceeds the best value so far goes to laguerre_top. */
+static int tridiagonal_top(const double *d, const double *e, int n, double *out) {
+  double e2[NMAX], tnorm = 0.0, thresh, best = -HUGE_VAL;
+  int i, lo;
+  for (i = 0; i < n; ++i) {
+    const double t = fabs(d[i]) + fabs(e[i]) + (i > 0 ? fabs(e[i - 1]) : 0.0);
+    if (t > tnorm || t != t) tnorm = t;   /* a NaN sticks */
+  }
+  if (!(tnorm <= DBL_MAX)) return 1;
+  thresh = n * DBL_EPSILON * tnorm;
+  for (i = 0; i < n; ++i) e2[i] = fabs(e[i]) <= thresh ? 0.0 : e[i] * e[i];
+  for (lo = 0; lo < n;) {
+    double bound = -HUGE_VAL, top;
+    int hi = lo;
+    while (hi < n - 1 && e2[hi] != 0.0) ++hi;      /* block lo..hi */
+    for (i = lo; i <= hi; ++i) {
+      const double t = d[i] + (i < hi ? fabs(e[i]) : 0.0) + (i > lo ? fabs(e[i - 1]) : 0.0);
+      if (t > bound) bound = t;
+    }
+    if (bound > best) {
+      if (laguerre_top(d + lo, e2 + lo, hi - lo + 1, bound, DBL_EPSILON * tnorm, &top))
+        return 1;
+      if (top > best) best = top;
+    }
+    lo = hi + 1;
+  }
+  *out = best;
+  return 0;
+}
+
+/* Smallest (want & 1) and largest (want & 2) eigenvalue of the symmetric s (lower
+   triangle, scaled, destroyed): Laguerre on the tridiagonal form, implicit QL if that
+   fails to converge. */
+static int extremes(double *s, int n, int want, double *lo, double *hi) {
+  double d[NMAX], e[NMAX], dn[NMAX];
+  int i;
+  tridiagonalise(s, n, d, e);
+  if (force_ql) goto full;
+  if (want & 2) {
+    if (tridiagonal_top(d, e, n, hi)) goto full;
+  }
+  if (want & 1) {
+    for (i = 0; i < n; ++i) dn[i] = -d[i];
+    if (tridiagonal_top(dn, e, n, lo)) goto full;
+    *lo = -*lo;
+  }
+  return 0;
+full:
+  if (tridiagonal_eigenvalues(d, e, n)) return 1;
+  *lo = *hi = d[0];
+  for (i = 1; i < n; ++i) {
+    if (d[i] < *lo) *lo = d[i];
+    if (d[i] > *hi) *hi = d[i];
+  }
+  return 0;
+}
+
+/* a = sum_j v_j g[:, :, j] for one n x n x n block g (row-major, j fastest). */
+static void contract(const double *g, const double *v, int n, double *a) {
+  int t, j;
+  for (t = 0; t < n * n; ++t) {
+    const double *row = g + t * n;
+    double acc = 0.0;
+    for (j = 0; j < n; ++j) acc += row[j] * v[j];
+    a[t] = acc;
+  }
+}
+
+static double max_abs(const double *a, int count) {
+  double mx = 0.0;
+  int t;
+  for (t = 0; t < count; ++t) {
+    const double x = fabs(a[t]);
+    if (x > mx || x != x) mx = x;  /* a NaN sticks */
+  }
+  return mx;
+}
+
+/* out[b, p] = || sum_j v[p, j] gamma[b, :, :, j] ||_2. Returns the number of failures. */
+long rct_vertex_spectral_norms(const double *gamma, const double *v, double *out,
+                               long nb, long np, long n_) {
+  const int n = (int)n_;
+  double a[NMAX * NMAX], s[NMAX * NMAX];
+  long b, q, failed = 0;
+  for (b = 0; b < nb; ++b) {
+    const double *g = gamma + b * n * n * n;
+    for (q = 0; q < np; ++q) {
+      double lo, hi, scale;
+      int i, l, r, ex, st;
+      contract(g, v + q * n, n, a);
+      st = scale_exponent(max_abs(a, n * n), &ex);
+      if (st <= 0) { out[b * np + q] = 0.0; failed += st < 0; continue; }
+      scale = ldexp(1.0, -ex);
+      for (i = 0; i < n * n; ++i) a[i] *= scale;
+      for (i = 0; i < n; ++i)            /* s = a'a, lower triangle */
+        for (l = 0; l <= i; ++l) {
+          double acc = 0.0;
+          for (r = 0; r < n; ++r) acc += a[r * n + i] * a[r * n + l];
+          s[i * n + l] = acc;
+        }
+      if (extremes(s, n, 2, &lo, &hi)) { failed += 1; continue; }
+      out[b * np + q] = ldexp(sqrt(hi > 0.0 ? hi : 0.0), ex);
+    }
+  }
+  return failed;
+}
+
+/* Smallest and largest eigenvalue of each symmetric a[b] (lower triangle read). */
+long rct_sym_eig_extremes(const double *a, double *lmin, double *lmax, long nb, long n_) {
+  const int n = (int)n_;
+  double s[NMAX * NMAX];
+  long b, failed = 0;
+  for (b = 0; b < nb; ++b) {
+    const double *ab = a + b * n * n;
+    double mx = 0.0, scale, lo, hi;
+    int i, l, ex, st;
+    for (i = 0; i < n; ++i)
+      for (l = 0; l <= i; ++l) {
+        const double x = fabs(ab[i * n + l]);
+        if (x > mx || x != x) mx = x;  /* a NaN sticks */
+      }
+    st = scale_exponent(mx, &ex);
+    if (st <= 0) { lmin[b] = lmax[b] = 0.0; failed += st < 0; continue; }
+    scale = ldexp(1.0, -ex);
+    for (i = 0; i < n; ++i)
+      for (l = 0; l <= i; ++l) s[i * n + l] = ab[i * n + l] * scale;
+    if (extremes(s, n, 3, &lo, &hi)) { failed += 1; continue; }
+    lmin[b] = ldexp(lo, ex);
+    lmax[b] = ldexp(hi, ex);
+  }
+  return failed;
+}
+
+/* out[b, p] = max |eig(sym(sum_j v[p, j] d[b, :, :, j]))|, sym(x) = (x + x') / 2. */
+long rct_vertex_sym_abs_max(const double *dd, const double *v, double *out,
+                            long nb, long np, long n_) {
+  const int n = (int)n_;
+  double a[NMAX * NMAX], s[NMAX * NMAX];
+  long b, q, failed = 0;
+  for (b = 0; b < nb; ++b) {
+    const double *g = dd + b * n * n * n;
+    for (q = 0; q < np; ++q) {
+      double lo, hi, scale;
+      int i, l, ex, st;
+      contract(g, v + q * n, n, a);
+      for (i = 0; i < n; ++i)
+        for (l = 0; l <= i; ++l) s[i * n + l] = 0.5 * (a[i * n + l] + a[l * n + i]);
+      {
+        double mx = 0.0;
+        for (i = 0; i < n; ++i)
+          for (l = 0; l <= i; ++l) {
+            const double x = fabs(s[i * n + l]);
+            if (x > mx || x != x) mx = x;  /* a NaN sticks */
+          }
+        st = scale_exponent(mx, &ex);
+      }
+      if (st <= 0) { out[b * np + q] = 0.0; failed += st < 0; continue; }
+      scale = ldexp(1.0, -ex);
+      for (i = 0; i < n; ++i)
+        for (l = 0; l <= i; ++l) s[i * n + l] *= scale;
+      if (extremes(s, n, 3, &lo, &hi)) { failed += 1; continue; }
+      out[b * np + q] = ldexp(fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi), ex);
+    }
+  }
+  return failed;
+}

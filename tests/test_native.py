@@ -1,0 +1,41 @@
+"""The C sources compile without a warning (they are code like any other, not strings)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import pytest
+
+from rctcert.compiled import NATIVE, BatchFunction, native_source
+
+CC = shutil.which("gcc") or shutil.which("cc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+
+
+def compile_clean(source: str, tmp_path: Path, *flags: str) -> None:
+    path = tmp_path / "unit.c"
+    path.write_text(source, encoding="utf-8")
+    proc = subprocess.run([str(CC), "-Wall", "-Werror", *flags, "-fsyntax-only", str(path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_kernels_compile_without_warnings(tmp_path: Path) -> None:
+    compile_clean(native_source("kernels.c"), tmp_path, "-Wextra", "-pedantic")
+
+
+def test_batch_loop_compiles_without_warnings_around_generated_code(tmp_path: Path) -> None:
+    """-Wall only: CasADi's generated functions have unused parameters (-Wextra)."""
+    x = ca.SX.sym("x", 3)
+    fn = ca.Function("rct_native_test", [x], [ca.sin(x) * x[0], ca.vertcat(x[1], x[2] ** 2)])
+    compile_clean(BatchFunction(fn)._source(), tmp_path)
+
+
+def test_every_native_source_is_package_data(repo_root: Path) -> None:
+    text = (repo_root / "pyproject.toml").read_text()
+    for path in NATIVE.iterdir():
+        if path.suffix in (".c", ".in"):
+            assert f"native/*{path.suffix if path.suffix == '.c' else '.c.in'}" in text, path
