@@ -39,10 +39,9 @@ from rctcert.kernels import (
     vertex_sym_abs_max,
 )
 from rctcert.problem import Problem
+from rctcert.status import Method
 from rctcert.symbolic import Basis, BodyTerms, christoffel
 from rctcert.vertices import (
-    EXACT,
-    SOUND,
     box_vertices,
     contract,
     sign_patterns,
@@ -50,9 +49,6 @@ from rctcert.vertices import (
     sup_norm_affine,
     vector_norm,
 )
-
-SAMPLED = "sampled"
-"""Method label where a set other than q is only enumerated at finitely many points."""
 
 EXACT_LIMIT = 1024
 """Matrix norms per configuration that vertex enumeration may cost before the sound bound
@@ -110,7 +106,7 @@ class Bound:
 
     name: str
     value: float
-    method: str
+    method: Method
     basis: str
     at: dict[str, Any]
     per_sample: np.ndarray = field(repr=False)
@@ -408,30 +404,31 @@ class BoundEngine:
         if self.x > 0 and c.name in ("sigma", "Minv_max"):
             at["mass_scale"] = 1 - self.x
         attained = None
-        if c.name == "dC_max" and method == SOUND:
+        if c.name == "dC_max" and method == Method.SOUND:
             attained = float(self.dC_attained[idx])
         value = float(per_sample[idx])
         return Bound(c.name, value, method, basis, at, per_sample, attained)
 
-    def _method(self, name: str) -> tuple[str, str]:
+    def _method(self, name: str) -> tuple[Method, str]:
         offset = len(self.payload_positions) > 1
         if name in ("Mc_max", "sigma_c", "Mcinv_max"):
-            return "exact", "The controller's model has no uncertain parameter: exact at each q."
+            return Method.EXACT, ("The controller's model has no uncertain parameter: exact "
+                                  "at each q.")
         if name in ("M_max", "kappa_life", "kappa_relax"):
-            return EXACT, ("M is Loewner-increasing in every mass scale and in the payload mass, "
-                           "so the all-upper vertex is the worst; λmax is convex in the payload "
-                           "position, so the cube's corners are exact." if offset else
-                           "M is Loewner-increasing in every mass scale and in the payload mass, "
-                           "so the all-upper vertex is the worst.")
+            upper = ("M is Loewner-increasing in every mass scale and in the payload mass, so "
+                     "the all-upper vertex is the worst")
+            return Method.VERTEX, upper + ("; λmax is convex in the payload position, so the "
+                                           "cube's corners are exact." if offset else ".")
         if name in ("sigma", "Minv_max"):
             if self.m_lo > 0 and offset:
-                return SOUND, ("All mass scales at their lower end; the payload (only adding "
-                               "inertia, but non-convex in its position) is left out: a lower "
-                               "bound on λmin.")
-            return EXACT, "M is Loewner-increasing in every parameter: the all-lower vertex."
+                return Method.SOUND, ("All mass scales at their lower end; the payload (only "
+                                      "adding inertia, but non-convex in its position) is "
+                                      "left out: a lower bound on λmin.")
+            return Method.VERTEX, ("M is Loewner-increasing in every parameter: the all-lower "
+                                   "vertex.")
         if name in ("Cc_max", "Mcdot_max"):
-            return EXACT, ("Linear in q̇: exact at the vertices of the velocity box "
-                           f"({len(self.velocity_vertices)} up to sign).")
+            return Method.VERTEX, ("Linear in q̇: exact at the vertices of the velocity box "
+                                   f"({len(self.velocity_vertices)} up to sign).")
         not_convex = (" ΔC and ΔM q̈_d are quadratic in the payload position, so over its cube "
                       "they are sampled at the centre and corners, not proven.")
         if name == "dC_max":
@@ -442,13 +439,13 @@ class BoundEngine:
                         "triangle inequality ‖B‖ + Σ r_k‖C_k‖ (2^K vertices exceed the "
                         f"budget of {self.exact_limit}).")
             if offset:
-                return SAMPLED, text + not_convex
-            return (EXACT if self.params_exact else SOUND), text
+                return Method.SAMPLED, text + not_convex
+            return (Method.VERTEX if self.params_exact else Method.SOUND), text
         if name == "w_max":
             text = ("Norm inequality per configuration: ‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + "
                     "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
                     "(or by the triangle inequality over the parameters).")
-            return (SAMPLED, text + not_convex) if offset else (SOUND, text)
+            return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
         raise KeyError(name)  # pragma: no cover
 
 

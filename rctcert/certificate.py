@@ -17,9 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from rctcert.files import write_atomic
+from rctcert.status import Verdict
 
 SCHEMA = "rctcert.certificate/2"
-VERDICTS = ("pass", "fail", "no-gains")
+VERDICTS = tuple(Verdict)
 
 
 def versions() -> dict[str, str]:
@@ -61,7 +62,7 @@ class Certificate:
     @property
     def exit_code(self) -> int:
         """0 for pass and no-gains (thresholds computed), 1 for fail."""
-        return 1 if self.verdict == "fail" else 0
+        return 1 if self.verdict == Verdict.FAIL else 0
 
     def to_json(self) -> str:
         """The document as JSON text (stable key order, two-space indent)."""

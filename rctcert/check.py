@@ -32,6 +32,7 @@ from rctcert.problem import Problem, resolve
 from rctcert.refine import Refinement, refine
 from rctcert.rounding import eigenvalue_allowance, exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
+from rctcert.status import Verdict
 from rctcert.symbolic import Basis
 from rctcert.theorems import (
     THEOREM_KEYS,
@@ -151,10 +152,10 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     gate = gating(c.theorem, ths)
     g = rob[gate]
     if c.kv is None:
-        verdict, margin = "no-gains", None
+        verdict, margin = Verdict.NO_GAINS, None
     else:
         margin = c.kv / ths[gate].value
-        verdict = "pass" if exceeds(c.kv, ths[gate].value) else "fail"
+        verdict = Verdict.PASS if exceeds(c.kv, ths[gate].value) else Verdict.FAIL
     basis_entry = _basis(bounds, count, int(iid_mask.sum()), s.method, engine.exact_limit,
                          looks)
     basis_entry["assumptions"] = assumptions(problem)
@@ -327,7 +328,7 @@ def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
     }
 
 
-def _summary(verdict: str, gate: str, ths: Mapping[str, Threshold], kv: float | None,
+def _summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float | None,
              margin: float | None, basis: Mapping[str, Any]) -> str:
     th = ths[gate].value
     joint = basis["scenario"]
@@ -335,9 +336,9 @@ def _summary(verdict: str, gate: str, ths: Mapping[str, Threshold], kv: float | 
               f"{joint['confidence']:.0%}, they hold on all but {joint['joint_epsilon']:.3g} "
               "of the region by volume) and assumes the closed loop stays in the region (H4; "
               "basis.assumptions lists every assumption).")
-    if verdict == "no-gains":
+    if verdict == Verdict.NO_GAINS:
         return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate}).{caveat}"
-    word = "exceeds" if verdict == "pass" else "does not exceed"
+    word = "exceeds" if verdict == Verdict.PASS else "does not exceed"
     return (f"k_v = {kv:.4g} 1/s {word} {gate} = {th:.4g} 1/s "
             f"(margin k_v/threshold = {margin:.3g}).{caveat}")
 

@@ -35,6 +35,7 @@ from rctcert.certificate import SCHEMA, Certificate
 from rctcert.errors import InputError
 from rctcert.rounding import exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND
+from rctcert.status import Verdict
 from rctcert.theorems import (
     THEOREM_KEYS,
     Robustness,
@@ -343,10 +344,10 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
     rep._expect("gains.ultimate_bound", _as_float(g["ultimate_bound"]), gr.ultimate_bound,
                 f"the gating {gate}'s ultimate bound, {gr.conclusion}")
     if kv is None:
-        verdict, margin = "no-gains", None
+        verdict, margin = Verdict.NO_GAINS, None
     else:
         margin = kv / ths[gate].value
-        verdict = "pass" if exceeds(kv, ths[gate].value) else "fail"
+        verdict = Verdict.PASS if exceeds(kv, ths[gate].value) else Verdict.FAIL
     rep._expect("verdict", cert.get("verdict"), verdict,
                 f"k_v = {_show(kv)} against {gate} = {_show(ths[gate].value)}")
     rep._expect("margin", cert.get("margin"), margin, "k_v / gating threshold")

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-EXACT = "vertex"
-SOUND = "sound"
+from rctcert.status import Method
 
 
 def sign_patterns(k: int, *, symmetric: bool = False) -> np.ndarray:
@@ -81,8 +80,8 @@ class BoxSup:
     """Result of :func:`sup_norm_affine` for a batch.
 
     Attributes:
-        value: Upper value per batch entry: the exact maximum (``method == "vertex"``) or a
-            sound upper bound (``method == "sound"``).
+        value: Upper value per batch entry: the exact maximum (``Method.VERTEX``) or a
+            sound upper bound (``Method.SOUND``).
         attained: A value reached at an actual vertex, ``<= value``; equal to it when exact.
         pattern: Index of the maximising sign pattern (exact only; -1 otherwise).
         method: ``"vertex"`` or ``"sound"``.
@@ -93,7 +92,7 @@ class BoxSup:
     value: np.ndarray
     attained: np.ndarray
     pattern: np.ndarray
-    method: str
+    method: Method
     which: np.ndarray | None = None
 
 
@@ -144,10 +143,10 @@ def sup_norm_affine(
         best = np.argmax(norms, axis=-1)
         value = np.take_along_axis(norms, best[..., None], axis=-1)[..., 0]
         if worst_over is None:
-            return BoxSup(value, value, best, EXACT)
+            return BoxSup(value, value, best, Method.VERTEX)
         which = np.argmax(value, axis=worst_over)
         value, best = _pick(value, which, worst_over), _pick(best, which, worst_over)
-        return BoxSup(value, value, best, EXACT, which)
+        return BoxSup(value, value, best, Method.VERTEX, which)
     value = _norm(base, matrix) + _norm(terms, matrix).sum(axis=-1)
     which = None
     if worst_over is not None:
@@ -157,4 +156,4 @@ def sup_norm_affine(
     # The two uniform vertices (all δ at +r, all at -r) give a value actually attained.
     total = terms.sum(axis=axis)
     attained = np.maximum(_norm(base + total, matrix), _norm(base - total, matrix))
-    return BoxSup(value, attained, np.full(value.shape, -1), SOUND, which)
+    return BoxSup(value, attained, np.full(value.shape, -1), Method.SOUND, which)

@@ -484,3 +484,14 @@ def test_stale_reports_are_detected(specs_dir: Path, tmp_path: Path,
     assert f"rctcert writes {SCHEMA!r}" in " ".join(stale("specs", "reports"))
     cert_path.unlink()
     assert "no certificate.json" in " ".join(stale("specs", "reports"))
+
+
+@pytest.mark.parametrize(("status", "outcome"), [
+    ("pass", "pass"), ("fail", "fail"), ("inconclusive", "skip"), ("solver-error", "error"),
+    ("optimal", "error"), ("passed", "error"), ("ok", "error"), ("PASS", "error"), (None, "error"),
+])
+def test_junit_maps_exactly_the_closed_set_of_statuses(status: object, outcome: str) -> None:
+    """Only the four CheckStatus values have a meaning; a solver's "optimal" is no pass."""
+    from rctcert.report.junit import status_class
+
+    assert status_class(status) == outcome

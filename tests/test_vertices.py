@@ -7,9 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
+from rctcert.status import Method
 from rctcert.vertices import (
-    EXACT,
-    SOUND,
     box_vertices,
     contract,
     spectral_norm,
@@ -63,7 +62,7 @@ def brute_force(base, terms, radii, matrix):
 def test_exact_mode_is_the_vertex_maximum(seed, matrix):
     base, terms, radii = problem(seed, matrix=matrix)
     res = sup_norm_affine(base, terms, radii, matrix=matrix, exact_limit=10**6)
-    assert res.method == EXACT
+    assert res.method == Method.VERTEX
     want = brute_force(base, terms, radii, matrix)
     np.testing.assert_allclose(res.value, want, rtol=TOL["rtol"])
     np.testing.assert_array_equal(res.attained, res.value)
@@ -94,7 +93,7 @@ def test_sound_mode_brackets_the_exact_value(seed, matrix):
     base, terms, radii = problem(seed, matrix=matrix)
     exact = sup_norm_affine(base, terms, radii, matrix=matrix, exact_limit=10**6).value
     res = sup_norm_affine(base, terms, radii, matrix=matrix, exact_limit=0)
-    assert res.method == SOUND
+    assert res.method == Method.SOUND
     assert np.all(res.pattern == -1)
     assert np.all(res.value >= exact * (1 - TOL["rtol"]))
     assert np.all(res.attained <= exact * (1 + TOL["rtol"]))
@@ -113,14 +112,14 @@ def test_exact_limit_counts_vertices_times_per_config():
     radii = np.ones(terms.shape[-2])
     need = 2 ** len(radii) * 3
     kw = {"matrix": False, "per_config": 3}
-    assert sup_norm_affine(base, terms, radii, exact_limit=need, **kw).method == EXACT
-    assert sup_norm_affine(base, terms, radii, exact_limit=need - 1, **kw).method == SOUND
+    assert sup_norm_affine(base, terms, radii, exact_limit=need, **kw).method == Method.VERTEX
+    assert sup_norm_affine(base, terms, radii, exact_limit=need - 1, **kw).method == Method.SOUND
 
 
 def test_zero_radii_mean_no_uncertainty():
     base, terms, _ = problem(2, matrix=True)
     res = sup_norm_affine(base, terms, np.zeros(terms.shape[-3]), matrix=True, exact_limit=1)
-    assert res.method == EXACT
+    assert res.method == Method.VERTEX
     np.testing.assert_allclose(res.value, norm(base, True), rtol=TOL["rtol"])
 
 

@@ -20,6 +20,7 @@ from typing import Any
 
 from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 from rctcert.problem import Problem
+from rctcert.status import CheckStatus
 
 Runner = Callable[[float, int], Trace]
 RTOL = 0.05
@@ -83,7 +84,7 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
                             config=config)
 
     run = runner or default_runner
-    out = EmpiricalGain(None, (None, None), "inconclusive")
+    out = EmpiricalGain(None, (None, None), CheckStatus.INCONCLUSIVE)
     order = list(seeds)
     errors: list[str] = []
 
@@ -131,13 +132,13 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
             k_pass = mid
         else:
             k_fail = mid
-    out.value, out.bracket, out.status = k_pass, (k_fail, k_pass), "pass"
+    out.value, out.bracket, out.status = k_pass, (k_fail, k_pass), CheckStatus.PASS
     return _finish(out, t0, errors)
 
 
 def _finish(out: EmpiricalGain, t0: float, errors: list[str]) -> EmpiricalGain:
     if errors:
-        out.status = "solver-error"
+        out.status = CheckStatus.SOLVER_ERROR
         out.note = (out.note + "; " if out.note else "") + "; ".join(errors[:3])
     out.seconds = time.perf_counter() - t0
     return out
@@ -166,7 +167,7 @@ def threshold_entry(result: EmpiricalGain, seeds: list[int], others: dict[str, f
                     "the ultimate bound along its run (log bisection)"),
         "unit": "1/s",
         "printed": False,
-        "outcome": {"pass": "bracketed"}.get(result.status, result.status),
+        "outcome": "bracketed" if result.status == CheckStatus.PASS else str(result.status),
         "bracket": list(result.bracket),
         "rtol": rtol,
         "scenarios": len(seeds),

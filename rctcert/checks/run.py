@@ -27,12 +27,14 @@ from rctcert.checks.empirical import minimal_gain, threshold_entry
 from rctcert.checks.plot import plot_trace
 from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 from rctcert.checks.states import DEFAULT_STATES, StateModel, States, select_states
+from rctcert.status import CheckStatus
 from rctcert.theorems import Robustness
 
 if TYPE_CHECKING:  # pragma: no cover
     from rctcert.check import Result
 
-STATUSES = ("pass", "fail", "inconclusive", "solver-error")
+STATUSES = tuple(CheckStatus)
+"""Every status a check may report (:class:`rctcert.status.CheckStatus`)."""
 THEOREMS = ("k_life", "k_relax", "k_original")
 
 
@@ -173,7 +175,7 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
             problems.append(f"batch SDP gain differs from the largest per-state gain by {gap:.2g}")
     worst = int(np.nanargmax(np.where(np.isfinite(each.value), each.value, golden.upper)))
     entry: dict[str, Any] = {
-        "status": "inconclusive",
+        "status": CheckStatus.INCONCLUSIVE,
         "k_min": k_batch,
         "margin": None,
         "margin_unit": "kg·m²/s",
@@ -199,7 +201,7 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
                   "k_min_golden": float(golden.upper[worst])},
     }
     if problems:
-        entry["status"] = "solver-error"
+        entry["status"] = CheckStatus.SOLVER_ERROR
         entry["problems"] = problems
         return entry, None
     if kv is None:
@@ -212,7 +214,7 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
                                  "golden_section_max": float(gm.upper.max()),
                                  "witness_lower_max": float(gm.lower.max())}
     if not marg.all_ok or np.max(sdp.agreement(marg, gm, scale)) > sdp.AGREE_RTOL:
-        entry["status"] = "solver-error"
+        entry["status"] = CheckStatus.SOLVER_ERROR
         entry["problems"] = ["margin SDP failed the solver, the re-check or the agreement "
                              "with the solver-free bracket"]
         return entry, k_batch
@@ -222,9 +224,9 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
     entry["kv_over_k_min"] = kv / k_batch
     entry["worst"]["margin"] = float(marg.certified[worst])
     if margin < 0:
-        entry["status"] = "pass"
+        entry["status"] = CheckStatus.PASS
     elif float(marg.lower.max()) > 0:
-        entry["status"] = "fail"
+        entry["status"] = CheckStatus.FAIL
     else:
         entry["reason"] = "the margin is zero within the re-check's tolerance"
     return entry, k_batch
@@ -266,7 +268,7 @@ def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, .
     k_frozen = float(result.thresholds["k_1_frozen"].value)
     at_k1 = riccati.solve_frozen(data, k1)
     entry: dict[str, Any] = {
-        "status": "inconclusive",
+        "status": CheckStatus.INCONCLUSIVE,
         "role": ("evidence: with frozen coefficients Ṁ = 0, so Lemma 1's passivity step does "
                  "not apply and k_v > k_1 does not imply a ratio below 1; the frozen flow "
                  "admits k_1_frozen (k_1 with ‖C_c‖ replaced by ‖ΔC‖) instead"),
@@ -299,7 +301,8 @@ def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, .
         "worst": {**st.entry(worst, names), "ratio": _num(sol.ratio[worst])},
     })
     held = bool(np.all(sol.exists) and np.all(sol.ratio < 1))
-    entry["status"] = "pass" if held else ("fail" if predicted else "inconclusive")
+    entry["status"] = (CheckStatus.PASS if held else CheckStatus.FAIL if predicted
+                       else CheckStatus.INCONCLUSIVE)
     if not np.all(sol.exists):
         entry["reason"] = (f"at {int((~sol.exists).sum())} states the μI branch has no real "
                            "solution at this gain (it folds above k_v)")
@@ -326,14 +329,14 @@ def _simulation(traces: list[Trace], seeds: list[int], kv: float | None,
                 config: ScenarioConfig, gr: Robustness
                 ) -> tuple[dict[str, Any], dict[str, Any]]:
     base: dict[str, Any] = {"kv": kv, "scenarios": len(seeds), "seeds": seeds}
-    sim: dict[str, Any] = {"status": "inconclusive", **base, "worst_seed": None,
+    sim: dict[str, Any] = {"status": CheckStatus.INCONCLUSIVE, **base, "worst_seed": None,
                            "config": config.to_dict(),
                            "theorem": gr.theorem, "alpha": gr.alpha,
                            "ultimate_bound": gr.ultimate_bound,
                            "checks": ["Lemma 1: ‖L(t) − μI‖ < μ", "Corollary 2 along the run",
                                       f"{gr.theorem}'s conclusion: {gr.conclusion}",
                                       "q, q̇ in the region"]}
-    traj: dict[str, Any] = {"status": "inconclusive", **base, "max_ratio": None,
+    traj: dict[str, Any] = {"status": CheckStatus.INCONCLUSIVE, **base, "max_ratio": None,
                             "worst_seed": None, "method": "SciPy BDF, analytic Jacobian, "
                             "along each run, L(0) = μI"}
     if not traces:
@@ -350,19 +353,21 @@ def _simulation(traces: list[Trace], seeds: list[int], kv: float | None,
     sim["passed"] = sum(tr.passed for tr in traces)
     failed_int = [tr for tr in traces if tr.checks["integrator"] != "ok"]
     if failed_int:
-        sim["status"] = "solver-error"
+        sim["status"] = CheckStatus.SOLVER_ERROR
         sim["problems"] = [f"seed {tr.scenario['seed']}: {tr.checks['integrator']}"
                            for tr in failed_int]
     else:
-        sim["status"] = "pass" if all(tr.passed for tr in traces) else "fail"
+        sim["status"] = (CheckStatus.PASS if all(tr.passed for tr in traces)
+                         else CheckStatus.FAIL)
     ric = max(traces, key=lambda tr: tr.checks["riccati_max_ratio"])
     bad_ric = [tr for tr in traces if tr.checks["riccati_status"].startswith("integrator")]
     traj["max_ratio"] = ric.checks["riccati_max_ratio"]
     traj["worst_seed"] = ric.scenario["seed"]
     if failed_int or bad_ric:
-        traj["status"] = "solver-error"
+        traj["status"] = CheckStatus.SOLVER_ERROR
     else:
-        traj["status"] = "pass" if all(tr.checks["riccati_ok"] for tr in traces) else "fail"
+        traj["status"] = (CheckStatus.PASS if all(tr.checks["riccati_ok"] for tr in traces)
+                          else CheckStatus.FAIL)
     return sim, traj
 
 

@@ -19,6 +19,8 @@ from collections.abc import Mapping
 from typing import Any
 from xml.etree import ElementTree as ET
 
+from rctcert.status import CheckStatus, check_status
+
 CHECKS = {
     "corollary2_sdp": "Corollary 2 SDP",
     "riccati_frozen": "Riccati (frozen configurations)",
@@ -27,22 +29,21 @@ CHECKS = {
 }
 """The checks a certificate may carry, in report order, with their titles."""
 
-PASS_STATUSES = frozenset({"pass", "passed", "ok", "optimal", "success"})
-FAIL_STATUSES = frozenset({"fail", "failed", "failure", "infeasible", "violated"})
-SKIP_STATUSES = frozenset({"skip", "skipped", "not run", "not-run", "disabled", "inconclusive"})
-"""``inconclusive``: the check needed something it was not given (e.g. a gain)."""
+OUTCOMES = {CheckStatus.PASS: "pass", CheckStatus.FAIL: "fail",
+            CheckStatus.INCONCLUSIVE: "skip", CheckStatus.SOLVER_ERROR: "error"}
+"""JUnit outcome of each check status: exactly the closed set, nothing else is a pass."""
 
 
 def status_class(status: Any) -> str:
-    """``pass``, ``fail``, ``skip`` or ``error`` (anything else, e.g. a solver error)."""
-    s = str(status).strip().lower()
-    if s in PASS_STATUSES:
-        return "pass"
-    if s in FAIL_STATUSES:
-        return "fail"
-    if s in SKIP_STATUSES:
-        return "skip"
-    return "error"
+    """``pass``, ``fail``, ``skip`` or ``error`` for a :class:`CheckStatus`.
+
+    A value outside the set (a solver's own "optimal", a typo, a hand edit) is an error,
+    never a pass.
+    """
+    try:
+        return OUTCOMES[check_status(status)]
+    except ValueError:
+        return "error"
 
 
 def _num(v: Any) -> float | None:
