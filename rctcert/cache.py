@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from rctcert import __version__
-from rctcert.catalog import bundled
+from rctcert.catalog import locate
 from rctcert.certificate import SCHEMA, Certificate
 from rctcert.errors import InputError
 from rctcert.files import write_atomic
@@ -93,8 +93,7 @@ def spec_cache_key(spec: Spec, overrides: Mapping[str, Any] | None = None) -> st
 
     """
     try:
-        urdf = spec.robot_path() if spec.robot_is_path() else bundled(spec.robot).urdf_path()
-        urdf_sha = file_sha256(urdf)
+        urdf_sha = file_sha256(locate(spec.robot, spec.base_dir))
     except (OSError, InputError):  # let check() report a bad robot the usual way
         urdf_sha = f"unreadable:{spec.robot}"
     given = {**(overrides or {}), "spec.path": spec.source,

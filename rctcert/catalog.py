@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import importlib.resources
+import os
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -116,6 +117,32 @@ def bundled(name: str) -> BundledRobot:
             f"{', '.join(BUNDLED)}. A path ending in .urdf is also accepted",
             where="robot",
         ) from None
+
+
+URDF_SUFFIXES = (".urdf", ".xml")
+"""File endings that make a robot a path (any case), beside a path separator."""
+
+
+def is_path(robot: str) -> bool:
+    """True when ``robot`` names a URDF file, False when it is a bundled robot's name.
+
+    The one rule, used by the spec, the cache and the command line: a name ending in
+    ``.urdf`` or ``.xml`` (any case), or containing a path separator, is a path.
+    """
+    seps = {"/", "\\", os.sep} | ({os.altsep} if os.altsep else set())
+    return robot.lower().endswith(URDF_SUFFIXES) or any(s in robot for s in seps)
+
+
+def locate(robot: str, base_dir: str | os.PathLike[str] = ".") -> Path:
+    """The URDF file of ``robot``: a path (resolved against ``base_dir``) or a bundled name.
+
+    Raises:
+        InputError: ``robot`` is neither a path nor a bundled robot's name.
+
+    """
+    if is_path(robot):
+        return (Path(base_dir) / Path(robot).expanduser()).resolve()
+    return bundled(robot).urdf_path()
 
 
 @functools.cache

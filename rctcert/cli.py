@@ -7,7 +7,6 @@ Precedence of values: flag > spec file > URDF > default; the certificate records
 from __future__ import annotations
 
 import dataclasses
-import os
 import shlex
 import sys
 from collections.abc import Mapping
@@ -21,6 +20,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from rctcert import __version__
+from rctcert.catalog import is_path, locate
 from rctcert.errors import InputError
 from rctcert.files import write_atomic
 
@@ -215,8 +215,8 @@ def _target(target: str, spec: Path | None) -> tuple[Path, str | None]:
                 f"`rctcert init {target}` writes a starter spec.", where="check TARGET")
         return Path(target), None
     robot = target
-    if robot.endswith((".urdf", ".xml")) or os.sep in robot:
-        robot = str(Path(robot).resolve())  # relative to the working directory, not the spec
+    if is_path(robot):
+        robot = str(locate(robot))  # relative to the working directory, not the spec
     return spec, robot
 
 

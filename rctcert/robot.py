@@ -94,10 +94,9 @@ def open_robot(robot: str, *, base_dir: Path, lock_joints: Sequence[str], source
         default_lock: Apply the catalogue's default lock list when ``lock_joints`` is empty.
 
     """
-    looks_like_path = robot.endswith((".urdf", ".xml")) or "/" in robot or "\\" in robot
     default_frame: str | None = None
-    if looks_like_path:
-        path = (base_dir / robot).resolve()
+    if catalog.is_path(robot):
+        path = catalog.locate(robot, base_dir)
         name = Path(robot).stem
     else:
         try:

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from rctcert import catalog
 from rctcert.errors import InputError
 
 __all__ = [
@@ -265,13 +266,11 @@ class Spec:
 
     def robot_is_path(self) -> bool:
         """Return True when ``robot`` names a URDF file rather than a bundled robot."""
-        r = self.robot
-        seps = {"/", os.sep} | ({os.altsep} if os.altsep else set())
-        return r.lower().endswith(".urdf") or any(s in r for s in seps)
+        return catalog.is_path(self.robot)
 
     def robot_path(self) -> Path:
-        """Return the robot URDF path: ``base_dir / robot``, resolved."""
-        return (self.base_dir / Path(self.robot).expanduser()).resolve()
+        """Return the robot's URDF file (:func:`rctcert.catalog.locate`)."""
+        return catalog.locate(self.robot, self.base_dir)
 
     def to_dict(self) -> dict[str, Any]:
         """Return all values as a plain JSON-serialisable dict (tuples become lists).

@@ -11,6 +11,7 @@ Each test here failed on the code before the fix it guards:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -433,3 +434,32 @@ def test_a_killed_write_leaves_the_old_or_the_new_file(tmp_path: Path) -> None:
     leftovers = [p.name for p in tmp_path.iterdir() if p.name != "certificate.json"]
     assert all(p.startswith(".certificate.json-") for p in leftovers)
 
+
+
+# -- one way to locate a robot (issue 10) -----------------------------------------------------
+
+@pytest.mark.parametrize("name", ["arm.xml", "arm.URDF", "sub/arm"])
+def test_editing_a_robot_file_invalidates_the_cache(name: str, cli: Any,
+                                                    tmp_path: Path) -> None:
+    """The cache key hashes the file the spec names, whatever its ending (it hashed the
+    string "unreadable:arm.xml" for an .xml robot, so an edit served the old verdict)."""
+    from rctcert.catalog import BUNDLED
+
+    urdf = tmp_path / name
+    urdf.parent.mkdir(parents=True, exist_ok=True)
+    urdf.write_text(BUNDLED["planar_2link"].urdf_path().read_text())
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'robot = "{name}"\n[trajectory]\nqddot_max = 2.0\n[sampling]\nsamples = 32\n')
+    args = ("check", spec, "--out", tmp_path / "out", "--no-sdp", "--no-riccati",
+            "--scenarios", "0", "--no-refine", "--no-html")
+    first = cli(*args)
+    assert first.exit_code == 0, first.output
+    assert "cached run" in cli(*args).output  # unchanged inputs: a hit
+    text = urdf.read_text()
+    heavier = text.replace('<mass value="', '<mass value="1', 1)
+    assert heavier != text
+    urdf.write_text(heavier)
+    third = cli(*args)
+    assert third.exit_code == 0 and "cached run" not in third.output, third.output
+    cert = json.loads((tmp_path / "out" / "certificate.json").read_text())
+    assert cert["robot"]["urdf_sha256"] == hashlib.sha256(urdf.read_bytes()).hexdigest()
