@@ -16,6 +16,7 @@ Units are SI throughout: metres, radians, kilograms, kg m^2, seconds, newtons an
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
@@ -42,6 +43,11 @@ of the joint-velocity box, so n must stay small."""
 INERTIA_RTOL = 1e-9
 """Relative tolerance of the inertia checks: a principal moment may be negative by, and
 may exceed the sum of the other two by, at most ``INERTIA_RTOL * trace``."""
+
+MAX_XML_DEPTH = 64
+"""Deepest element nesting accepted. A URDF needs six levels (robot, link, visual,
+geometry, mesh, plus a vendor extension or two); a far deeper file is not a URDF, and would
+exhaust the recursion of the XML serialiser."""
 
 AXIS_MIN_NORM = 1e-9
 """An ``<axis xyz>`` with a Euclidean norm below this is treated as zero."""
@@ -74,6 +80,10 @@ class JointInfo:
             placeholder: the spec must then give ``region.qdot_max``).
         effort: Effort limit in N m (revolute, continuous) or N (prismatic); ``None`` when
             absent or 0 (a placeholder, like a zero velocity).
+        unlimited: The ``<limit>`` has lower > upper, Bullet's idiom for "no limit" (then
+            ``lower`` and ``upper`` are ``None``).
+        mimic: ``(joint, multiplier, offset)`` of a ``<mimic>`` element (q = m q_joint + o),
+            ``None`` without one. rctcert treats a mimic joint as an independent joint.
 
     """
 
@@ -86,6 +96,24 @@ class JointInfo:
     upper: float | None
     velocity: float | None
     effort: float | None
+    unlimited: bool = False
+    mimic: tuple[str, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class LinkInertial:
+    """The ``<inertial>`` of one link, as given in the file.
+
+    Attributes:
+        link: The link name.
+        mass: Mass in kg (>= 0).
+        inertia: ``(ixx, ixy, ixz, iyy, iyz, izz)`` in kg m^2, about the centre of mass.
+
+    """
+
+    link: str
+    mass: float
+    inertia: tuple[float, float, float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -100,6 +128,10 @@ class UrdfInfo:
         root_link: The one link that is the child of no joint.
         links: All ``<link>`` names, in file order.
         joints: All ``<joint>`` children of ``<robot>``, in file order.
+        inertials: The links that have an ``<inertial>``, in file order.
+        warnings: Sentences about what was accepted but deserves attention (an inertia
+            that breaks the triangle inequality, a static base with inertia, Bullet's
+            "unlimited" joint limits, mimic joints).
 
     """
 
@@ -110,6 +142,29 @@ class UrdfInfo:
     root_link: str
     links: tuple[str, ...]
     joints: tuple[JointInfo, ...]
+    inertials: tuple[LinkInertial, ...] = ()
+    warnings: tuple[str, ...] = ()
+    round_links: tuple[str, ...] = ()
+    """Links with a ``<cylinder>`` or ``<sphere>`` visual or collision geometry (wheel-shaped)."""
+
+    def static_links(self) -> tuple[str, ...]:
+        """The root link and every link welded to it by fixed joints: they never move.
+
+        Returns:
+            Their names, root first.
+
+        """
+        children: dict[str, list[JointInfo]] = {}
+        for joint in self.joints:
+            children.setdefault(joint.parent, []).append(joint)
+        static = [self.root_link]
+        stack = [self.root_link]
+        while stack:
+            for joint in children.get(stack.pop(), ()):
+                if joint.type == "fixed":
+                    static.append(joint.child)
+                    stack.append(joint.child)
+        return tuple(static)
 
     def movable(self) -> tuple[JointInfo, ...]:
         """Return the movable joints in pinocchio's order.
@@ -136,16 +191,24 @@ class UrdfInfo:
         return tuple(order)
 
 
-def read_urdf(path: str | os.PathLike[str]) -> UrdfInfo:
+def read_urdf(path: str | os.PathLike[str], *, strict_inertia: bool = False) -> UrdfInfo:
     """Read and validate a URDF file.
 
     Checks the file itself (exists, regular file, at most :data:`MAX_FILE_BYTES`, UTF-8),
-    strict XML, no xacro leftovers, unique names, a tree of at most :data:`MAX_LINKS`
-    links and :data:`MAX_MOVABLE_JOINTS` movable joints, joint types, axes, origins,
-    limits and physically consistent inertias.
+    strict XML (leading blank lines allowed, at most :data:`MAX_XML_DEPTH` levels deep), no
+    xacro leftovers, unique names, a tree of at most :data:`MAX_LINKS` links and
+    :data:`MAX_MOVABLE_JOINTS` movable joints, joint types, axes, origins, limits, mimic
+    references and inertias.
+
+    An inertia that breaks the triangle inequality (a principal moment above the sum of the
+    other two) is positive semi-definite, so every bound of the certificate stays valid for
+    it, but no physical body has it: it is reported in :attr:`UrdfInfo.warnings`, or refused
+    with ``strict_inertia``.
 
     Args:
         path: The URDF file.
+        strict_inertia: Refuse inertias that break the triangle inequality instead of
+            warning about them.
 
     Returns:
         The validated file contents.
@@ -166,7 +229,9 @@ def read_urdf(path: str | os.PathLike[str]) -> UrdfInfo:
             source=source,
         ) from None
     root = _parse_xml(data, text, source)
-    return _Validator(root, source).run(text=text, sha256=hashlib.sha256(data).hexdigest())
+    _check_depth(root, source)
+    return _Validator(root, source, strict_inertia=strict_inertia).run(
+        text=text, sha256=hashlib.sha256(data).hexdigest())
 
 
 def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]],
@@ -177,6 +242,9 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]],
     position, which is pinocchio's neutral configuration for revolute and prismatic joints:
     the same model as ``pin.buildReducedModel`` at neutral, without its frame look-ups,
     which fail when a link and a joint share a name (so100's "gripper").
+
+    ``<mimic>`` elements are dropped: every mimic joint is an independent joint of the model,
+    as the certificate states (see :func:`rctcert.robot.robot_notes`).
 
     Every continuous joint becomes a revolute joint whose ``<limit>`` holds the range
     from ``ranges`` (and the velocity and effort limits from the file, 0 when absent), so
@@ -238,13 +306,13 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]],
                 where="[region].q_min / q_max",
             )
 
-    root = ET.fromstring(info.text.encode("utf-8"))
+    root = ET.fromstring(info.text.lstrip("\ufeff \t\r\n").encode("utf-8"))
     for elem in root.findall("joint"):
         name = elem.get("name", "")
+        for child in elem.findall("mimic"):  # mimic joints are modelled as independent
+            elem.remove(child)
         if name in fixed:
             elem.set("type", "fixed")
-            for child in elem.findall("mimic"):
-                elem.remove(child)
             continue
         if name not in ranges:
             continue
@@ -327,13 +395,21 @@ class _NoDoctypeBuilder(ET.TreeBuilder):
 
 
 def _parse_xml(data: bytes, text: str, source: str) -> ET.Element:
-    """Parse strictly; a DTD (and with it entity expansion) is refused."""
+    """Parse strictly; a DTD (and with it entity expansion) is refused.
+
+    Whitespace before the ``<?xml ...?>`` declaration, which XML forbids but urdfdom and
+    pinocchio accept, is skipped (line numbers in messages still count it).
+    """
+    body = data[3:] if data.startswith(b"\xef\xbb\xbf") else data
+    body = body.lstrip(b" \t\r\n")
+    skipped_lines = data[:len(data) - len(body)].count(b"\n")
     parser = ET.XMLParser(target=_NoDoctypeBuilder(source))
     try:
-        parser.feed(data)
+        parser.feed(body)
         root = parser.close()
     except ET.ParseError as exc:
         line, col = exc.position
+        line += skipped_lines
         reason = str(exc).split(":")[0]
         if "unbound prefix" in reason and "xacro:" in text:
             raise InputError(
@@ -354,6 +430,23 @@ def _parse_xml(data: bytes, text: str, source: str) -> ET.Element:
             where=f"line {line}, column {col + 1}",
         ) from None
     return root
+
+
+def _check_depth(root: ET.Element, source: str) -> None:
+    """Refuse elements nested deeper than :data:`MAX_XML_DEPTH`, without recursion."""
+    stack: list[tuple[ET.Element, int]] = [(root, 1)]
+    while stack:
+        elem, depth = stack.pop()
+        if depth > MAX_XML_DEPTH:
+            raise InputError(
+                f"the XML nests elements more than {MAX_XML_DEPTH} levels deep (a <{elem.tag}> "
+                f"at level {depth}); a URDF needs about six levels (robot, link, visual, "
+                "geometry, mesh): remove the deeply nested elements, which no URDF reader "
+                "uses",
+                source=source,
+                where=f"<{elem.tag}> at depth {depth}",
+            )
+        stack.extend((child, depth + 1) for child in elem)
 
 
 def _describe(elem: ET.Element, parents: Mapping[ET.Element, ET.Element]) -> str:
@@ -378,9 +471,14 @@ def _is_xacro_name(name: str) -> bool:
 class _Validator:
     """The checks of :func:`read_urdf`, on a parsed tree."""
 
-    def __init__(self, root: ET.Element, source: str) -> None:
+    def __init__(self, root: ET.Element, source: str, *, strict_inertia: bool = False) -> None:
         self.root = root
         self.source = source
+        self.strict_inertia = strict_inertia
+        self.warnings: list[str] = []
+        self.inertials: list[LinkInertial] = []
+        self.triangle: list[tuple[str, str]] = []  # (link, what was measured)
+        self.round_links: list[str] = []
 
     def fail(self, message: str, where: str | None = None) -> InputError:
         return InputError(message, source=self.source, where=where)
@@ -432,17 +530,26 @@ class _Validator:
                 "the file)",
                 where="<robot>",
             )
+        self.check_mimics(joints)
+        info = UrdfInfo(path=self.source, name=robot_name, sha256=sha256, text=text,
+                        root_link=root_link, links=tuple(links), joints=tuple(joints))
+        static = set(info.static_links())
+        moved_by = _moving_joint(joints)
         for elem in link_elems:
-            self.check_link(elem)
-        return UrdfInfo(
-            path=self.source,
-            name=robot_name,
-            sha256=sha256,
-            text=text,
-            root_link=root_link,
-            links=tuple(links),
-            joints=tuple(joints),
-        )
+            self.check_link(elem, static=static, moved_by=moved_by)
+        self.report_triangle()
+        unlimited = [j.name for j in joints if j.unlimited]
+        if unlimited:
+            self.warnings.append(
+                f"{_plural(unlimited, 'Joint', 'Joints')} {_quoted(unlimited)} "
+                f"{'has' if len(unlimited) == 1 else 'have'} lower > upper in "
+                "<limit>, Bullet's way of writing \"no limit\": rctcert reads "
+                f"{'it' if len(unlimited) == 1 else 'them'} as unlimited, so the certified "
+                "range is [region].q_min / q_max of the spec (for a revolute joint, "
+                "[-pi, pi] by default, which covers every angle).")
+        return dataclasses.replace(info, inertials=tuple(self.inertials),
+                                   warnings=tuple(self.warnings),
+                                   round_links=tuple(self.round_links))
 
     # -- whole-document checks -------------------------------------------------------
 
@@ -610,6 +717,7 @@ class _Validator:
                 )
 
         lower = upper = velocity = effort = None
+        unlimited = False
         limits = self.children(elem, "limit", where, at_most_one=True)
         if not limits and jtype in ("revolute", "prismatic"):
             unit = "rad" if jtype == "revolute" else "m"
@@ -641,13 +749,9 @@ class _Validator:
             velocity = vel if vel > 0 else None
             effort = eff if eff > 0 else None
             if jtype != "continuous":
-                if lo > hi:
-                    raise self.fail(
-                        f"lower=\"{limit.get('lower')}\" is greater than "
-                        f"upper=\"{limit.get('upper')}\"; swap them so that lower <= upper",
-                        where=lwhere,
-                    )
-                if lo == hi and lo != 0.0:
+                if lo > hi:  # Bullet's "unlimited"; UrdfInfo.warnings says so
+                    unlimited = True
+                elif lo == hi and lo != 0.0:
                     raise self.fail(
                         f"lower = upper = {limit.get('lower')} is a zero-width range; if the "
                         "joint does not move, lock it (lock_joints in the spec, or "
@@ -656,8 +760,69 @@ class _Validator:
                     )
                 if lo < hi:
                     lower, upper = lo, hi
+        mimic: tuple[str, float, float] | None = None
+        for mimic_elem in self.children(elem, "mimic", where, at_most_one=True):
+            mwhere = f"{where} <mimic>"
+            target = mimic_elem.get("joint")
+            if target is None or not target.strip():
+                raise self.fail("the <mimic> has no joint attribute; add joint=\"...\" (the "
+                                "joint this one follows) or remove the <mimic>", where=mwhere)
+            if jtype != "fixed":
+                mimic = (target,
+                         self.number(mimic_elem, "multiplier", mwhere, default=1.0),
+                         self.number(mimic_elem, "offset", mwhere, default=0.0))
         return JointInfo(name=name, type=jtype, parent=parent, child=child, axis=axis,
-                         lower=lower, upper=upper, velocity=velocity, effort=effort)
+                         lower=lower, upper=upper, velocity=velocity, effort=effort,
+                         unlimited=unlimited, mimic=mimic)
+
+    def check_mimics(self, joints: list[JointInfo]) -> None:
+        """A mimic must follow another, existing, movable joint; chains are reported."""
+        by_name = {j.name: j for j in joints}
+        movable = [j.name for j in joints if j.type != "fixed"]
+        chains: list[str] = []
+        for joint in joints:
+            if joint.mimic is None:
+                continue
+            target = joint.mimic[0]
+            where = f"joint '{joint.name}' <mimic>"
+            if target == joint.name:
+                raise self.fail(
+                    f"<mimic joint=\"{target}\"> names the joint itself; a joint cannot "
+                    "follow itself: name the joint it follows, or remove the <mimic>",
+                    where=where)
+            followed = by_name.get(target)
+            if followed is None:
+                raise self.fail(
+                    f"<mimic joint=\"{target}\"> names a joint that does not exist; the "
+                    f"movable joints are {_quoted(movable)}: fix the name, or remove the "
+                    "<mimic>", where=where)
+            if followed.type == "fixed":
+                raise self.fail(
+                    f"<mimic joint=\"{target}\"> names a fixed joint, which does not move; "
+                    "name the movable joint this one follows, or remove the <mimic>",
+                    where=where)
+            seen = [joint.name]
+            while followed is not None and followed.mimic is not None:
+                if followed.name in seen:
+                    loop = " -> ".join(repr(n) for n in [*seen, followed.name])
+                    raise self.fail(
+                        f"the mimic joints follow each other in a loop ({loop}); at least "
+                        "one of them must follow a joint that is not a mimic: remove one "
+                        "<mimic>", where=where)
+                seen.append(followed.name)
+                followed = by_name.get(followed.mimic[0])
+            if len(seen) > 2:
+                chains.append(" -> ".join(repr(n) for n in seen))
+        mimics = [j for j in joints if j.mimic is not None]
+        if mimics:
+            shown = ", ".join(f"'{j.name}' follows '{j.mimic[0]}'" for j in mimics
+                              if j.mimic is not None)
+            self.warnings.append(
+                f"The URDF has mimic joints ({shown}); rctcert models every mimic joint as an "
+                "independent joint with its own range and velocity, so the certificate is "
+                "for a robot whose every joint is driven, not for the coupled mechanism"
+                + (f" (chains of mimics: {'; '.join(chains)})" if chains else "")
+                + ": lock_joints the mimic joints to leave them out.")
 
     def link_ref(self, elem: ET.Element, tag: str, where: str, links: set[str]) -> str:
         found = self.children(elem, tag, where, at_most_one=True)
@@ -677,13 +842,26 @@ class _Validator:
 
     # -- links -------------------------------------------------------------------------
 
-    def check_link(self, elem: ET.Element) -> None:
-        name = elem.get("name")
+    def check_link(self, elem: ET.Element, *, static: set[str],
+                   moved_by: Mapping[str, str]) -> None:
+        """Check one link's origins and inertial; record its mass and inertia.
+
+        Args:
+            elem: The ``<link>``.
+            static: Links that never move (the root and links welded to it).
+            moved_by: For every other link, the nearest movable joint above it.
+
+        """
+        name = elem.get("name", "")
         where = f"link '{name}'"
         for sub in ("visual", "collision"):
             for part in elem.findall(sub):
                 for origin in part.findall("origin"):
                     self.origin(origin, f"{where} <{sub}>/<origin>")
+                if part.find("geometry/cylinder") is not None or \
+                        part.find("geometry/sphere") is not None:
+                    if name not in self.round_links:
+                        self.round_links.append(name)
         inertials = self.children(elem, "inertial", where, at_most_one=True)
         if not inertials:
             return
@@ -718,14 +896,23 @@ class _Validator:
                         "kg m^2") for k in _INERTIA_KEYS
         )
         shown = " ".join(f"{k}={iner.get(k)}" for k in _INERTIA_KEYS)
-        if mass == 0:
-            if any(v != 0 for v in (ixx, ixy, ixz, iyy, iyz, izz)):
+        if mass == 0 and any(v != 0 for v in (ixx, ixy, ixz, iyy, iyz, izz)):
+            if name not in static:
                 raise self.fail(
-                    f"the mass is 0 but the inertia is not ({shown}); give the link's "
-                    "positive mass in kilograms, or set all six inertia values to 0 for a "
-                    "massless frame",
+                    f"the mass is 0 but the inertia is not ({shown}); the link moves with "
+                    f"joint '{moved_by.get(name, '?')}', so this inertia would enter M(q), and "
+                    "a body with rotational inertia but no mass is not physical: give the "
+                    "link's positive mass in kilograms, or set all six inertia values to 0 "
+                    "for a massless frame",
                     where=mwhere,
                 )
+            self.warnings.append(
+                f"Link '{name}' has mass 0 but a nonzero inertia ({shown}), the way pybullet "
+                "marks a static base; it never moves (it is the root link or welded to it), "
+                "so it does not enter M(q) and is ignored.")
+            return
+        self.inertials.append(LinkInertial(name, mass, (ixx, ixy, ixz, iyy, iyz, izz)))
+        if mass == 0:
             return
         matrix = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         moments = np.linalg.eigvalsh(matrix)
@@ -739,17 +926,39 @@ class _Validator:
                 "products ixy, ixz, iyz are not too large)",
                 where=vwhere,
             )
-        total = float(moments.sum())
-        for m in moments:
-            if m > total - m + tol:
-                raise self.fail(
-                    f"the inertia ({shown}) is not physically possible: its principal "
-                    f"moments {moments_txt} kg m^2 break the triangle inequality (a "
-                    f"principal moment {m:.6g} exceeds the sum of the other two, tolerance "
-                    f"{INERTIA_RTOL:g} x trace); give the inertia about the centre of mass, "
-                    "not about the joint or another point",
-                    where=vwhere,
-                )
+        largest, others = float(moments[2]), float(moments[0] + moments[1])
+        if largest > others + tol:
+            excess = largest - others
+            share = f"{100 * excess / others:.2g} %" if others > 0 else "all of it"
+            self.triangle.append((name, (
+                f"link '{name}' by {share} (principal moments {moments_txt} kg m^2: the "
+                f"largest exceeds the sum of the other two, {others:.6g}, by {excess:.3g})")))
+
+    def report_triangle(self) -> None:
+        """Warn about (or, strict, refuse) every inertia breaking the triangle inequality."""
+        if not self.triangle:
+            return
+        links = [link for link, _ in self.triangle]
+        measured = "; ".join(text for _, text in self.triangle)
+        rule = ("a principal moment of inertia about the centre of mass is at most the sum of "
+                "the other two for every physical body")
+        if self.strict_inertia:
+            raise self.fail(
+                f"{_plural(links, 'the inertia of', 'the inertias of')} "
+                f"{_plural(links, 'link', 'links')} {_quoted(links)} "
+                f"{_plural(links, 'breaks', 'break')} the triangle inequality ({rule}): "
+                f"{measured}. Correct the <inertia> values (the "
+                "vendor's or a CAD tool's values about the centre of mass), or drop "
+                "strict_inertia to accept them with a warning",
+                where=f"link '{links[0]}' <inertial>/<inertia>",
+            )
+        self.warnings.append(
+            f"{_plural(links, 'The inertia of', 'The inertias of')} "
+            f"{len(links)} {_plural(links, 'link', 'links')} {_plural(links, 'breaks', 'break')} "
+            f"the triangle inequality ({rule}): {measured}. The bounds stay valid for these "
+            "values (the inertias are positive semi-definite, as the bounds need), but no "
+            "real body has them, so the model is doubtful: check them with the vendor "
+            "(strict_inertia = true in the spec, or --strict-inertia, refuses such a file).")
 
     # -- small parsers -----------------------------------------------------------------
 
@@ -806,3 +1015,35 @@ def _parse_float(raw: str) -> float | None:
     if not _NUMBER.fullmatch(raw):
         return None
     return float(raw)
+
+
+def _moving_joint(joints: list[JointInfo]) -> dict[str, str]:
+    """For each link below a movable joint, the nearest movable joint above it."""
+    parent_joint = {j.child: j for j in joints}
+    out: dict[str, str] = {}
+    for link in parent_joint:
+        path = []
+        node: str | None = link
+        found = None
+        while node is not None and node in parent_joint:
+            if node in out:
+                found = out[node]
+                break
+            path.append(node)
+            joint = parent_joint[node]
+            if joint.type != "fixed":
+                found = joint.name
+                break
+            node = joint.parent
+        if found is not None:
+            for n in path:
+                out[n] = found
+    return out
+
+
+def _plural(items: Collection[object], one: str, many: str) -> str:
+    return one if len(items) == 1 else many
+
+
+def _quoted(names: Collection[str]) -> str:
+    return ", ".join(f"'{n}'" for n in names) or "(none)"

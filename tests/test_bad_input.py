@@ -171,9 +171,6 @@ BAD_URDFS = {
     "unparseable-mass": ({"m1": "heavy"}, ("link 'link1'", "<mass>", '"heavy"')),
     "nan-mass": ({"m1": "nan"}, ("link 'link1'", "<mass>", '"nan"')),
     "revolute-without-limit": ({"elbow_limit": ""}, ("joint 'elbow'", "<limit>")),
-    "lower-above-upper": (
-        {"elbow_limit": '<limit lower="2.5" upper="-2.5" velocity="3.0" effort="50"/>'},
-        ("joint 'elbow' <limit>", "lower", '"2.5"', '"-2.5"')),
     "zero-axis": ({"elbow_axis": "0 0 0"}, ("joint 'elbow' <axis>", "0 0 0")),
     "bad-axis": ({"elbow_axis": "0 1"}, ("joint 'elbow' <axis>", '"0 1"')),
     "floating-joint": ({"shoulder_type": "floating"}, ("joint 'shoulder'", "floating")),
@@ -192,9 +189,6 @@ BAD_URDFS = {
     "non-psd-inertia": ({"i1": 'ixx="-0.1" ixy="0" ixz="0" iyy="0.17" iyz="0" izz="0.17"'},
                         ("link 'link1' <inertial>/<inertia>", "positive semi-definite",
                          'ixx=-0.1')),
-    "triangle-inequality": ({"i1": 'ixx="0.001" ixy="0" ixz="0" iyy="0.5" iyz="0" '
-                                   'izz="0.001"'},
-                            ("link 'link1' <inertial>/<inertia>", "triangle")),
     "missing-inertia-attribute": ({"i1": 'ixx="0.001" ixy="0" ixz="0" iyy="0.17" iyz="0"'},
                                   ("link 'link1' <inertial>/<inertia>", "izz")),
     "massless-subtree": ({"link2_inertial": ""}, ("positive definite", "'elbow'", "<inertial>")),
@@ -406,14 +400,15 @@ def test_spec_file_name_with_brackets_is_shown_verbatim(cli: Callable[..., Resul
 # --------------------------------------------------------------------------------------
 
 
-def test_continuous_joint_without_region_range(cli: Callable[..., Result],
-                                               arm: Callable[..., Path],
-                                               tmp_path: Path) -> None:
-    spec = arm(urdf(elbow_type="continuous",
-                    elbow_limit='<limit velocity="3.0" effort="50"/>'))
+def test_unlimited_prismatic_joint_without_region_range(cli: Callable[..., Result],
+                                                        arm: Callable[..., Path],
+                                                        tmp_path: Path) -> None:
+    """Bullet's lower > upper on a prismatic joint: no periodic default, the spec must say."""
+    spec = arm(urdf(elbow_type="prismatic", elbow_axis="1 0 0",
+                    elbow_limit='<limit lower="1" upper="-1" velocity="3.0" effort="50"/>'))
     out = tmp_path / "out"
     assert_bad_input(cli("check", spec, "-q", "--out", out), "spec.toml", "'elbow'",
-                     "[region].q_min", "continuous", out=out)
+                     "[region].q_min", out=out)
 
 
 def test_continuous_joint_with_region_range_is_accepted(cli: Callable[..., Result],

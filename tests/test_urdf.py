@@ -267,11 +267,14 @@ def test_missing_limit_on_revolute(write):
     assert err.where == "joint 'elbow'" and "<limit>" in str(err)
 
 
-def test_lower_greater_than_upper(write):
-    err = refused(write(with_elbow(
+def test_lower_greater_than_upper_is_bullets_unlimited(write):
+    info = read_urdf(write(with_elbow(
         limit='<limit lower="1.0" upper="-1.0" velocity="2" effort="10"/>')))
-    assert err.where == "joint 'elbow' <limit>"
-    assert 'lower="1.0"' in str(err) and 'upper="-1.0"' in str(err)
+    elbow = info.joints[1]
+    assert (elbow.lower, elbow.upper, elbow.unlimited) == (None, None, True)
+    (warning,) = info.warnings
+    assert "'elbow'" in warning and "Bullet" in warning and "unlimited" in warning
+    assert "swap" not in warning
 
 
 def test_zero_width_range(write):
@@ -328,16 +331,58 @@ def test_non_psd_inertia(write):
     assert "ixy=0.05" in str(err) and "positive semi-definite" in str(err)
 
 
-def test_triangle_inequality(write):
-    err = refused(write(with_link1(
-        inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"')))
+def two_bad_triangles() -> str:
+    """link1 breaks the triangle inequality by 50 %, link2 by 1 % (vendor-file sizes)."""
+    parts = valid_parts()
+    parts[1] = link("link1", inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"')
+    parts[2] = link("link2", mass="0.5",
+                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.0202"')
+    return robot(*parts)
+
+
+def test_triangle_inequality_warns_for_every_link(write):
+    info = read_urdf(write(two_bad_triangles()))
+    (warning,) = info.warnings
+    assert "triangle inequality" in warning
+    assert "link 'link1' by 50 %" in warning and "link 'link2' by 1 %" in warning
+    assert "0.03" in warning and "0.0202" in warning  # what was measured
+    assert "about the joint" not in warning  # no guess at the cause
+    assert {i.link for i in info.inertials} == {"link1", "link2"}
+
+
+def test_triangle_inequality_strict_refuses_every_link(write):
+    path = write(two_bad_triangles())
+    with pytest.raises(InputError) as exc:
+        read_urdf(path, strict_inertia=True)
+    err = exc.value
     assert err.where == "link 'link1' <inertial>/<inertia>"
-    assert "izz=0.03" in str(err) and "triangle inequality" in str(err)
+    assert "'link1', 'link2'" in str(err) and "by 50 %" in str(err) and "by 1 %" in str(err)
 
 
-def test_zero_mass_positive_inertia(write):
+def test_triangle_inequality_at_rounding_level_is_silent(write):
+    info = read_urdf(write(with_link1(
+        inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.02000000000001"')))
+    assert info.warnings == ()
+
+
+def test_zero_mass_positive_inertia_on_a_moving_link(write):
     err = refused(write(with_link1(mass="0")))
     assert err.where == "link 'link1' <inertial>/<mass>" and "ixx=0.01" in str(err)
+    assert "joint 'shoulder'" in str(err) and "M(q)" in str(err)
+
+
+def test_zero_mass_positive_inertia_on_a_static_base_is_accepted(write):
+    """pybullet's static base: mass 0 with an inertia, on the root and a link welded to it."""
+    parts = valid_parts()
+    parts[0] = link("base_link", mass="0")
+    parts.append(link("pedestal", mass="0"))
+    parts.append('<joint name="weld" type="fixed"><parent link="base_link"/>'
+                 '<child link="pedestal"/></joint>')
+    info = read_urdf(write(robot(*parts)))
+    assert len(info.warnings) == 2
+    assert "'base_link'" in info.warnings[0] and "'pedestal'" in info.warnings[1]
+    assert "static base" in info.warnings[0] and "does not enter M(q)" in info.warnings[0]
+    assert info.static_links() == ("base_link", "pedestal")
 
 
 def test_massless_frame_is_fine(write):
