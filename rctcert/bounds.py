@@ -288,7 +288,10 @@ class BoundEngine:
                  v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
         gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
-        gamma_b0 = gamma_k.sum(axis=1) - gamma_c  # C − C_c at the centre is gamma_b0 · q̇
+        # C − C_c at the centre is gamma_b0 · q̇. The Christoffel symbols of the summed ∂M
+        # are computed as C_c's are, so that with a nominal C_c the difference is exactly 0
+        # (summing the bodies' symbols instead leaves rounding noise of 1e-15).
+        gamma_b0 = christoffel(bt.dM.sum(axis=1)) - gamma_c
         r = self.radii  # (K + 1,): the bodies, then the payload mass
         keep = np.flatnonzero(r > 0)
         rows = np.arange(len(gamma_k))
