@@ -190,6 +190,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "command": command,
     }
     data["versions"]["rctcert"] = __version__
+    data["warnings"] = list(robot.warnings)
+    data["basis"].setdefault("assumptions", []).extend(robot.assumptions)
     result = Result(problem, qs, bounds, ths, Certificate(data), timings, basis)
     data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
                    "empirical": opts.empirical, "refine": opts.refine,

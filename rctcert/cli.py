@@ -47,6 +47,13 @@ def _fail_input(err: InputError) -> typer.Exit:
     return typer.Exit(2)
 
 
+def _print_warnings(warnings: object) -> None:
+    """Each warning of a certificate (or of ``init``) as one paragraph on stderr."""
+    for text in warnings if isinstance(warnings, (list, tuple)) else ():
+        err_console.print(f"[bold yellow]warning:[/] {escape(str(text))}", highlight=False,
+                          soft_wrap=True)
+
+
 def _write_error(path: Path, err: OSError) -> InputError:
     return InputError(f"cannot write {path}: {err.strerror or err}. Choose a folder you can "
                       "write to (--out).", source=str(path))
@@ -106,6 +113,10 @@ def check(
         "moved it by at most 1 % (or --max-samples is reached).")] = False,
     max_samples: Annotated[int, typer.Option(
         min=2, help="Cap of --until-converged (Sobol points; as many iid again).")] = 65536,
+    strict_inertia: Annotated[bool, typer.Option(
+        "--strict-inertia", help="Refuse a URDF whose inertias break the triangle inequality "
+        "(default: certify it with a warning); overrides strict_inertia in the spec.")]
+    = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table, no progress.")] = False,
 ) -> None:
     """Compute the bound constants and thresholds, and gate k_v against them."""
@@ -116,7 +127,8 @@ def check(
     try:
         spec_path, robot = _target(target, spec)
         overrides = {"controller.kv": kv, "controller.mu": mu, "sampling.samples": samples,
-                     "sampling.seed": seed, "controller.theorem": theorem, "robot": robot}
+                     "sampling.seed": seed, "controller.theorem": theorem, "robot": robot,
+                     "strict_inertia": True if strict_inertia else None}
         loaded = load_spec(spec_path, overrides)
         options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical,
                                until_converged=until_converged, max_samples=max_samples,
@@ -127,11 +139,13 @@ def check(
             "--no-riccati": None if riccati else "", "--empirical": "" if empirical else None,
             "--until-converged": "" if until_converged else None,
             "--no-refine": None if refine else "",
-            "--max-samples": max_samples if until_converged else None})
+            "--max-samples": max_samples if until_converged else None,
+            "--strict-inertia": "" if strict_inertia else None})
         cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet,
                                     options=options)
     except InputError as err:
         raise _fail_input(err) from None
+    _print_warnings(cert.data.get("warnings", ()))
     folder = out if out is not None else Path("reports") / spec_path.stem
     try:
         path = cert.write(folder)
@@ -426,27 +440,61 @@ def init(
     robot: Annotated[str, typer.Argument(help="Bundled robot name or URDF path.")],
     out: Annotated[Path | None, typer.Option(
         help="Write the spec here instead of printing it.")] = None,
+    lock: Annotated[list[str] | None, typer.Option(
+        "--lock", help="Joint to lock (held at its neutral value); repeat the option, or "
+        "separate names by commas. Replaces a bundled robot's default list.")] = None,
+    tip: Annotated[str | None, typer.Option(
+        help="Certify the chain from the root link to this link only: lock every other "
+        "movable joint, and attach the payload there.")] = None,
 ) -> None:
-    """Write a commented starter spec with the URDF's joint limits filled in."""
-    from rctcert.robot import open_robot
-    from rctcert.spec import init_spec_text
+    """Write a commented starter spec with the URDF's joint limits filled in.
 
+    Exit codes: 0 the spec is complete, 1 it was written but has values to fill in (listed
+    on stderr) or the URDF cannot be certified as it is (no inertial data), 2 bad input.
+    """
+    from rctcert.robot import inertia_gap, open_robot, periodic_joints, tip_locks
+    from rctcert.spec import init_spec_gaps, init_spec_text
+
+    locks = [name.strip() for item in (lock or []) for name in item.split(",") if name.strip()]
     try:
-        src = open_robot(robot, base_dir=Path.cwd(), lock_joints=(), source="rctcert init")
+        src = open_robot(robot, base_dir=Path.cwd(), lock_joints=(), source="rctcert init",
+                         default_lock=not locks and tip is None)
+        if tip is not None:
+            locks = [*locks, *(j for j in tip_locks(src.urdf, tip) if j not in locks)]
+        if locks:
+            src = open_robot(robot, base_dir=Path.cwd(), lock_joints=locks,
+                             source="rctcert init --lock/--tip")
     except InputError as err:
         raise _fail_input(err) from None
-    joints = [(j.name, j.lower, j.upper, j.velocity) for j in src.urdf.movable()]
+    movable = src.urdf.movable()
+    joints = [(j.name, j.lower, j.upper, j.velocity) for j in movable]
+    periodic = [movable[i].name for i in periodic_joints(movable)]
     written = robot if robot in _bundled_names() else str(Path(robot).resolve())
-    text = init_spec_text(written, joints, lock_joints=src.locked,
-                          payload_frame=src.default_payload_frame)
+    frame = tip if tip is not None else src.default_payload_frame
+    text = init_spec_text(written, joints, lock_joints=src.locked, payload_frame=frame,
+                          periodic=periodic)
+    _print_warnings(src.warnings)
+    problems = init_spec_gaps(joints, lock_joints=src.locked, periodic=periodic)
+    gap = inertia_gap(src.urdf, src.movable)
     if out is None:
         sys.stdout.write(text)
-        return
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as err:
-        raise _fail_input(_write_error(out, err)) from None
-    err_console.print(f"wrote {out}", highlight=False, markup=False)
+    else:
+        try:
+            out.write_text(text, encoding="utf-8")
+        except OSError as err:
+            raise _fail_input(_write_error(out, err)) from None
+        err_console.print(f"wrote {out}", highlight=False, markup=False)
+    if problems:
+        err_console.print(
+            f"[bold red]incomplete:[/] the URDF lacks {len(problems)} "
+            f"value{'s' if len(problems) > 1 else ''}, written as nan: "
+            + escape("; ".join(problems)) + ". Replace each nan before `rctcert check`.",
+            highlight=False, soft_wrap=True)
+    if gap is not None:
+        err_console.print(f"[bold red]cannot certify:[/] {escape(src.urdf.path)}: "
+                          f"{escape(gap)}.", highlight=False, soft_wrap=True)
+    if problems or gap is not None:
+        raise typer.Exit(1)
 
 
 def _bundled_names() -> set[str]:

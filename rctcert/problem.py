@@ -7,6 +7,7 @@ and each resolved value records where it came from (flag > spec file > URDF > de
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.errors import InputError
-from rctcert.robot import Robot, joint_limits, load_robot, open_robot
+from rctcert.robot import Robot, joint_limits, load_robot, open_robot, periodic_joints
 from rctcert.spec import Spec, resolve_joint_values
 
 
@@ -68,6 +69,7 @@ class Problem:
         return {
             "robot": entry("robot", self.spec.robot),
             "lock_joints": entry("lock_joints", list(self.robot.locked)),
+            "strict_inertia": entry("strict_inertia", self.spec.strict_inertia),
             "region.q_min": entry("region.q_min", self.q_min),
             "region.q_max": entry("region.q_max", self.q_max),
             "region.qdot_max": entry("region.qdot_max", self.qdot_max),
@@ -99,9 +101,15 @@ def resolve(spec: Spec) -> Problem:
     """Open and load the spec's robot and resolve every per-joint value against it."""
     src = spec.source
     robot_src = open_robot(spec.robot, base_dir=spec.base_dir, lock_joints=spec.lock_joints,
-                           source=src)
+                           source=src, strict_inertia=spec.strict_inertia)
     names = [j.name for j in robot_src.movable]
     limits = joint_limits(robot_src.movable)
+    periodic = periodic_joints(robot_src.movable)
+    for key, end, value in (("lower", -np.pi, spec.region.q_min),
+                            ("upper", np.pi, spec.region.q_max)):
+        if value is None:
+            for i in periodic:
+                limits[key][i] = end
     sources = dict(spec.sources)
     if not spec.lock_joints and robot_src.locked:
         sources["lock_joints"] = "default"
@@ -141,6 +149,17 @@ def resolve(spec: Spec) -> Problem:
 
     robot = load_robot(robot_src, q_min, q_max, payload_frame=spec.uncertainty.payload_frame,
                        source=src)
+    spanned = [names[i] for i in periodic
+               if q_min[i] <= -np.pi and q_max[i] >= np.pi]
+    if spanned:
+        robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, (
+            f"{'Joint' if len(spanned) == 1 else 'Joints'} "
+            + ", ".join(f"'{n}'" for n in spanned)
+            + " (continuous, or without position limits in the URDF) "
+            + ("is" if len(spanned) == 1 else "are")
+            + " certified over [-pi, pi]: M, C and g are 2 pi-periodic in a revolute angle, "
+            "so that range covers every configuration, and the closed loop cannot leave the "
+            "region through these joints.")))
     if spec.uncertainty.payload_frame is None:
         sources["uncertainty.payload_frame"] = "default"
     return Problem(spec, robot, q_min, q_max, qdot_max, qd_dot_max, qd_ddot_max, viscous,

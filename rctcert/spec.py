@@ -25,7 +25,7 @@ import math
 import os
 import re
 import tomllib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,7 @@ __all__ = [
     "Trajectory",
     "Uncertainty",
     "default_spec",
+    "init_spec_gaps",
     "init_spec_text",
     "load_spec",
     "parse_spec",
@@ -55,6 +56,7 @@ PerJoint = float | tuple[float, ...] | None
 
 OVERRIDABLE: tuple[str, ...] = (
     "robot",
+    "strict_inertia",
     "controller.kv",
     "controller.mu",
     "sampling.samples",
@@ -235,6 +237,8 @@ class Spec:
         base_dir: Directory that relative paths (the robot URDF) are resolved against.
         robot: The robot as written: a bundled name or a URDF path.
         lock_joints: Joint names held at their neutral value.
+        strict_inertia: Refuse a URDF whose inertias break the triangle inequality, instead
+            of certifying it with a warning.
         description: Free text.
         region: See :class:`Region`.
         trajectory: See :class:`Trajectory`.
@@ -261,6 +265,7 @@ class Spec:
     sources: Mapping[str, str] = field(repr=False)
     includes: tuple[tuple[str, str], ...] = ()
     """Included files as ``(path as written, hex SHA-256)``, in order (see ``include``)."""
+    strict_inertia: bool = False
 
     def robot_is_path(self) -> bool:
         """Return True when ``robot`` names a URDF file rather than a bundled robot."""
@@ -284,6 +289,7 @@ class Spec:
             "base_dir": str(self.base_dir),
             "robot": self.robot,
             "lock_joints": list(self.lock_joints),
+            "strict_inertia": self.strict_inertia,
             "description": self.description,
         }
         for table in _TABLES:
@@ -598,6 +604,16 @@ def _lock_joints(value: object, where: str, ctx: _Ctx) -> object:
     return tuple(value)
 
 
+def _boolean(value: object, where: str, ctx: _Ctx) -> object:
+    if not isinstance(value, bool):
+        raise ctx.error(
+            where,
+            f"{where} must be true or false, got {_show(value)} ({_kind(value)}); write e.g. "
+            f"{where} = true (TOML booleans are lower case, without quotes).",
+        )
+    return value
+
+
 def _payload_mass(value: object, where: str, ctx: _Ctx) -> object:
     unit = "kg"
     fix = "write payload_mass = [0.0, 2.0] for a payload between 0 and 2 kg, or a single " \
@@ -636,6 +652,7 @@ _ANY = _Range()
 _TOP_KEYS: dict[str, _Key] = {
     "robot": _Key(_robot, None, "bundled robot name or URDF path", '"ur5"', required=True),
     "lock_joints": _Key(_lock_joints, (), "list of joint names", '["wrist_3_joint"]'),
+    "strict_inertia": _Key(_boolean, False, "true or false", "true"),
     "description": _Key(_string(optional=False), "", "free text", '"UR5 with gripper"'),
 }
 
@@ -878,6 +895,7 @@ def parse_spec(
         base_dir=Path(base_dir),
         robot=v["robot"],  # type: ignore[arg-type]
         lock_joints=v["lock_joints"],  # type: ignore[arg-type]
+        strict_inertia=v["strict_inertia"],  # type: ignore[arg-type]
         description=v["description"],  # type: ignore[arg-type]
         region=Region(
             q_min=v["region.q_min"],  # type: ignore[arg-type]
@@ -1295,6 +1313,7 @@ def init_spec_text(
     *,
     lock_joints: Sequence[str] = (),
     payload_frame: str | None = None,
+    periodic: Collection[str] = (),
 ) -> str:
     """Write a commented starter spec (the output of ``rctcert init ROBOT``).
 
@@ -1313,16 +1332,18 @@ def init_spec_text(
         lock_joints: Joint names to write into ``lock_joints``.
         payload_frame: Frame to write as ``payload_frame``; ``None`` writes it commented
             out (the default is the last link).
+        periodic: Revolute joints without a URDF range (continuous ones): their range is
+            written as [-π, π], which covers every configuration since M, C and g are
+            2π-periodic in a revolute angle.
 
     Returns:
         The TOML text. With complete URDF limits it loads with :func:`load_spec`.
 
     """
     locked = set(lock_joints)
+    joints = [_with_periodic(j, periodic) for j in joints]
     active = [j for j in joints if j[0] not in locked]
-    missing_any = any(
-        v is None or not math.isfinite(v) for j in active for v in j[1:]
-    )
+    missing_any = bool(init_spec_gaps(joints, lock_joints=lock_joints))
     width = max([len(j[0]) for j in joints] + [4])
 
     out: list[str] = []
@@ -1343,14 +1364,17 @@ def init_spec_text(
             w(f"#     - {name:<{width}}  locked (held at its neutral value; not in the lists)")
             continue
         idx += 1
+        origin = "(URDF; no position limit there: [-pi, pi])" if name in periodic else "(URDF)"
         w(
             f"#   {idx:>2}. {name:<{width}}  lower {_short(lower)}, upper {_short(upper)}, "
-            f"velocity {_short(vel)} (URDF)"
+            f"velocity {_short(vel)} {origin}"
         )
     w("")
     w(f"robot = {_toml_str(robot)}  # bundled robot name, or a URDF path relative to this file")
     locks = ", ".join(_toml_str(n) for n in lock_joints)
     w(f"lock_joints = [{locks}]  # joint names held at their neutral value")
+    w("strict_inertia = false  # true: refuse inertias that break the triangle inequality "
+      "(default: warn)")
     w(f"description = {_toml_str(f'Starter spec for {robot}')}  # free text for the report")
     w("")
 
@@ -1362,6 +1386,9 @@ def init_spec_text(
             v = None if raw is None else float(raw)
             if v is None or not math.isfinite(v):
                 w(f"  nan,  # {name} -- EDIT: {missing_note}")
+            elif name in periodic and idx_ in (1, 2):
+                w(f"  {_toml_num(scale * v)},  # {name}: no URDF limit; [-pi, pi] covers every "
+                  "angle (M, C, g are 2 pi-periodic)")
             else:
                 w(f"  {_toml_num(scale * v)},  # {name}")
         w("]")
@@ -1416,6 +1443,47 @@ def init_spec_text(
     w(f"seed = {DEFAULT_SEED}  # integer >= 0: random seed")
     w(f'method = "{DEFAULT_METHOD}"  # "sobol" | "iid"')
     return "\n".join(out) + "\n"
+
+
+def _with_periodic(joint: tuple[str, float | None, float | None, float | None],
+                   periodic: Collection[str]
+                   ) -> tuple[str, float | None, float | None, float | None]:
+    name, lower, upper, vel = joint
+    if name in periodic and (lower is None or upper is None):
+        return (name, -math.pi, math.pi, vel)
+    return joint
+
+
+def init_spec_gaps(
+    joints: Sequence[tuple[str, float | None, float | None, float | None]],
+    *,
+    lock_joints: Sequence[str] = (),
+    periodic: Collection[str] = (),
+) -> list[str]:
+    """The values :func:`init_spec_text` cannot fill from the URDF (written as ``nan``).
+
+    Args:
+        joints: As for :func:`init_spec_text`.
+        lock_joints: Joints left out of the per-joint lists.
+        periodic: As for :func:`init_spec_text` (their range is filled).
+
+    Returns:
+        One phrase per missing value, e.g. ``"[region].qdot_max of joint 'j2' (no
+        velocity limit)"``; empty when the spec is complete.
+
+    """
+    gaps: list[str] = []
+    for joint in joints:
+        name, lower, upper, vel = _with_periodic(joint, periodic)
+        if name in lock_joints:
+            continue
+        for key, value, why in (("[region].q_min", lower, "no lower limit"),
+                                ("[region].q_max", upper, "no upper limit"),
+                                ("[region].qdot_max", vel, "no velocity limit"),
+                                ("[trajectory].qddot_max", vel, "no velocity limit")):
+            if value is None or not math.isfinite(value):
+                gaps.append(f"{key} of joint '{name}' ({why} in the URDF)")
+    return gaps
 
 
 def _short(x: float | None) -> str:

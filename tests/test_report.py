@@ -139,6 +139,16 @@ class _Balance(HTMLParser):
 # ------------------------------------------------------------------------------------------
 
 
+def test_warnings_are_shown_in_the_verdict_section(cert: dict[str, Any]) -> None:
+    assert 'id="warnings"' not in render_html(cert)  # none: the page is unchanged
+    warned = {**cert, "warnings": ["Link 'a' <has> a placeholder & more.", "Second one."]}
+    html = render_html(warned)
+    verdict = html[html.index('<section id="verdict">'):html.index('<section id="inputs">')]
+    assert 'id="warnings"' in verdict and "Warnings (2)" in verdict
+    assert "Link &#39;a&#39; &lt;has&gt; a placeholder &amp; more." in verdict
+    assert "<li>Second one.</li>" in verdict
+
+
 @pytest.mark.parametrize("variant", ["today", "future"])
 def test_sections_come_in_the_required_order(variant: str, page: str,
                                              future: dict[str, Any]) -> None:

@@ -30,6 +30,7 @@ from rctcert.spec import (
 FULL = """\
 robot = "ur5"
 lock_joints = []
+strict_inertia = false
 description = "full example"
 
 [region]
@@ -168,7 +169,7 @@ def test_to_dict_is_json_and_stable(tmp_path: Path) -> None:
     text = json.dumps(d)
     assert json.loads(text) == d
     assert list(d) == [
-        "source", "sha256", "base_dir", "robot", "lock_joints", "description",
+        "source", "sha256", "base_dir", "robot", "lock_joints", "strict_inertia", "description",
         "region", "trajectory", "uncertainty", "controller", "sampling", "sources",
     ]
     assert d["region"]["q_min"] == [-3.0, -2.0, -1.0, -3.0, -3.0, -3.0]
@@ -712,12 +713,23 @@ def test_every_overridable_key(tmp_path: Path) -> None:
         "sampling.seed": 3, "controller.theorem": "original",
         "controller.ultimate_bound": 0.5,
     }
-    assert set(values) | {"controller.alpha", "robot"} == set(OVERRIDABLE)
+    assert set(values) | {"controller.alpha", "robot", "strict_inertia"} == set(OVERRIDABLE)
     spec = load_text(tmp_path, MINIMAL, overrides=values)
     for path, value in values.items():
         table, key = path.split(".")
         assert getattr(getattr(spec, table), key) == value
         assert spec.sources[path] == "flag"
+
+
+def test_strict_inertia_from_file_and_flag(tmp_path: Path) -> None:
+    assert load_text(tmp_path, MINIMAL).strict_inertia is False
+    spec = load_text(tmp_path, "strict_inertia = true\n" + MINIMAL)
+    assert spec.strict_inertia is True and spec.sources["strict_inertia"] == "spec"
+    spec = load_text(tmp_path, MINIMAL, overrides={"strict_inertia": True})
+    assert spec.strict_inertia is True and spec.sources["strict_inertia"] == "flag"
+    with pytest.raises(InputError) as err:
+        load_text(tmp_path, 'strict_inertia = "yes"\n' + MINIMAL)
+    assert err.value.where == "strict_inertia" and "true or false" in str(err.value)
 
 
 def test_robot_flag_overrides_and_replaces_a_missing_robot(tmp_path: Path) -> None:

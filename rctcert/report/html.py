@@ -4,7 +4,8 @@
 inline CSS, inline SVG plots (:mod:`rctcert.report.svg`), no script, no font, no link to
 anything outside the file, so it opens offline, in a CI artefact viewer and on paper.
 
-The page shows, in order: the verdict; the inputs and where each value came from; the
+The page shows, in order: the verdict, with the certificate's ``warnings`` (sentences about
+the robot file, when there are any); the inputs and where each value came from; the
 bound constants and where they were attained; the thresholds with their terms and the
 derivation audit; the thresholds against μ and against the ultimate bound; the running
 worst case of each sampled constant (convergence); the checks; versions and the command.
@@ -151,6 +152,7 @@ def build_context(cert: Mapping[str, Any]) -> dict[str, Any]:
     return {
         "title": _title(cert),
         "verdict": _verdict(cert),
+        "warnings": [str(w) for w in cert.get("warnings") or ()],
         "inputs": _inputs(cert),
         "gains": gains,
         "reaching": reaching,
