@@ -1,0 +1,219 @@
+"""Dynamically independent blocks of a tree-structured robot, computed separately.
+
+Branches of the kinematic tree that share no moving ancestor (the legs of a quadruped on a
+fixed trunk, two arms on a fixed torso) are dynamically decoupled: a body below joint i
+and joint j exists only when one is an ancestor of the other, so M(q), ∂M/∂q, C(q, q̇)
+and the controller's M_c, C_c are block-diagonal over these branches, each block a
+function of its own joints only, and the region (a box) is the product of the blocks'
+boxes. :class:`BlockEngine` evaluates every block with its own
+:class:`~rctcert.bounds.BoundEngine` (its own velocity, acceleration and parameter
+vertices, 2^(n_1) + 2^(n_2) + ... instead of 2^(n_1 + n_2 + ...)) at the same sampled
+configurations, and recombines the blocks **per configuration**:
+
+* λmax(M), λmax(M_c), ‖C_c‖, ‖Ṁ_c‖, ‖ΔC‖, κ_relax = ‖M_c^-½ M M_c^-½‖: the largest
+  block's (the spectrum, and the spectral norm, of a block-diagonal matrix is the union of
+  the blocks'; the velocity and parameter vertices of different blocks are chosen
+  independently). Exact.
+* λmin(M), λmin(M_c): the smallest block's; ‖M⁻¹‖ = 1/σ, ‖M_c⁻¹‖ = 1/σ_c. Exact.
+* κ_life = ‖M‖/σ_c at the same q: the combined ‖M‖ over the combined σ_c, which is *not*
+  the largest block's κ_life (the largest ‖M‖ and the smallest σ_c may sit in different
+  blocks). Exact: the same expression as for the whole robot.
+* ‖w‖'s norm bound ‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d):
+  ΔM q̈_d and Δg are stacked vectors whose blocks depend on disjoint accelerations and
+  parameters, so their sups combine as the square root of the sum of the blocks' squared
+  sups (each block's worst case can be attained at once); ‖ΔC‖ and ‖M⁻¹‖ as above;
+  ‖q̇_d‖ and the friction and disturbance term are those of the whole robot. Exact where
+  each block's sup is exact; where a block uses the sound triangle bound, the combination
+  is that sound bound's (never below the whole robot's exact value).
+
+So at every configuration the combined value equals what :class:`BoundEngine` computes
+for the whole robot, up to rounding, wherever both enumerate their vertices exactly, and
+is never below it otherwise (``tests/test_blocks.py`` checks both on a small tree).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from rctcert.bounds import CONSTANTS, EXACT_LIMIT, SAMPLED, Bound, BoundEngine, _Chunk
+from rctcert.problem import Problem
+from rctcert.symbolic import Basis
+from rctcert.vertices import EXACT, SOUND
+
+_WEAKNESS = {"exact": 0, EXACT: 1, SOUND: 2, SAMPLED: 3}
+
+
+def independent_blocks(model: pin.Model) -> list[list[int]]:
+    """The velocity indices of each dynamically independent block, in model order.
+
+    Two joints are in one block when they share a moving ancestor: the blocks are the
+    subtrees of the joints whose parent is the universe (locked joints are fixed in the
+    model already, so a branch hanging from a locked joint is its own block).
+
+    Args:
+        model: A fixed-base pinocchio model of 1-dof joints.
+
+    Returns:
+        One list of velocity indices per block, each ascending; one block for a chain.
+
+    """
+    top: dict[int, int] = {}
+    for i in range(1, model.njoints):
+        parent = int(model.parents[i])
+        top[i] = i if parent == 0 else top[parent]
+    blocks: dict[int, list[int]] = {}
+    for i in range(1, model.njoints):
+        blocks.setdefault(top[i], []).append(int(model.joints[i].idx_v))
+    return [sorted(b) for b in blocks.values()]
+
+
+class BlockEngine:
+    """Every bound constant of a tree robot, computed block by block (see the module text).
+
+    Args:
+        problem: The resolved spec and robot (the whole tree).
+        exact_limit: As for :class:`~rctcert.bounds.BoundEngine`, per block.
+        blocks: Velocity indices per block; default :func:`independent_blocks`.
+
+    """
+
+    def __init__(self, problem: Problem, *, exact_limit: int = EXACT_LIMIT,
+                 blocks: list[list[int]] | None = None):
+        self.p = problem
+        self.exact_limit = exact_limit
+        robot = problem.robot
+        self.blocks = blocks if blocks is not None else independent_blocks(robot.model)
+        self.n = robot.dof
+        u = problem.spec.uncertainty
+        whole = [i for i in range(1, robot.model.njoints)]
+        payload_v = (int(robot.model.joints[robot.payload_joint].idx_v)
+                     if robot.payload_joint > 0 else -1)
+        self.engines: list[BoundEngine] = []
+        self.payload_block: int | None = None
+        for k, idx in enumerate(self.blocks):
+            keep_joints = [i for i in whole if int(robot.model.joints[i].idx_v) in idx]
+            lock = [i for i in whole if i not in keep_joints]
+            sub_model = (pin.buildReducedModel(robot.model, lock, pin.neutral(robot.model))
+                         if lock else robot.model)
+            carries = payload_v in idx
+            if carries:
+                self.payload_block = k
+                frame = sub_model.frames[sub_model.getFrameId(robot.payload_frame)]
+                pj, placement = int(frame.parentJoint), frame.placement
+            else:
+                pj, placement = 1, pin.SE3.Identity()
+            sub_robot = dataclasses.replace(
+                robot, model=sub_model, joint_names=tuple(sub_model.names[1:]),
+                payload_joint=pj, payload_placement=placement)
+            sub_u = u if carries else dataclasses.replace(u, payload_mass=(0.0, 0.0),
+                                                          payload_offset=0.0)
+            sub_spec = dataclasses.replace(problem.spec, uncertainty=sub_u)
+            sub_problem = Problem(
+                sub_spec, sub_robot, problem.q_min[idx], problem.q_max[idx],
+                problem.qdot_max[idx], problem.qd_dot_max[idx], problem.qd_ddot_max[idx],
+                problem.viscous[idx], problem.coulomb[idx], problem.sources)
+            basis = Basis(sub_model, pj, placement)
+            self.engines.append(BoundEngine(sub_problem, basis, exact_limit=exact_limit))
+        self.friction_norm, self.qd_dot_norm = _whole_terms(problem)
+
+    def evaluate(self, qs: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Every constant's per-configuration value at ``qs`` (N, n), recombined.
+
+        Returns:
+            The values by constant (and ``_w_terms``, ``_dC_attained``), and per constant
+            the block that attained it at each configuration plus that block's witness.
+
+        """
+        parts: list[_Chunk] = [e.evaluate(qs[:, idx]) for e, idx in
+                               zip(self.engines, self.blocks, strict=True)]
+        vals: dict[str, np.ndarray] = {}
+        which: dict[str, np.ndarray] = {}
+
+        def pick(name: str, largest: bool) -> None:
+            stack = np.stack([c.values[name] for c in parts])
+            arg = stack.argmax(axis=0) if largest else stack.argmin(axis=0)
+            vals[name] = np.take_along_axis(stack, arg[None], axis=0)[0]
+            which[name] = arg
+
+        for name in ("M_max", "Mc_max", "kappa_relax", "Cc_max", "Mcdot_max", "dC_max",
+                     "_dC_attained"):
+            pick(name, largest=True)
+        for name in ("sigma", "sigma_c"):
+            pick(name, largest=False)
+        vals["Minv_max"] = 1.0 / vals["sigma"]
+        which["Minv_max"] = which["sigma"]
+        vals["Mcinv_max"] = 1.0 / vals["sigma_c"]
+        which["Mcinv_max"] = which["sigma_c"]
+        vals["kappa_life"] = vals["M_max"] / vals["sigma_c"]
+        which["kappa_life"] = which["M_max"]
+        terms = np.stack([c.values["_w_terms"] for c in parts])  # (B, N, 4)
+        dma = np.sqrt((terms[:, :, 0] ** 2).sum(axis=0))
+        dg = np.sqrt((terms[:, :, 2] ** 2).sum(axis=0))
+        vals["w_max"] = vals["Minv_max"] * (dma + vals["dC_max"] * self.qd_dot_norm + dg
+                                            + self.friction_norm)
+        which["w_max"] = which["sigma"]
+        vals["_w_terms"] = np.stack([dma, vals["dC_max"] * self.qd_dot_norm, dg,
+                                     np.full(len(qs), self.friction_norm)], axis=1)
+        return vals, {"which": which, "parts": parts}
+
+    def run(self, qs: np.ndarray, *, chunk: int = 256,
+            progress: Callable[[int, int], None] | None = None) -> dict[str, Bound]:
+        """All bound constants over the samples ``qs`` (N, n), as :meth:`BoundEngine.run`."""
+        values: list[dict[str, np.ndarray]] = []
+        extras: list[dict[str, Any]] = []
+        for lo in range(0, len(qs), chunk):
+            v, e = self.evaluate(qs[lo:lo + chunk])
+            values.append(v)
+            extras.append(e)
+            if progress is not None:
+                progress(min(len(qs), lo + chunk), len(qs))
+        merged = {k: np.concatenate([v[k] for v in values]) for k in values[0]}
+        self.w_terms = merged.pop("_w_terms")
+        self.dC_attained = merged.pop("_dC_attained")
+        return {c.name: self._bound(c.name, c.kind, merged[c.name], qs, extras, chunk)
+                for c in CONSTANTS}
+
+    def _bound(self, name: str, kind: str, per_sample: np.ndarray, qs: np.ndarray,
+               extras: list[dict[str, Any]], chunk: int) -> Bound:
+        idx = int(np.argmax(per_sample) if kind == "sup" else np.argmin(per_sample))
+        part = extras[idx // chunk]
+        block = int(part["which"][name][idx % chunk])
+        names = self.p.joint_names
+        at: dict[str, Any] = {"sample": idx,
+                              "q": {n: float(v) for n, v in zip(names, qs[idx], strict=True)},
+                              "block": [names[i] for i in self.blocks[block]]}
+        engine = self.engines[block]
+        witness = part["parts"][block].witness.get(name, {})
+        if "qdot" in witness:
+            qdot = np.zeros(self.n)
+            qdot[self.blocks[block]] = engine.velocity_vertices[witness["qdot"][idx % chunk]]
+            at["qdot"] = {n: float(v) for n, v in zip(names, qdot, strict=True)}
+        method, basis = self._method(name)
+        attained = float(self.dC_attained[idx]) if name == "dC_max" and method == SOUND \
+            else None
+        return Bound(name, float(per_sample[idx]), method, basis, at, per_sample, attained)
+
+    def _method(self, name: str) -> tuple[str, str]:
+        methods = [e._method(name) for e in self.engines]
+        method, basis = max(methods, key=lambda mb: _WEAKNESS.get(mb[0], 3))
+        return method, (basis + f" Computed per dynamically independent block "
+                        f"({len(self.blocks)} blocks, M block-diagonal) and combined "
+                        "exactly (rctcert.blocks).")
+
+
+def _whole_terms(problem: Problem) -> tuple[float, float]:
+    """The whole robot's friction-and-disturbance norm and ‖q̇_d‖ (as BoundEngine's)."""
+    from rctcert.vertices import vector_norm
+
+    u = problem.spec.uncertainty
+    friction = float(vector_norm(problem.viscous * problem.qdot_max)
+                     + vector_norm(problem.coulomb) + u.disturbance)
+    return friction, float(vector_norm(problem.qd_dot_max))
+
+
+__all__ = ["BlockEngine", "independent_blocks"]

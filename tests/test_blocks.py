@@ -1,0 +1,126 @@
+"""Tree robots computed block by block (rctcert.blocks) against the whole-robot engine.
+
+The tree is written here: a fixed base carrying two two-joint branches, one heavy and one
+light, so that the largest ‖M‖ and the smallest σ_c sit in different blocks, with mass
+uncertainty, a payload on one branch, friction and a disturbance. Both engines enumerate
+every vertex exactly at this size, so the recombined per-configuration values must equal
+the whole robot's to rounding (rtol 1e-9: a few eigenvalue solves of 2×2 against 4×4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rctcert.blocks import BlockEngine, independent_blocks
+from rctcert.bounds import CONSTANTS, BoundEngine
+from rctcert.problem import resolve
+from rctcert.spec import load_spec
+from rctcert.symbolic import Basis
+
+RTOL = 1e-9
+
+
+def body(name: str, mass: float, i: tuple[float, float, float]) -> str:
+    return (f'<link name="{name}"><inertial><origin xyz="0.25 0.01 0" rpy="0 0 0"/>'
+            f'<mass value="{mass}"/><inertia ixx="{i[0]}" ixy="0" ixz="0" iyy="{i[1]}" '
+            f'iyz="0" izz="{i[2]}"/></inertial></link>')
+
+
+def joint(name: str, parent: str, child: str, xyz: str, axis: str) -> str:
+    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>'
+            '<limit lower="-2" upper="2" velocity="2" effort="50"/></joint>')
+
+
+TREE = "\n".join([
+    '<?xml version="1.0"?>', '<robot name="tree">', '<link name="trunk"/>',
+    '<link name="mount"/>',
+    '<joint name="weld" type="fixed"><parent link="trunk"/><child link="mount"/></joint>',
+    body("a1", 9.0, (0.05, 0.4, 0.42)), body("a2", 6.0, (0.03, 0.2, 0.21)),
+    body("b1", 0.3, (0.001, 0.004, 0.0045)), body("b2", 0.2, (0.0008, 0.002, 0.0024)),
+    joint("a_hip", "trunk", "a1", "0 0.2 0", "0 1 0"),
+    joint("a_knee", "a1", "a2", "0.5 0 0", "0 1 0"),
+    joint("b_hip", "mount", "b1", "0 -0.2 0", "1 0 0"),
+    joint("b_knee", "b1", "b2", "0.5 0 0", "0 0 1"),
+    "</robot>", ""])
+
+SPEC = """\
+robot = "tree.urdf"
+[trajectory]
+qdot_max = 1.0
+qddot_max = [2.0, 3.0, 1.5, 2.5]
+[uncertainty]
+mass_scale = 0.1
+payload_mass = [0.0, 1.0]
+payload_frame = "b2"
+viscous_friction = 0.2
+coulomb_friction = 0.1
+disturbance = 0.3
+"""
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory):
+    folder = tmp_path_factory.mktemp("tree")
+    (folder / "tree.urdf").write_text(TREE, encoding="utf-8")
+    (folder / "spec.toml").write_text(SPEC, encoding="utf-8")
+    problem = resolve(load_spec(folder / "spec.toml"))
+    robot = problem.robot
+    whole = BoundEngine(problem, Basis(robot.model, robot.payload_joint,
+                                       robot.payload_placement))
+    qs = np.random.default_rng(7).uniform(problem.q_min, problem.q_max, size=(96, 4))
+    return problem, whole, BlockEngine(problem), qs
+
+
+def test_blocks_of_the_tree(tree) -> None:
+    problem, _, blocks, _ = tree
+    assert problem.robot.joint_names == ("a_hip", "a_knee", "b_hip", "b_knee")
+    assert independent_blocks(problem.robot.model) == [[0, 1], [2, 3]]
+    assert blocks.payload_block == 1
+
+
+def test_a_chain_is_one_block(tree) -> None:
+    import pinocchio as pin
+
+    chain = pin.buildModelFromXML(TREE.replace('<parent link="mount"/>',
+                                               '<parent link="a2"/>'))
+    assert independent_blocks(chain) == [[0, 1, 2, 3]]
+
+
+def test_the_whole_engine_enumerates_exactly_here(tree) -> None:
+    _, whole, _, _ = tree
+    assert whole.params_exact and whole.accel_exact and whole.gravity_exact
+
+
+def test_per_configuration_values_equal_the_whole_robots(tree) -> None:
+    _, whole, blocks, qs = tree
+    expected = whole.evaluate(qs).values
+    got, _ = blocks.evaluate(qs)
+    for c in CONSTANTS:
+        np.testing.assert_allclose(got[c.name], expected[c.name], rtol=RTOL, atol=1e-12,
+                                   err_msg=c.name)
+    np.testing.assert_allclose(got["_w_terms"], expected["_w_terms"], rtol=RTOL, atol=1e-12)
+
+
+def test_bounds_equal_the_whole_robots_and_say_where(tree) -> None:
+    _, whole, blocks, qs = tree
+    expected = whole.run(qs, workers=1)
+    got = blocks.run(qs, chunk=40)  # chunks that do not divide N
+    for name, bound in expected.items():
+        assert got[name].value == pytest.approx(bound.value, rel=RTOL), name
+        assert got[name].at["sample"] == bound.at["sample"], name
+    assert got["M_max"].at["block"] == ["a_hip", "a_knee"]
+    assert got["sigma_c"].at["block"] == ["b_hip", "b_knee"]
+    assert "block" in got["dC_max"].basis and got["dC_max"].method == expected["dC_max"].method
+    qdot = got["Cc_max"].at["qdot"]
+    assert set(qdot) == {"a_hip", "a_knee", "b_hip", "b_knee"}
+
+
+def test_kappa_life_is_not_the_largest_blocks(tree) -> None:
+    """‖M‖ from the heavy branch over σ_c of the light one: far above either block's κ."""
+    _, _, blocks, qs = tree
+    got, _ = blocks.evaluate(qs)
+    per_block = max(float(e.evaluate(qs[:, idx]).values["kappa_life"].max())
+                    for e, idx in zip(blocks.engines, blocks.blocks, strict=True))
+    assert got["kappa_life"].max() > 10 * per_block
