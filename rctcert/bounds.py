@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from rctcert.errors import InputError
 from rctcert.kernels import (
     available,
     sym_eig_extremes,
@@ -59,6 +60,10 @@ EXACT_LIMIT = 1024
 is used instead (parameter vertices times velocity vertices). Vector norms are ~n² times
 cheaper than a spectral norm, so enumerations of vectors get :data:`VECTOR_FACTOR` times more."""
 VECTOR_FACTOR = 64
+
+MAX_VELOCITY_JOINTS = 21
+"""Most moving joints the engine enumerates the velocity box of (2^20 vertices up to sign);
+beyond, the vertex arrays alone take gigabytes."""
 
 
 @dataclass(frozen=True)
@@ -155,6 +160,7 @@ class BoundEngine:
         corners = box_vertices(np.full(3, a)) if a > 0 else np.zeros((1, 3))
         self.payload_positions = (np.vstack([np.zeros(3), corners, -corners]) if a > 0
                                   else corners)
+        check_vertex_budget(problem.qdot_max, problem.spec.source)
         self.velocity_vertices = box_vertices(problem.qdot_max)
         self.accel_vertices = box_vertices(problem.qd_ddot_max)
         self.friction_norm = float(
@@ -453,6 +459,19 @@ class BoundEngine:
                     "(or by the triangle inequality over the parameters).")
             return (SAMPLED, text + not_convex) if offset else (SOUND, text)
         raise KeyError(name)  # pragma: no cover
+
+
+def check_vertex_budget(qdot_max: np.ndarray, source: str) -> None:
+    """Refuse more than :data:`MAX_VELOCITY_JOINTS` moving joints (an InputError)."""
+    moving = int(np.count_nonzero(np.asarray(qdot_max) > 0))
+    if moving > MAX_VELOCITY_JOINTS:
+        raise InputError(
+            f"{moving} unlocked joints move (qdot_max > 0), so the certificate would "
+            f"enumerate 2^{moving - 1} vertices of the joint-velocity box, more than this "
+            f"engine handles (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
+            "the robot, locking the other joints (lock_joints in the spec, or `rctcert "
+            "init FILE --tip LINK` for one chain, `--lock JOINT` for others)",
+            source=source, where="lock_joints")
 
 
 _WORKER_ENGINE: BoundEngine | None = None

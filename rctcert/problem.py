@@ -147,6 +147,9 @@ def resolve(spec: Spec) -> Problem:
     _positive(viscous, names, "[uncertainty].viscous_friction", src, strict=False)
     _positive(coulomb, names, "[uncertainty].coulomb_friction", src, strict=False)
 
+    from rctcert.bounds import check_vertex_budget  # before the (slow) load of a big model
+
+    check_vertex_budget(qdot_max, src)
     robot = load_robot(robot_src, q_min, q_max, payload_frame=spec.uncertainty.payload_frame,
                        source=src)
     spanned = [names[i] for i in periodic

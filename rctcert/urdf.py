@@ -927,9 +927,10 @@ class _Validator:
                 where=vwhere,
             )
         largest, others = float(moments[2]), float(moments[0] + moments[1])
-        if largest > others + tol:
+        if largest > others + tol and name not in static:  # a static link never enters M(q)
             excess = largest - others
-            share = f"{100 * excess / others:.2g} %" if others > 0 else "all of it"
+            share = (_percent(100 * excess / others) if others > tol
+                     else "the whole moment (the other two are 0)")
             self.triangle.append((name, (
                 f"link '{name}' by {share} (principal moments {moments_txt} kg m^2: the "
                 f"largest exceeds the sum of the other two, {others:.6g}, by {excess:.3g})")))
@@ -1047,3 +1048,7 @@ def _plural(items: Collection[object], one: str, many: str) -> str:
 
 def _quoted(names: Collection[str]) -> str:
     return ", ".join(f"'{n}'" for n in names) or "(none)"
+
+
+def _percent(p: float) -> str:
+    return f"{p:.2g} %" if p < 100 else f"{p:.0f} %"

@@ -364,3 +364,21 @@ def test_valid_mimic_is_certified_as_an_independent_joint(
     assert any("'elbow' follows 'shoulder'" in w for w in cert["warnings"])
     assert any("'elbow' (q = -2 q_shoulder + 0.1" in a and "independent" in a
                for a in cert["basis"]["assumptions"])
+
+
+def test_too_many_moving_joints_is_bad_input_not_a_memory_error(
+        cli: Callable[..., Result], files: Callable[..., Path]) -> None:
+    """PR2's 30 joints used to allocate 120 GB of velocity vertices and die in numpy."""
+    parts = [link("l0")]
+    for i in range(22):
+        parts += [link(f"l{i + 1}", inertial("0.5")),
+                  joint(f"j{i}", f"l{i}", f"l{i + 1}", xyz="0.1 0 0")]
+    assert_bad_input(cli("check", files(robot(*parts)), *FAST), "spec.toml", "lock_joints",
+                     "22 unlocked joints", "--tip")
+
+
+def test_triangle_inequality_on_the_static_base_is_ignored(
+        cli: Callable[..., Result], files: Callable[..., Path]) -> None:
+    rod = inertial("3.0", 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="3e-06"')
+    cert = certified(cli, files(arm(base=rod)))
+    assert cert["warnings"] == []
