@@ -316,6 +316,13 @@ def robot_notes(info: UrdfInfo, kept: Sequence[JointInfo]
     ]
     mimics = [j for j in kept if j.mimic is not None]
     if mimics:
+        shown = ", ".join(f"'{j.name}' follows '{j.mimic[0]}'" for j in mimics
+                          if j.mimic is not None)
+        warnings.append(
+            f"The URDF has mimic joints ({shown}); rctcert models every mimic joint as an "
+            "independent joint with its own range and velocity, so the certificate is for a "
+            "robot whose every joint is driven, not for the coupled mechanism: lock a mimic "
+            "joint (lock_joints) if it should not count as driven.")
         assumptions.append(
             "Mimic joints are modelled as independent, driven joints: "
             + ", ".join(f"'{j.name}' (q = {j.mimic[1]:g} q_{j.mimic[0]} + {j.mimic[2]:g} in the "

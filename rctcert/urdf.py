@@ -776,10 +776,9 @@ class _Validator:
                          unlimited=unlimited, mimic=mimic)
 
     def check_mimics(self, joints: list[JointInfo]) -> None:
-        """A mimic must follow another, existing, movable joint; chains are reported."""
+        """A mimic must follow another, existing, movable joint, and mimics must not loop."""
         by_name = {j.name: j for j in joints}
         movable = [j.name for j in joints if j.type != "fixed"]
-        chains: list[str] = []
         for joint in joints:
             if joint.mimic is None:
                 continue
@@ -811,18 +810,6 @@ class _Validator:
                         "<mimic>", where=where)
                 seen.append(followed.name)
                 followed = by_name.get(followed.mimic[0])
-            if len(seen) > 2:
-                chains.append(" -> ".join(repr(n) for n in seen))
-        mimics = [j for j in joints if j.mimic is not None]
-        if mimics:
-            shown = ", ".join(f"'{j.name}' follows '{j.mimic[0]}'" for j in mimics
-                              if j.mimic is not None)
-            self.warnings.append(
-                f"The URDF has mimic joints ({shown}); rctcert models every mimic joint as an "
-                "independent joint with its own range and velocity, so the certificate is "
-                "for a robot whose every joint is driven, not for the coupled mechanism"
-                + (f" (chains of mimics: {'; '.join(chains)})" if chains else "")
-                + ": lock_joints the mimic joints to leave them out.")
 
     def link_ref(self, elem: ET.Element, tag: str, where: str, links: set[str]) -> str:
         found = self.children(elem, tag, where, at_most_one=True)

@@ -382,3 +382,11 @@ def test_triangle_inequality_on_the_static_base_is_ignored(
     rod = inertial("3.0", 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="3e-06"')
     cert = certified(cli, files(arm(base=rod)))
     assert cert["warnings"] == []
+
+
+def test_a_locked_mimic_joint_gives_no_mimic_warning(cli: Callable[..., Result],
+                                                     files: Callable[..., Path]) -> None:
+    text = arm(elbow_extra='<mimic joint="shoulder"/>')
+    cert = certified(cli, files(text, top='lock_joints = ["elbow"]'))
+    assert not any("mimic" in w for w in cert["warnings"])
+    assert not any("Mimic" in a for a in cert["basis"]["assumptions"])
