@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from rctcert.errors import InputError
 from rctcert.kernels import (
     available,
     sym_eig_extremes,
@@ -55,6 +56,10 @@ EXACT_LIMIT = 1024
 is used instead (parameter vertices times velocity vertices). Vector norms are ~n² times
 cheaper than a spectral norm, so enumerations of vectors get :data:`VECTOR_FACTOR` times more."""
 VECTOR_FACTOR = 64
+
+MAX_VELOCITY_JOINTS = 21
+"""Most moving joints the engine enumerates the velocity box of (2^20 vertices up to sign);
+beyond, the vertex arrays alone take gigabytes."""
 
 
 @dataclass(frozen=True)
@@ -151,6 +156,7 @@ class BoundEngine:
         corners = box_vertices(np.full(3, a)) if a > 0 else np.zeros((1, 3))
         self.payload_positions = (np.vstack([np.zeros(3), corners, -corners]) if a > 0
                                   else corners)
+        check_vertex_budget(problem.qdot_max, problem.spec.source)
         self.velocity_vertices = box_vertices(problem.qdot_max)
         self.accel_vertices = box_vertices(problem.qd_ddot_max)
         self.friction_norm = float(
@@ -284,7 +290,10 @@ class BoundEngine:
                  v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
         gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
-        gamma_b0 = gamma_k.sum(axis=1) - gamma_c  # C − C_c at the centre is gamma_b0 · q̇
+        # C − C_c at the centre is gamma_b0 · q̇. The Christoffel symbols of the summed ∂M
+        # are computed as C_c's are, so that with a nominal C_c the difference is exactly 0
+        # (summing the bodies' symbols instead leaves rounding noise of 1e-15).
+        gamma_b0 = christoffel(bt.dM.sum(axis=1)) - gamma_c
         r = self.radii  # (K + 1,): the bodies, then the payload mass
         keep = np.flatnonzero(r > 0)
         rows = np.arange(len(gamma_k))
@@ -447,6 +456,19 @@ class BoundEngine:
                     "(or by the triangle inequality over the parameters).")
             return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
         raise KeyError(name)  # pragma: no cover
+
+
+def check_vertex_budget(qdot_max: np.ndarray, source: str) -> None:
+    """Refuse more than :data:`MAX_VELOCITY_JOINTS` moving joints (an InputError)."""
+    moving = int(np.count_nonzero(np.asarray(qdot_max) > 0))
+    if moving > MAX_VELOCITY_JOINTS:
+        raise InputError(
+            f"{moving} unlocked joints move (qdot_max > 0), so the certificate would "
+            f"enumerate 2^{moving - 1} vertices of the joint-velocity box, more than this "
+            f"engine handles (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
+            "the robot, locking the other joints (lock_joints in the spec, or `rctcert "
+            "init FILE --tip LINK` for one chain, `--lock JOINT` for others)",
+            source=source, where="lock_joints")
 
 
 _WORKER_ENGINE: BoundEngine | None = None

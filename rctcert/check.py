@@ -169,7 +169,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "margin": margin,
         "summary": _summary(verdict, gate, ths, c.kv, margin, basis_entry),
         "basis": basis_entry,
-        "warnings": list(problem.warnings),
+        "warnings": [*robot.warnings, *problem.warnings],
         "robot": {
             "name": robot.name,
             "urdf": robot.urdf.path,
@@ -403,7 +403,7 @@ def assumptions(problem: Problem) -> list[str]:
         f"gravity {c.gravity!r}) are continuous and positive definite on the region.",
         "The bound constants are sampled over q, not proven (basis.scenario).",
     ]
-    return out + list(getattr(problem.robot, "assumptions", ()))
+    return out + list(problem.robot.assumptions)
 
 
 def _floating_point(allowances: Mapping[str, float]) -> dict[str, Any]:
