@@ -82,21 +82,18 @@ def cache_key(urdf_sha: str, spec_sha: str, overrides: Mapping[str, Any] | None 
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def spec_cache_key(spec: Spec, overrides: Mapping[str, Any] | None = None) -> str:
-    """:func:`cache_key` of a loaded spec: hashes its URDF and records its path as given.
+def spec_cache_key(spec: Spec, extra: Mapping[str, Any] | None = None) -> str:
+    """:func:`cache_key` of a loaded spec: every resolved value, its sources and its URDF.
 
-    The spec's path (as recorded in ``spec.path``) is part of the key, so that a hit
-    returns a certificate that names the same file. Costs two file reads, no robot load.
-
-    Raises:
-        InputError: The spec names a bundled robot that is not installed.
-
+    The key covers :meth:`Spec.to_dict` (every value after flags and includes, where each
+    came from, the spec's path as given), the hashes of the spec file, its includes and
+    the URDF file, and ``extra`` (the run options). Costs two file reads, no robot load.
     """
     try:
         urdf_sha = file_sha256(locate(spec.robot, spec.base_dir))
     except (OSError, InputError):  # let check() report a bad robot the usual way
         urdf_sha = f"unreadable:{spec.robot}"
-    given = {**(overrides or {}), "spec.path": spec.source,
+    given = {**(extra or {}), "spec.values": spec.to_dict(),
              "spec.includes": [list(pair) for pair in spec.includes]}
     return cache_key(urdf_sha, spec.sha256, given)
 

@@ -6,10 +6,8 @@ Precedence of values: flag > spec file > URDF > default; the certificate records
 
 from __future__ import annotations
 
-import dataclasses
 import shlex
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -142,7 +140,7 @@ def check(
             "--no-refine": None if refine else "",
             "--max-samples": max_samples if until_converged else None,
             "--strict-inertia": "" if strict_inertia else None})
-        cert, result = _certificate(loaded, overrides, command, no_cache=no_cache, quiet=quiet,
+        cert, result = _certificate(loaded, command, no_cache=no_cache, quiet=quiet,
                                     options=options)
     except InputError as err:
         raise _fail_input(err) from None
@@ -168,39 +166,24 @@ def check(
     raise typer.Exit(cert.exit_code)
 
 
-def _certificate(loaded: Spec, overrides: Mapping[str, object], command: str, *, no_cache: bool,
-                 quiet: bool, options: CheckOptions | None = None
-                 ) -> tuple[Certificate, Result | None]:
-    """The sealed certificate of a spec: from the cache when unchanged, else computed.
+def _certificate(loaded: Spec, command: str, *, no_cache: bool, quiet: bool,
+                 options: CheckOptions | None = None) -> tuple[Certificate, Result | None]:
+    """:func:`rctcert.certify` with a progress bar unless ``quiet``.
 
-    Returns the certificate and, when it was computed now, the full result (for the table).
+    Returns the sealed certificate and, when it was computed now, the full result (for the
+    table).
     """
-    from rctcert import cache
-    from rctcert.certificate import Certificate
-    from rctcert.options import CheckOptions
-    from rctcert.verify import seal
-
-    opts = options or CheckOptions()
-    key = cache.spec_cache_key(loaded, {**overrides, "options": dataclasses.asdict(opts)})
-    hit = None if no_cache else cache.lookup(key)
-    if hit is not None:
-        return Certificate(seal({**hit, "command": command})), None
-    from rctcert.check import check as run_check  # heavy imports only on a miss
+    from rctcert.pipeline import certify
 
     if quiet:
-        result = run_check(loaded, command=command, options=opts)
+        run = certify(loaded, options=options, command=command, use_cache=not no_cache)
     else:
         with _progress() as bar:
             task = bar.add_task("bounds", total=loaded.sampling.samples)
-            result = run_check(loaded, command=command, options=opts,
-                               progress=lambda _s, done, total: bar.update(task, completed=done,
-                                                                            total=total))
-    cert = Certificate(seal(result.certificate.data))
-    try:
-        cache.store(key, cert.data)
-    except OSError:  # a read-only cache only costs the next run its time
-        pass
-    return cert, result
+            run = certify(loaded, options=options, command=command, use_cache=not no_cache,
+                          progress=lambda _s, done, total: bar.update(task, completed=done,
+                                                                      total=total))
+    return run.certificate, run.result
 
 
 def _command_line(target: str, spec: Path | None, flags: dict[str, object], *,
@@ -350,8 +333,8 @@ def tune(
         overrides: dict[str, object] = {"sampling.samples": samples, "sampling.seed": seed}
         command = _command_line(target, None, {"--samples": samples, "--seed": seed},
                                 verb="tune")
-        cert, _ = _certificate(load_spec(spec_path, overrides), overrides, command,
-                               no_cache=no_cache, quiet=True)
+        cert, _ = _certificate(load_spec(spec_path, overrides), command, no_cache=no_cache,
+                               quiet=True)
         result = run_tune(cert.data, theorem=theorem, ultimate_bound=ultimate_bound,
                           max_reaching_time=max_reaching_time, margin=margin,
                           mu_range=(mu_min, mu_max), kv_max=kv_max)

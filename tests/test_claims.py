@@ -463,3 +463,32 @@ def test_editing_a_robot_file_invalidates_the_cache(name: str, cli: Any,
     assert third.exit_code == 0 and "cached run" not in third.output, third.output
     cert = json.loads((tmp_path / "out" / "certificate.json").read_text())
     assert cert["robot"]["urdf_sha256"] == hashlib.sha256(urdf.read_bytes()).hexdigest()
+
+
+# -- the library entry point (issue 10) -------------------------------------------------------
+
+def test_certify_from_python_equals_the_command_line(cli: Any, specs_dir: Path,
+                                                     tmp_path: Path) -> None:
+    import rctcert
+
+    flags = ("--samples", "64", "--no-sdp", "--no-riccati", "--scenarios", "0", "--no-refine")
+    out = tmp_path / "cli"
+    result = cli("check", specs_dir / "planar_2link.toml", *flags, "--out", out, "-q",
+                 "--no-html", "--no-cache")
+    assert result.exit_code == 0, result.output
+    from_cli = json.loads((out / "certificate.json").read_text())
+    spec = rctcert.load_spec(specs_dir / "planar_2link.toml", {"sampling.samples": 64})
+    run = rctcert.certify(spec, options=rctcert.CheckOptions(sdp=False, riccati=False,
+                                                             scenarios=0, refine=False),
+                          command=from_cli["command"], use_cache=False)
+    assert isinstance(run, rctcert.Run) and not run.cached and run.result is not None
+    ours = json.loads(run.certificate.to_json())
+    assert ours["digest"] and not verify_data(ours).mismatches
+    strip = ("created", "digest")
+    assert ({k: v for k, v in ours.items() if k not in strip}
+            == {k: v for k, v in from_cli.items() if k not in strip})
+    again = rctcert.certify(spec, options=rctcert.CheckOptions(sdp=False, riccati=False,
+                                                               scenarios=0, refine=False),
+                            command=from_cli["command"])
+    assert again.cached and again.result is None
+    assert again.certificate.data["thresholds"] == ours["thresholds"]

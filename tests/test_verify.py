@@ -248,14 +248,14 @@ def test_a_hit_costs_well_under_a_second(run: tuple[Path, dict[str, Any]],
 
     folder, cert = run
     overrides = {"sampling.samples": 256, "controller.kv": None}
-    key = cache.spec_cache_key(load_spec(folder / "spec.toml", overrides), overrides)
+    key = cache.spec_cache_key(load_spec(folder / "spec.toml", overrides))
     cache.store(key, cert)
     t0 = time.perf_counter()
     spec = load_spec(folder / "spec.toml", overrides)
-    hit = cache.lookup(cache.spec_cache_key(spec, overrides))
+    hit = cache.lookup(cache.spec_cache_key(spec))
     elapsed = time.perf_counter() - t0
     assert hit is not None and hit["bounds"] == cert["bounds"]
     assert elapsed < 0.5, elapsed
     edited = folder / "edited.toml"
     edited.write_text((folder / "spec.toml").read_text() + "\n# edited\n")
-    assert cache.spec_cache_key(load_spec(edited, overrides), overrides) != key
+    assert cache.spec_cache_key(load_spec(edited, overrides)) != key
