@@ -39,7 +39,7 @@ def main() -> None:
         ths = {k: result.thresholds[k].value for k in THEOREMS}
         kv = args.kv or result.problem.spec.controller.kv or min(ths.values())
         t0 = time.perf_counter()
-        rep = run_checks(result, kv=kv, scenarios=args.scenarios, seed=args.seed,
+        rep = run_checks(result.check_inputs, kv=kv, scenarios=args.scenarios, seed=args.seed,
                          empirical=not args.no_empirical, states=args.states)
         t_all = time.perf_counter() - t0
         print(f"== {name}: k_v = {kv:.4g} 1/s, {args.states} states, "

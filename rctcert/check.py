@@ -18,6 +18,7 @@ import numpy as np
 from rctcert import __version__
 from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
+from rctcert.checks.inputs import CheckInputs, refined_witnesses
 from rctcert.confidence import (
     DEFAULT_CONFIDENCE,
     Assessment,
@@ -65,6 +66,8 @@ class Result:
         bounds: The bound constants by name.
         thresholds: The thresholds by name.
         certificate: The certificate document.
+        check_inputs: What the independent checks ran on (and what ``rctcert simulate``
+            replays).
         timings: Seconds per stage (not part of the certificate: it is deterministic).
         basis: The model evaluator the bounds were computed with (reused by the checks).
         robustness: α, ultimate bound and reaching time per theorem (threshold key).
@@ -77,6 +80,7 @@ class Result:
     bounds: Mapping[str, Bound]
     thresholds: Mapping[str, Threshold]
     certificate: Certificate
+    check_inputs: CheckInputs
     timings: dict[str, float] = field(default_factory=dict)
     basis: Basis | None = field(default=None, repr=False)
     robustness: Mapping[str, Robustness] = field(default_factory=dict)
@@ -215,30 +219,31 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         "command": command,
     }
     data["versions"]["rctcert"] = __version__
-    result = Result(problem, qs, bounds, ths, Certificate(data), timings, basis, rob, gate)
     data["run"] = {"sdp": opts.sdp, "riccati": opts.riccati, "scenarios": opts.scenarios,
                    "empirical": opts.empirical, "refine": opts.refine,
                    "until_converged": opts.until_converged}
+    inputs = CheckInputs(problem, qs, bounds, ths, g,
+                         refined_witnesses(refinements, problem.joint_names), basis)
     if opts.sdp or opts.riccati or opts.scenarios:
-        _run_checks(result, opts, seed=s.seed)
-    return result
+        data.update(_run_checks(inputs, opts, data["thresholds"], timings, seed=s.seed))
+    return Result(problem, qs, bounds, ths, Certificate(data), inputs, timings, basis, rob, gate)
 
 
-def _run_checks(result: Result, opts: CheckOptions, *, seed: int) -> None:
-    """Add the independent checks (issue 4) to ``result``'s certificate, in place."""
+def _run_checks(inputs: CheckInputs, opts: CheckOptions, stored: Mapping[str, Any],
+                timings: dict[str, float], *, seed: int) -> dict[str, Any]:
+    """The certificate's ``checks`` and its ``thresholds`` with k_sdp (and k_empirical)."""
     from rctcert.checks import run_checks  # cvxpy and scipy's integrators load only here
 
     t0 = time.perf_counter()
-    rep = run_checks(result, kv=result.problem.spec.controller.kv, sdp=opts.sdp,
+    rep = run_checks(inputs, kv=inputs.problem.spec.controller.kv, sdp=opts.sdp,
                      riccati=opts.riccati, scenarios=opts.scenarios, seed=seed,
                      empirical=opts.empirical and opts.scenarios > 0)
-    data = result.certificate.data
-    data["checks"] = rep.to_dict()
-    data["thresholds"].update(rep.thresholds)
-    if rep.traces and "simulation" in data["checks"]:
-        data["checks"]["simulation"]["traces"] = [_trace_entry(tr) for tr in rep.traces]
-    result.timings.update({f"checks.{k}": v for k, v in rep.timings.items()})
-    result.timings["checks"] = time.perf_counter() - t0
+    checks = rep.to_dict()
+    if rep.traces and "simulation" in checks:
+        checks["simulation"]["traces"] = [_trace_entry(tr) for tr in rep.traces]
+    timings.update({f"checks.{k}": v for k, v in rep.timings.items()})
+    timings["checks"] = time.perf_counter() - t0
+    return {"checks": checks, "thresholds": {**stored, **rep.thresholds}}
 
 
 def _trace_entry(trace: Any) -> dict[str, Any]:

@@ -389,7 +389,7 @@ def simulate(
         spec_path, _ = _target(target, None)
         loaded = load_spec(spec_path, {"sampling.samples": samples})
         result = run_check(loaded, options=CheckOptions(sdp=False, riccati=False, scenarios=0))
-        trace = simulate_result(result, seed, kv=kv, duration=duration)
+        trace = simulate_result(result.check_inputs, seed, kv=kv, duration=duration)
     except InputError as err:
         raise _fail_input(err) from None
     folder = out if out is not None else Path("reports") / spec_path.stem / "simulate"

@@ -25,7 +25,7 @@ def result(specs_dir: Path) -> Result:
 
 def test_default_checks_pass_at_the_shipped_gain(result: Result) -> None:
     kv = result.problem.spec.controller.kv
-    rep = run_checks(result, kv=kv, states=24)
+    rep = run_checks(result.check_inputs, kv=kv, states=24)
     d = json.loads(json.dumps(_clean(rep.to_dict())))
     assert set(d) == {"corollary2_sdp", "riccati_frozen"}
     c2 = d["corollary2_sdp"]
@@ -43,7 +43,7 @@ def test_default_checks_pass_at_the_shipped_gain(result: Result) -> None:
 
 
 def test_without_a_gain(result: Result) -> None:
-    rep = run_checks(result, kv=None, states=16, scenarios=1)
+    rep = run_checks(result.check_inputs, kv=None, states=16, scenarios=1)
     d = rep.to_dict()
     assert d["corollary2_sdp"]["status"] == "inconclusive"
     assert d["corollary2_sdp"]["margin"] is None and d["corollary2_sdp"]["k_min"] > 0
@@ -58,8 +58,9 @@ def test_without_a_gain(result: Result) -> None:
 
 
 def test_below_the_sdp_gain_corollary2_fails(result: Result) -> None:
-    k = run_checks(result, kv=None, states=16, riccati=False).thresholds["k_sdp"]["value"]
-    rep = run_checks(result, kv=0.5 * k, states=16, riccati=False)
+    k = run_checks(result.check_inputs, kv=None, states=16,
+                   riccati=False).thresholds["k_sdp"]["value"]
+    rep = run_checks(result.check_inputs, kv=0.5 * k, states=16, riccati=False)
     entry = rep.checks["corollary2_sdp"]
     assert entry["status"] == "fail" and entry["margin"] > 0
 
@@ -69,7 +70,8 @@ def test_solver_failure_is_never_a_pass(result: Result, monkeypatch) -> None:
         raise cp.error.SolverError("test: the solver crashed")
 
     monkeypatch.setattr(sdp, "_solve", broken)
-    rep = run_checks(result, kv=result.problem.spec.controller.kv, states=8, riccati=False)
+    rep = run_checks(result.check_inputs, kv=result.problem.spec.controller.kv, states=8,
+                     riccati=False)
     entry = rep.checks["corollary2_sdp"]
     assert entry["status"] == "solver-error"
     assert entry["k_min"] is None and entry["margin"] is None
@@ -79,7 +81,7 @@ def test_solver_failure_is_never_a_pass(result: Result, monkeypatch) -> None:
 
 def test_scenarios_and_empirical_gain(result: Result) -> None:
     kv = result.problem.spec.controller.kv
-    rep = run_checks(result, kv=kv, sdp=False, riccati=False, scenarios=2, seed=4,
+    rep = run_checks(result.check_inputs, kv=kv, sdp=False, riccati=False, scenarios=2, seed=4,
                      empirical=True)
     sim, traj = rep.checks["simulation"], rep.checks["riccati_trajectories"]
     assert sim["status"] == "pass" and sim["scenarios"] == 2 and sim["worst_seed"] in (4, 5)
@@ -134,8 +136,8 @@ def test_alpha_is_the_gating_theorems(result: Result) -> None:
     gr = result.gating_robustness
     assert result.certificate.data["gains"]["alpha"] == gr.alpha
     assert result.certificate.data["checks"]["simulation"]["alpha"] == gr.alpha
-    strict = replace(result, robustness={**result.robustness,
-                                         result.gate: replace(gr, alpha=gr.alpha * 1e4)})
+    assert result.check_inputs.robustness == gr
+    strict = replace(result.check_inputs, robustness=replace(gr, alpha=gr.alpha * 1e4))
     rep = run_checks(strict, kv=result.problem.spec.controller.kv, sdp=False, riccati=False,
                      scenarios=1)
     assert rep.checks["simulation"]["status"] == "fail"
@@ -146,7 +148,7 @@ def test_simulate_result_writes_replayable_files(result: Result, tmp_path: Path,
                                                  fmt: str) -> None:
     from rctcert.checks import simulate_result, write_trace
 
-    tr = simulate_result(result, seed=3, duration=1.0)
+    tr = simulate_result(result.check_inputs, seed=3, duration=1.0)
     assert tr.checks["kv"] == result.problem.spec.controller.kv
     assert tr.checks["s_bound"] == pytest.approx(
         result.certificate.data["gains"]["ultimate_bound"])
@@ -154,7 +156,7 @@ def test_simulate_result_writes_replayable_files(result: Result, tmp_path: Path,
     assert files["traces"].suffix == f".{fmt}" and files["plot"].suffix == ".svg"
     meta = json.loads(files["checks"].read_text())
     assert meta["scenario"]["seed"] == 3
-    again = simulate_result(result, seed=meta["scenario"]["seed"], duration=1.0)
+    again = simulate_result(result.check_inputs, seed=meta["scenario"]["seed"], duration=1.0)
     assert np.array_equal(again.e, tr.e)
 
 
@@ -163,18 +165,16 @@ def test_entries_are_deterministic(result: Result) -> None:
     kv = result.problem.spec.controller.kv
 
     def once() -> str:
-        rep = run_checks(result, kv=kv, states=8, scenarios=1)
+        rep = run_checks(result.check_inputs, kv=kv, states=8, scenarios=1)
         return json.dumps(_clean({"checks": rep.to_dict(), "thresholds": rep.thresholds}))
 
     assert once() == once()
 
 
 def test_refined_witnesses_are_checked(result: Result) -> None:
-    """A configuration recorded under bounds.<name>.refined_at.q joins the states."""
-    q = {"shoulder": 0.123, "elbow": -0.456}
-    data = json.loads(json.dumps(_clean(result.certificate.data)))
-    data["bounds"]["kappa_life"]["refined_at"] = {"q": q}
-    refined = replace(result, certificate=type(result.certificate)(data))
+    """A refined witness configuration joins the states."""
+    refined = replace(result.check_inputs, refined={
+        **result.check_inputs.refined, "refined:kappa_life": np.array([0.123, -0.456])})
     rep = run_checks(refined, kv=None, states=64, riccati=False)  # room for every witness
     assert rep.states is not None
     i = rep.states.origin.index("refined:kappa_life")

@@ -339,7 +339,7 @@ def test_riccati_frozen_entry_is_labelled_evidence(payload: Result) -> None:
     from rctcert.checks import run_checks
 
     kv = 1.05 * payload.thresholds["k_1"].value
-    rep = run_checks(payload, kv=kv, sdp=False, riccati=True, scenarios=0, states=8)
+    rep = run_checks(payload.check_inputs, kv=kv, sdp=False, riccati=True, scenarios=0, states=8)
     entry = rep.checks["riccati_frozen"]
     assert entry["role"].startswith("evidence")
     assert "lemma1_predicts" not in entry

@@ -8,13 +8,43 @@
   real robot from the uncertainty set; :mod:`~rctcert.checks.plot` draws one as SVG.
 * :mod:`~rctcert.checks.empirical`: the empirical minimal gain.
 
-Entry points: :func:`run_checks` (the certificate's ``checks`` and ``thresholds.k_sdp`` /
-``k_empirical``), :func:`simulate_result` and :func:`write_trace` (``rctcert simulate``).
+Entry points: :func:`run_checks` on a :class:`~rctcert.checks.inputs.CheckInputs` (the
+certificate's ``checks`` and ``thresholds.k_sdp`` / ``k_empirical``), :func:`simulate_result`
+and :func:`write_trace` (``rctcert simulate``). They are imported on first use, so that the
+pipeline can build the inputs without loading cvxpy and SciPy's integrators.
 """
 
-from rctcert.checks.plot import plot_trace
-from rctcert.checks.run import STATUSES, ChecksReport, run_checks, simulate_result, write_trace
-from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS = {
+    "plot_trace": "rctcert.checks.plot",
+    "STATUSES": "rctcert.checks.run", "ChecksReport": "rctcert.checks.run",
+    "run_checks": "rctcert.checks.run", "simulate_result": "rctcert.checks.run",
+    "write_trace": "rctcert.checks.run",
+    "ScenarioConfig": "rctcert.checks.simulate", "Trace": "rctcert.checks.simulate",
+    "run_scenario": "rctcert.checks.simulate",
+}
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rctcert.checks.plot import plot_trace
+    from rctcert.checks.run import (
+        STATUSES,
+        ChecksReport,
+        run_checks,
+        simulate_result,
+        write_trace,
+    )
+    from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'rctcert.checks' has no attribute {name!r}")
+
 
 __all__ = ["STATUSES", "ChecksReport", "ScenarioConfig", "Trace", "plot_trace", "run_checks",
            "run_scenario", "simulate_result", "write_trace"]

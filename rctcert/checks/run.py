@@ -17,21 +17,19 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from rctcert.certificate import _clean
 from rctcert.checks import riccati, sdp
 from rctcert.checks.empirical import minimal_gain, threshold_entry
+from rctcert.checks.inputs import CheckInputs
 from rctcert.checks.plot import plot_trace
 from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 from rctcert.checks.states import DEFAULT_STATES, StateModel, States, select_states
 from rctcert.status import CheckStatus
 from rctcert.theorems import Robustness
-
-if TYPE_CHECKING:  # pragma: no cover
-    from rctcert.check import Result
 
 STATUSES = tuple(CheckStatus)
 """Every status a check may report (:class:`rctcert.status.CheckStatus`)."""
@@ -68,14 +66,15 @@ class ChecksReport:
         return {name: entry["status"] for name, entry in self.checks.items()}
 
 
-def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: bool = True,
+def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, riccati: bool = True,
                scenarios: int = 0, seed: int = 0, empirical: bool = False,
                states: int = DEFAULT_STATES, config: ScenarioConfig | None = None
                ) -> ChecksReport:
-    """Run the checks of issue 4 on a :func:`rctcert.check.check` result.
+    """Run the independent checks on the pipeline's stage results.
 
     Args:
-        result: The closed-form certification (problem, samples, bounds, certificate).
+        result: The stage results the checks need (bounds, thresholds, the gating
+            theorem's α, refined witnesses).
         kv: The gain to check (1/s); None computes the gain-free parts only.
         sdp: Corollary 2 by SDP at the worst states.
         riccati: The frozen-time Riccati solve at the same states.
@@ -89,14 +88,14 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
     report = ChecksReport()
     problem = result.problem
     mu = float(problem.spec.controller.mu)
-    gr = result.gating_robustness
+    gr = result.robustness
     names = problem.joint_names
 
     if sdp or riccati:
         t0 = time.perf_counter()
         model = StateModel(problem, result.basis)  # the check's own, when it carries one
         st, selection = select_states(model, result.bounds, result.samples, count=states,
-                                      extra=refined_configurations(result))
+                                      extra=dict(result.refined))
         report.states = st
         report.timings["states"] = time.perf_counter() - t0
         if sdp:
@@ -133,21 +132,6 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
             report.thresholds["k_empirical"] = threshold_entry(emp, seeds, others)
             report.timings["empirical"] = emp.seconds
     return report
-
-
-def refined_configurations(result: Result) -> dict[str, np.ndarray]:
-    """The refined witness configurations recorded in the certificate, by ``refined:<bound>``.
-
-    Read from ``bounds.<name>.refined_at.q`` (what :meth:`rctcert.refine.Refinement.entry`
-    writes), so that nothing here depends on how the refinement stage is wired.
-    """
-    names = result.problem.joint_names
-    out: dict[str, np.ndarray] = {}
-    for name, entry in result.certificate.data.get("bounds", {}).items():
-        q = (entry.get("refined_at") or {}).get("q") if isinstance(entry, dict) else None
-        if isinstance(q, dict) and all(j in q for j in names):
-            out[f"refined:{name}"] = np.array([q[j] for j in names], dtype=float)
-    return out
 
 
 # -- Corollary 2 by SDP -----------------------------------------------------------------
@@ -232,7 +216,8 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
     return entry, k_batch
 
 
-def _k_sdp_entry(k_sdp: float | None, entry: dict[str, Any], result: Result) -> dict[str, Any]:
+def _k_sdp_entry(k_sdp: float | None, entry: dict[str, Any], result: CheckInputs
+                 ) -> dict[str, Any]:
     closed = result.thresholds["k_cor2"].value
     return {
         "value": k_sdp,
@@ -255,7 +240,7 @@ def _k_sdp_entry(k_sdp: float | None, entry: dict[str, Any], result: Result) -> 
 # -- Riccati, frozen in time ----------------------------------------------------------------
 
 def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, ...],
-                    result: Result) -> dict[str, Any]:
+                    result: CheckInputs) -> dict[str, Any]:
     """The frozen-time Riccati solve at the worst states: evidence, not a test of Lemma 1.
 
     Lemma 1's k_1 rests on passivity along the motion; with frozen coefficients Ṁ = 0 and
@@ -378,7 +363,7 @@ def _num(v: Any) -> float | None:
 
 # -- one scenario, for ``rctcert simulate`` ---------------------------------------------------
 
-def simulate_result(result: Result, seed: int, *, kv: float | None = None,
+def simulate_result(result: CheckInputs, seed: int, *, kv: float | None = None,
                     duration: float | None = None, config: ScenarioConfig | None = None
                     ) -> Trace:
     """Run the scenario ``seed`` with the certificate's μ and the gating theorem's α.
@@ -390,7 +375,7 @@ def simulate_result(result: Result, seed: int, *, kv: float | None = None,
     gain = kv if kv is not None else spec_kv
     if gain is None:
         gain = min(result.thresholds[k].value for k in THEOREMS)
-    gr = result.gating_robustness
+    gr = result.robustness
     return run_scenario(result.problem, float(gain), float(result.problem.spec.controller.mu),
                         gr.alpha, seed, duration, sigma=gr.sigma, metric=gr.lyapunov.metric,
                         config=config)
