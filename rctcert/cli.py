@@ -263,8 +263,8 @@ def report(
     junit: Annotated[Path | None, typer.Option(help="Also write JUnit XML here.")] = None,
 ) -> None:
     """Render report.html again from a certificate alone."""
+    from rctcert.certificate.verify import read_certificate
     from rctcert.report import render_junit, write_report
-    from rctcert.verify import read_certificate
 
     folder = out if out is not None else certificate.parent
     try:
@@ -287,7 +287,7 @@ def verify(
         "(default: the working directory).")] = None,
 ) -> None:
     """Re-check a certificate: file hashes, thresholds from its bounds, verdict, digest."""
-    from rctcert.verify import verify as run_verify
+    from rctcert.certificate.verify import verify as run_verify
 
     try:
         rep = run_verify(certificate, base_dir=base_dir)
@@ -322,11 +322,10 @@ def tune(
     no_cache: Annotated[bool, typer.Option("--no-cache", help="Recompute the bounds.")] = False,
 ) -> None:
     """Find the smallest passing k_v and its μ, and write a gains file for the spec."""
-    from rctcert.certificate import Certificate
+    from rctcert.certificate import Certificate, seal
     from rctcert.report import write_report
     from rctcert.spec import load_spec
     from rctcert.tune import tune as run_tune
-    from rctcert.verify import seal
 
     try:
         spec_path, _ = _target(target, None)

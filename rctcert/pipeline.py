@@ -16,11 +16,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from rctcert import cache
-from rctcert.certificate import Certificate
+from rctcert.certificate import Certificate, cache, seal
 from rctcert.options import CheckOptions
 from rctcert.spec import Spec, load_spec
-from rctcert.verify import seal
 
 if TYPE_CHECKING:  # pragma: no cover
     from rctcert.check import Result
@@ -68,7 +66,7 @@ def certify(spec: Spec | str | os.PathLike[str], *, options: CheckOptions | None
             2e4}``), when ``spec`` is a path; a loaded spec has them applied already.
         command: The command line to record in the certificate.
         use_cache: Serve an unchanged run from the certificate cache
-            (:func:`rctcert.cache.cache_dir`); False recomputes (and still stores).
+            (:func:`rctcert.certificate.cache.cache_dir`); False recomputes (and still stores).
         progress: Callback for long stages.
 
     Raises:

@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
+from rctcert.certificate.verify import bound_values
 from rctcert.errors import InputError
 from rctcert.theorems import THEOREM_KEYS, robustness, thresholds
-from rctcert.verify import bound_values
 
 DEFAULT_MARGIN = 0.05
 """k_v = (1 + margin) × threshold."""

@@ -10,7 +10,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from rctcert.certificate import _clean
+from rctcert.certificate.document import _clean
 from rctcert.check import Result, check
 from rctcert.checks import STATUSES, run_checks, sdp
 from rctcert.checks.empirical import minimal_gain

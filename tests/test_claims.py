@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rctcert.certificate.verify import verify_data
 from rctcert.check import Result, check
 from rctcert.checks import riccati
 from rctcert.checks.models import ControllerModel
@@ -42,7 +43,6 @@ from rctcert.rounding import THRESHOLD_RTOL, eigenvalue_allowance, exceeds
 from rctcert.spec import parse_spec
 from rctcert.theorems import thresholds
 from rctcert.tune import tune
-from rctcert.verify import verify_data
 
 ULTIMATE = 0.2  # rad/s
 

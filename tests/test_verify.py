@@ -18,10 +18,9 @@ from typing import Any
 
 import pytest
 
-from rctcert import cache
-from rctcert.certificate import SCHEMA, Certificate
+from rctcert.certificate import SCHEMA, Certificate, cache, certificate_digest, seal
+from rctcert.certificate.verify import verify, verify_data
 from rctcert.errors import InputError
-from rctcert.verify import certificate_digest, seal, verify, verify_data
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +82,7 @@ def test_a_hand_edited_bound_fails(run: tuple[Path, dict[str, Any]], tmp_path: P
 
 def test_a_consistently_edited_bound_is_caught_by_history_or_digest(
         run: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
-    from rctcert.verify import recompute_thresholds
+    from rctcert.certificate.verify import recompute_thresholds
 
     _, cert = run
     edited = seal(cert)
@@ -234,7 +233,8 @@ def test_a_bad_entry_is_a_miss(cache_root: Path) -> None:
 
 def test_the_hit_path_imports_no_heavy_library() -> None:
     """A cache hit in CI must not pay for SciPy, CasADi or pinocchio (seconds to import)."""
-    code = ("import sys, rctcert.cache, rctcert.verify, rctcert.report, rctcert.tune; "
+    code = ("import sys, rctcert.certificate.cache, rctcert.certificate.verify, rctcert.report, "
+            "rctcert.tune; "
             "print([m for m in ('scipy', 'casadi', 'pinocchio', 'rctcert.check') "
             "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -259,3 +259,13 @@ def test_a_hit_costs_well_under_a_second(run: tuple[Path, dict[str, Any]],
     edited = folder / "edited.toml"
     edited.write_text((folder / "spec.toml").read_text() + "\n# edited\n")
     assert cache.spec_cache_key(load_spec(edited, overrides)) != key
+
+
+def test_the_code_digest_covers_the_whole_package() -> None:
+    """Every stage's source is hashed (the digest lives in a subpackage now)."""
+    root = Path(cache.__file__).resolve().parents[1]
+    files = {p.relative_to(root).as_posix() for p in cache.source_files()}
+    for needed in ("bounds.py", "theorems.py", "spec/schema.py", "checks/run.py",
+                   "native/kernels.c", "report/templates/report.html.j2",
+                   "robots/planar_2link.urdf"):
+        assert needed in files, needed

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.certificate import _clean
+from rctcert.certificate.document import _clean
 from rctcert.checks import riccati, sdp
 from rctcert.checks.empirical import minimal_gain, threshold_entry
 from rctcert.checks.inputs import CheckInputs

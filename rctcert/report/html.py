@@ -38,13 +38,13 @@ import jinja2
 from markupsafe import Markup
 
 from rctcert import __version__
+from rctcert.certificate.verify import bound_values
 from rctcert.files import write_atomic
 from rctcert.report import svg
 from rctcert.report.junit import CHECKS, status_class
 from rctcert.rounding import exceeds
 from rctcert.theorems import THEOREM_KEYS, thresholds
 from rctcert.tune import threshold_vs_ultimate_bound, tune
-from rctcert.verify import bound_values
 
 REPORT_NAME = "report.html"
 

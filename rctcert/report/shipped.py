@@ -3,7 +3,7 @@
     python -m rctcert.report.shipped            # from the repository root
 
 runs ``rctcert check`` on every spec in ``specs/`` (gains files, ``*_gains.toml``, are not
-specs) and writes ``certificate.json`` (sealed, see :func:`rctcert.verify.seal`) and
+specs) and writes ``certificate.json`` (sealed, see :func:`rctcert.certificate.seal`) and
 ``report.html`` into ``reports/<spec name>/``. :func:`stale` says which of them no longer
 match the current certificate schema, renderer or spec file; a test fails on any.
 """
@@ -56,9 +56,9 @@ def regenerate_one(spec_path: Path, folder: Path | None = None, *,
         write: Write ``certificate.json`` and the report there.
 
     """
+    from rctcert.certificate import seal
     from rctcert.check import check
     from rctcert.spec import load_spec
-    from rctcert.verify import seal
 
     folder = Path("reports") / spec_path.stem if folder is None else folder
     command = f"rctcert check {spec_path.as_posix()} --out {folder.as_posix()}"

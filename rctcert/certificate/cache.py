@@ -24,7 +24,7 @@ from typing import Any
 
 from rctcert import __version__
 from rctcert.catalog import locate
-from rctcert.certificate import SCHEMA, Certificate
+from rctcert.certificate.document import SCHEMA, Certificate
 from rctcert.errors import InputError
 from rctcert.files import write_atomic
 from rctcert.spec import Spec
@@ -42,6 +42,17 @@ def cache_dir() -> Path:
     return Path(root) / "certificates"
 
 
+PACKAGE = Path(__file__).resolve().parents[1]
+"""The rctcert package folder (this module lives in its ``certificate/``)."""
+
+SOURCE_SUFFIXES = (".py", ".j2", ".urdf", ".html", ".c", ".in")
+
+
+def source_files() -> list[Path]:
+    """Every file of rctcert whose change may change a certificate, sorted."""
+    return sorted(p for p in PACKAGE.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file())
+
+
 @functools.cache
 def code_digest() -> str:
     """SHA-256 over rctcert's own source files: a changed engine never hits an old entry.
@@ -49,11 +60,9 @@ def code_digest() -> str:
     The version string alone would not do during development, when the code changes
     under one version number.
     """
-    package = Path(__file__).resolve().parent
     h = hashlib.sha256(__version__.encode())
-    for path in sorted(package.rglob("*")):
-        if path.suffix in (".py", ".j2", ".urdf", ".html", ".c", ".in") and path.is_file():
-            h.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
+    for path in source_files():
+        h.update(str(path.relative_to(PACKAGE)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
 
 

@@ -21,7 +21,6 @@ What verify cannot redo is the sampling itself (run ``rctcert check`` again for 
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import math
@@ -31,7 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from rctcert.catalog import BUNDLED
-from rctcert.certificate import SCHEMA, Certificate
+from rctcert.certificate.document import SCHEMA
+from rctcert.certificate.seal import certificate_digest, seal
 from rctcert.errors import InputError
 from rctcert.rounding import exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND
@@ -49,29 +49,6 @@ REL_TOL = 1e-12
 """Relative tolerance of a recomputed number. The recomputation runs the same float
 operations on the same (JSON round-tripped, hence bit-identical) inputs, so agreement is
 exact in practice; the tolerance only absorbs a different summation order."""
-
-DIGEST_EXCLUDES = ("created", "digest")
-"""Fields outside the digest: the timestamp (a re-run changes nothing else) and itself."""
-
-
-def certificate_digest(cert: Mapping[str, Any]) -> str:
-    """``"sha256:<hex>"`` of the canonical JSON of ``cert`` without ``created`` and ``digest``.
-
-    Canonical JSON: the certificate's own JSON cleaning (non-finite floats as strings),
-    keys sorted, no whitespace, UTF-8.
-    """
-    body = {k: v for k, v in cert.items() if k not in DIGEST_EXCLUDES}
-    plain = json.loads(Certificate(body).to_json())
-    text = json.dumps(plain, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
-    return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
-    """A (deep) copy of ``cert`` with ``digest`` set, as its last key; call it before writing."""
-    out = {k: copy.deepcopy(v) for k, v in cert.items() if k != "digest"}
-    out["digest"] = certificate_digest(out)
-    return out
-
 
 def bound_values(cert: Mapping[str, Any]) -> dict[str, float]:
     """The bound constants of a certificate by name (non-finite values were stored as text)."""

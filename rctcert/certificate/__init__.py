@@ -1,0 +1,15 @@
+"""The certificate: the single source of truth, and what is done with it.
+
+* :mod:`~rctcert.certificate.document`: :class:`Certificate`, the JSON document, its schema;
+* :mod:`~rctcert.certificate.seal`: the digest that makes an edit visible;
+* :mod:`~rctcert.certificate.cache`: unchanged runs served from disk;
+* :mod:`~rctcert.certificate.verify`: re-derive everything a certificate claims.
+
+Only the document and the seal are imported here (no numerical stack).
+"""
+
+from rctcert.certificate.document import SCHEMA, VERDICTS, Certificate, timestamp, versions
+from rctcert.certificate.seal import certificate_digest, seal
+
+__all__ = ["SCHEMA", "VERDICTS", "Certificate", "certificate_digest", "seal", "timestamp",
+           "versions"]
