@@ -1,0 +1,294 @@
+"""M(q) as a body-frame composite-rigid-body recursion in CasADi SX, written for intervals.
+
+The mirror in :mod:`rctcert.symbolic` writes ``M = Σ Jᵀ (m, R I Rᵀ) J`` in the world frame:
+fine in floating point, but interval evaluation loses ``cos² + sin² = 1`` and the
+``R I Rᵀ`` cancellations and comes out 33–90× wider than the true range
+(shared/design/proof.md). Here M is the composite-rigid-body algorithm (Featherstone's
+CRBA), every quantity kept in the moving body's own frame:
+
+* each joint frame is re-oriented (a constant rotation ``Q``, exact when the axis is a
+  signed coordinate axis) so that the joint axis is ``z``;
+* a composite inertia is ``(m, h = m·c, Ī)``, mass (kg), first moment (kg·m) and
+  rotational inertia about the frame origin (kg·m²); it moves to the parent frame by the
+  joint rotation ``Rz(q)``, written with ``cos 2q, sin 2q`` (each rotated entry of ``Ī`` a
+  single-occurrence expression), then a constant rotation and translation whose
+  parallel-axis terms are written entry by entry, so that no variable appears twice;
+* ``M_ij`` is the joint-``j`` component of the spatial force ``I_i^c S_i`` carried from
+  body ``i`` up to its ancestor ``j``.
+
+Constants are the pinocchio model's, with the rotation entries snapped as the mirror
+snaps them (within 1e-10 of 0 or ±1); products of non-axis-aligned constant rotations are
+rounded once in floating point, so for such joints the enclosure is of a model within
+~1e-16 relative of the given one. The result is checked against pinocchio's ``crba``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from rctcert.symbolic import _joints  # the mirror's reading of the pinocchio joints
+
+Vec = list[ca.SX]  # three SX scalars
+Sym = dict[tuple[int, int], ca.SX]  # a symmetric 3x3 matrix by (row, col), row <= col
+Trig = tuple[ca.SX, ca.SX, ca.SX, ca.SX]  # cos q, sin q, cos 2q, sin 2q
+
+
+def _axis_frame(axis: np.ndarray) -> np.ndarray:
+    """A rotation Q with Q e_z = axis; a signed permutation when axis is ±e_k."""
+    k = int(np.argmax(np.abs(axis)))
+    if np.count_nonzero(axis) == 1:
+        first = np.zeros(3)
+        first[(k + 1) % 3] = 1.0
+    else:
+        seed = np.zeros(3)
+        seed[int(np.argmin(np.abs(axis)))] = 1.0
+        first = np.cross(seed, axis)
+        first /= np.linalg.norm(first)
+    return np.column_stack([first, np.cross(axis, first), axis])
+
+
+def _rot_vec(r: np.ndarray, v: Vec) -> Vec:
+    return [sum((float(r[k, a]) * v[a] for a in range(3) if r[k, a] != 0), ca.SX(0))
+            for k in range(3)]
+
+
+def _rot_sym(r: np.ndarray, s: Sym) -> Sym:
+    """R S Rᵀ for constant R, each S_ab (a <= b) appearing once per output entry."""
+    out: Sym = {}
+    for k in range(3):
+        for col in range(k, 3):
+            acc = ca.SX(0)
+            for a in range(3):
+                for b in range(a, 3):
+                    c = r[k, a] * r[col, b] + (r[k, b] * r[col, a] if a != b else 0.0)
+                    if c != 0:
+                        acc = acc + float(c) * s[a, b]
+            out[k, col] = acc
+    return out
+
+
+def _translate(m: ca.SX, h: Vec, s: Sym, p: np.ndarray) -> tuple[Vec, Sym]:
+    """Move a composite inertia's origin by −p (frame origin at p in the new frame).
+
+    ``h' = h + m p`` and ``Ī' = Ī + m(|p|² I − p pᵀ) + 2(p·h) I − (h pᵀ + p hᵀ)``, the
+    last two terms written per entry so that each h_j appears at most once.
+    """
+    h2 = [h[k] + float(p[k]) * m if p[k] != 0 else h[k] for k in range(3)]
+    out: Sym = {}
+    for k in range(3):
+        for col in range(k, 3):
+            acc = s[k, col]
+            if k == col:
+                others = [j for j in range(3) if j != k]
+                coef = sum(float(p[j]) ** 2 for j in others)
+                if coef != 0:
+                    acc = acc + coef * m
+                for j in others:
+                    if p[j] != 0:
+                        acc = acc + 2.0 * float(p[j]) * h[j]
+            else:
+                if p[k] * p[col] != 0:
+                    acc = acc - float(p[k] * p[col]) * m
+                if p[col] != 0:
+                    acc = acc - float(p[col]) * h[k]
+                if p[k] != 0:
+                    acc = acc - float(p[k]) * h[col]
+            out[k, col] = acc
+    return h2, out
+
+
+def _rotate_z(c: ca.SX, s: ca.SX, c2: ca.SX, s2: ca.SX, h: Vec, i: Sym) -> tuple[Vec, Sym]:
+    """Rz(q) applied to (h, Ī), with c, s = cos q, sin q and c2, s2 = cos 2q, sin 2q."""
+    avg, dif = 0.5 * (i[0, 0] + i[1, 1]), 0.5 * (i[0, 0] - i[1, 1])
+    out: Sym = {
+        (0, 0): avg + c2 * dif - s2 * i[0, 1],
+        (1, 1): avg - c2 * dif + s2 * i[0, 1],
+        (0, 1): s2 * dif + c2 * i[0, 1],
+        (0, 2): c * i[0, 2] - s * i[1, 2],
+        (1, 2): s * i[0, 2] + c * i[1, 2],
+        (2, 2): i[2, 2],
+    }
+    return [c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]], out
+
+
+@dataclass(frozen=True)
+class _Link:
+    parent: int  # 0-based velocity index of the parent joint, -1 for the base
+    revolute: bool
+    rotation: np.ndarray  # C = Q_parentᵀ R0 Q: pre-joint frame in the parent body frame
+    translation: np.ndarray  # pre-joint origin in the parent body frame (m)
+    mass: float  # kg
+    first_moment: np.ndarray  # m·c in this body frame (kg·m)
+    inertia: np.ndarray  # about this frame's origin, in this body frame (kg·m²)
+
+
+def _links(model: pin.Model, scales: np.ndarray) -> list[_Link]:
+    joints = _joints(model)
+    frames = [_axis_frame(j.axis) for j in joints]
+    links = []
+    for i, j in enumerate(joints):
+        q_self = frames[i]
+        q_parent = frames[j.parent - 1] if j.parent > 0 else np.eye(3)
+        inertia = model.inertias[i + 1]
+        m = float(inertia.mass) * scales[i]
+        c = q_self.T @ np.asarray(inertia.lever, dtype=float)
+        i_com = q_self.T @ np.asarray(inertia.inertia, dtype=float) @ q_self * scales[i]
+        links.append(_Link(
+            parent=j.parent - 1, revolute=j.revolute,
+            rotation=q_parent.T @ j.rotation @ q_self,
+            translation=q_parent.T @ j.translation,
+            mass=m, first_moment=m * c,
+            inertia=i_com + m * (float(c @ c) * np.eye(3) - np.outer(c, c)),
+        ))
+    return links
+
+
+def crba(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None) -> ca.SX:
+    """M(q) (kg·m², n×n SX) of a fixed-base chain of 1-dof joints, by body-frame CRBA.
+
+    Args:
+        model: A pinocchio model with ``nq == nv`` (revolute and prismatic joints), joints
+            in pinocchio's order (velocity index = joint index − 1).
+        q: SX column of the n joint coordinates (rad or m).
+        scales: Optional factor per joint multiplying its body's mass and inertia (the
+            parameter vertices of the certificate); default all ones.
+
+    """
+    n = model.nv
+    links = _links(model, np.ones(n) if scales is None else np.asarray(scales, float))
+    mass: list[ca.SX] = [ca.SX(lk.mass) for lk in links]
+    first: list[Vec] = [[ca.SX(float(v)) for v in lk.first_moment] for lk in links]
+    rot: list[Sym] = [{(k, col): ca.SX(float(lk.inertia[k, col])) for k in range(3)
+                       for col in range(k, 3)} for lk in links]
+    trig: list[Trig] = [(ca.cos(q[i]), ca.sin(q[i]), ca.cos(2 * q[i]), ca.sin(2 * q[i]))
+                        for i in range(n)]
+    mat = ca.SX.zeros(n, n)
+    for i in reversed(range(n)):
+        h, s, lk = first[i], rot[i], links[i]
+        if lk.revolute:  # S = (ω = e_z, v = 0): f = e_z × h, n = Ī e_z
+            f: Vec = [-h[1], h[0], ca.SX(0)]
+            tq: Vec = [s[0, 2], s[1, 2], s[2, 2]]
+        else:  # S = (0, e_z): f = m e_z, n = h × e_z
+            f, tq = [ca.SX(0), ca.SX(0), mass[i]], [h[1], -h[0], ca.SX(0)]
+        mat[i, i] = tq[2] if lk.revolute else f[2]
+        k = i
+        while links[k].parent >= 0:
+            f, tq = _force_to_parent(links[k], trig[k], q[k], f, tq)
+            k = links[k].parent
+            mat[i, k] = mat[k, i] = tq[2] if links[k].revolute else f[2]
+        if lk.parent >= 0:
+            h2, s2 = _inertia_to_parent(lk, trig[i], q[i], mass[i], h, s)
+            p = lk.parent
+            mass[p] = mass[p] + mass[i]
+            first[p] = [first[p][k] + h2[k] for k in range(3)]
+            rot[p] = {key: rot[p][key] + s2[key] for key in rot[p]}
+    return mat
+
+
+def _inertia_to_parent(lk: _Link, trig: Trig, qi: ca.SX, m: ca.SX, h: Vec, s: Sym
+                       ) -> tuple[Vec, Sym]:
+    if lk.revolute:
+        h, s = _rotate_z(trig[0], trig[1], trig[2], trig[3], h, s)
+    else:
+        h = [h[0], h[1], h[2] + qi * m]
+        s = _prismatic_shift(m, h, s, qi)
+    return _translate(m, _rot_vec(lk.rotation, h), _rot_sym(lk.rotation, s), lk.translation)
+
+
+def _prismatic_shift(m: ca.SX, h_new: Vec, s: Sym, qi: ca.SX) -> Sym:
+    """Ī after moving the origin by −q e_z, given the already shifted first moment.
+
+    With t = q e_z and the old first moment h = h_new − m t: Ī' = Ī + m(|t|²I − t tᵀ)
+    + 2(t·h)I − (h tᵀ + t hᵀ); in terms of h_new: xx, yy gain 2 q h_new_z − m q², and
+    xz, yz lose q h_new_x, q h_new_y.
+    """
+    out = dict(s)
+    zz = 2 * qi * h_new[2] - m * qi * qi
+    out[0, 0], out[1, 1] = s[0, 0] + zz, s[1, 1] + zz
+    out[0, 2], out[1, 2] = s[0, 2] - qi * h_new[0], s[1, 2] - qi * h_new[1]
+    return out
+
+
+def _force_to_parent(lk: _Link, trig: Trig, qi: ca.SX, f: Vec, tq: Vec) -> tuple[Vec, Vec]:
+    """Carry a column of I^c S (f in kg·m, moment tq about the origin in kg·m²) upward."""
+    if lk.revolute:
+        c, s = trig[0], trig[1]
+        f = [c * f[0] - s * f[1], s * f[0] + c * f[1], f[2]]
+        tq = [c * tq[0] - s * tq[1], s * tq[0] + c * tq[1], tq[2]]
+    else:  # origin moves by q e_z: n' = n + q e_z × f
+        tq = [tq[0] - qi * f[1], tq[1] + qi * f[0], tq[2]]
+    f, tq = _rot_vec(lk.rotation, f), _rot_vec(lk.rotation, tq)
+    p = lk.translation
+    cross = [p[1] * f[2] - p[2] * f[1], p[2] * f[0] - p[0] * f[2], p[0] * f[1] - p[1] * f[0]]
+    return f, [tq[k] + cross[k] for k in range(3)]
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """M(q) of a robot as SX, with the functions the proof evaluates on cells.
+
+    Attributes:
+        n: Number of joints.
+        q: The SX symbol of the joint coordinates (rad or m).
+        M: The n×n SX inertia matrix (kg·m²).
+        depends: Per joint, whether M depends on it *structurally* (CasADi's
+            ``which_depends`` on the graph, not a numerical test).
+
+    """
+
+    n: int
+    q: ca.SX
+    M: ca.SX
+    depends: tuple[bool, ...]
+
+    @property
+    def active(self) -> tuple[int, ...]:
+        """Indices of the joints M depends on."""
+        return tuple(i for i, d in enumerate(self.depends) if d)
+
+    def upper(self) -> ca.SX:
+        """The upper triangle of M, row by row, as a column of n(n+1)/2 entries."""
+        return ca.vertcat(*[self.M[i, j] for i in range(self.n) for j in range(i, self.n)])
+
+    def function(self) -> ca.Function:
+        """The function q → M (n×n)."""
+        return ca.Function("rct_crba", [self.q], [self.M], {"cse": True})
+
+    def taylor_functions(self) -> Mapping[str, ca.Function]:
+        """Functions of q for a Taylor model in the active joints, on the upper triangle.
+
+        ``"value"``: q → (M_u, ∂M_u/∂q_A), shapes (t, 1) and (t, d); ``"hessian"``:
+        q → ∂²M_u/∂q_A² as (t·d, d), row ``e·d + k`` holding ∂²M_e/∂q_k∂q_l in column l.
+        Here t = n(n+1)/2, A the active joints, d = len(A).
+        """
+        qa = ca.vertcat(*[self.q[i] for i in self.active])
+        mu = self.upper()
+        grad = ca.jacobian(mu, qa)
+        hess = ca.jacobian(ca.reshape(grad.T, -1, 1), qa)
+        return {
+            "value": ca.Function("rct_crba_value", [self.q], [mu, grad], {"cse": True}),
+            "hessian": ca.Function("rct_crba_hessian", [self.q], [hess], {"cse": True}),
+        }
+
+
+def mass_model(model: pin.Model, *, scales: np.ndarray | None = None) -> MassModel:
+    """Build :class:`MassModel` from a pinocchio model (see :func:`crba` for the args)."""
+    q = ca.SX.sym("q", model.nv)
+    m = crba(model, q, scales=scales)
+    fn = ca.Function("rct_crba", [q], [m], ["q"], ["M"])
+    depends = tuple(bool(d) for d in fn.which_depends("q", ["M"], 1, False))
+    return MassModel(n=model.nv, q=q, M=m, depends=depends)
+
+
+def unpack_upper(flat: np.ndarray, n: int) -> np.ndarray:
+    """(..., n(n+1)/2) upper-triangle rows → (..., n, n) symmetric matrices."""
+    iu = np.triu_indices(n)
+    out = np.zeros((*flat.shape[:-1], n, n))
+    out[..., iu[0], iu[1]] = flat
+    out[..., iu[1], iu[0]] = flat
+    return out
