@@ -212,3 +212,18 @@ def mag(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def contains(lo: np.ndarray, hi: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Whether each ``x`` lies in its interval."""
     return (lo <= x) & (x <= hi)
+
+
+def matmul(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> Pair:
+    """[A]·[B] for batches of matrices ``(..., n, k)·(..., k, m)``, term by term.
+
+    Each product and each partial sum is rounded outward, so no floating-point error
+    analysis of a BLAS is needed; meant for the small matrices of the proof (n ≤ ~10).
+    """
+    k = alo.shape[-1]
+    lo, hi = mul(alo[..., :, 0:1], ahi[..., :, 0:1], blo[..., 0:1, :], bhi[..., 0:1, :])
+    for j in range(1, k):
+        plo, phi = mul(alo[..., :, j:j + 1], ahi[..., :, j:j + 1],
+                       blo[..., j:j + 1, :], bhi[..., j:j + 1, :])
+        lo, hi = add(lo, hi, plo, phi)
+    return lo, hi

@@ -1,0 +1,88 @@
+"""Per-cell eigenvalue bounds of M: closed form (planar_2link) and pinocchio samples (ur5)."""
+
+from __future__ import annotations
+
+import math
+
+import closed_form as cf
+import numpy as np
+import pinocchio as pin
+import pytest
+from prove_support import loaded
+
+from rctcert.prove.cell import CellBounder
+
+rng = np.random.default_rng(14)
+
+
+def planar_exact(q2_lo: float, q2_hi: float) -> tuple[float, float]:
+    """inf λ_min and sup λ_max of M over q2 ∈ [q2_lo, q2_hi], from the closed form.
+
+    M is affine in x = cos q2, so λ_min (concave) and λ_max (convex) take their extremes
+    at the ends of the range of x, reached at q2_lo, q2_hi or a multiple of π inside.
+    """
+    cands = [q2_lo, q2_hi] + [k * math.pi for k in range(-4, 5) if q2_lo <= k * math.pi <= q2_hi]
+    ev = np.linalg.eigvalsh(cf.robot(np.array([[0.0, q] for q in cands])).M)
+    return float(ev[:, 0].min()), float(ev[:, -1].max())
+
+
+@pytest.mark.parametrize("radius", [0.01, 0.05, 0.2, 0.5])
+def test_planar_bounds_against_closed_form(radius: float) -> None:
+    _, mm, lo, hi = loaded("planar_2link")
+    bounder = CellBounder(mm)
+    assert bounder.active.tolist() == [1]
+    centres = np.concatenate([rng.uniform(lo[1] + radius, hi[1] - radius, 60),
+                              [0.0, math.pi - radius / 3, -math.pi + radius / 2, 1e-9]])
+    centres = centres[(centres - radius >= lo[1]) & (centres + radius <= hi[1])]
+    b = bounder(centres[:, None], np.full((len(centres), 1), radius))
+    for k, c in enumerate(centres):
+        exact_min, exact_max = planar_exact(c - radius, c + radius)
+        assert b.lam_min[k] <= exact_min and exact_max <= b.lam_max[k]
+        # tightness (measured: λ_min within 0.9 %, λ_max within 0.1 % of exact at 0.05 rad)
+        if radius <= 0.05:
+            assert b.lam_min[k] >= exact_min - 0.05 * exact_min
+            assert b.lam_max[k] <= exact_max + 0.05 * exact_max
+
+
+def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
+    data = robot.model.createData()
+    ms = np.empty((len(qs), robot.dof, robot.dof))
+    for i, q in enumerate(qs):
+        m = pin.crba(robot.model, data, q)
+        ms[i] = np.triu(m) + np.triu(m, 1).T
+    return np.linalg.eigvalsh(ms)
+
+
+@pytest.mark.parametrize("name,radius", [("ur5", 0.05), ("ur5", 0.2), ("panda", 0.03)])
+def test_cell_bounds_contain_pinocchio_samples(name: str, radius: float) -> None:
+    """10⁵ configurations (100 cells x 1000, corners included) evaluated by pinocchio."""
+    robot, mm, lo, hi = loaded(name)
+    bounder = CellBounder(mm)
+    act = bounder.active
+    n_cells, per_cell = 100, 1000
+    centres = rng.uniform(lo[act] + radius, hi[act] - radius, (n_cells, len(act)))
+    b = bounder(centres, np.full_like(centres, radius))
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * len(act))).reshape(len(act), -1).T
+    for k in range(n_cells):
+        qs = rng.uniform(lo, hi, (per_cell, robot.dof))  # inactive joints anywhere
+        qs[:, act] = centres[k] + rng.uniform(-radius, radius, (per_cell, len(act)))
+        qs[: len(signs), act] = centres[k] + radius * signs
+        ev = pinocchio_eigs(robot, qs)
+        assert b.lam_min[k] <= ev[:, 0].min(), (name, k)
+        assert ev[:, -1].max() <= b.lam_max[k], (name, k)
+
+
+def test_ur5_certified_fraction_regression() -> None:
+    """proof.md's table: fraction of the centre's λ_min certified over the cell.
+
+    Measured here (seed 14, 200 cells): median 0.98 at 0.05 rad, 0.999 at 0.01 rad
+    (the prototype: 0.948 and 0.9987 without armature).
+    """
+    _, mm, lo, hi = loaded("ur5")
+    bounder = CellBounder(mm)
+    act = bounder.active
+    for radius, floor in ((0.05, 0.95), (0.01, 0.995)):
+        centres = rng.uniform(lo[act] + radius, hi[act] - radius, (200, len(act)))
+        b = bounder(centres, np.full_like(centres, radius))
+        assert np.median(b.lam_min / b.centre_min) >= floor
+        assert np.median(b.lam_max / b.centre_max) <= 1 + (1 - floor)
