@@ -202,3 +202,22 @@ def test_mid_rad_encloses() -> None:
     assert np.all((mid - rad <= lo) & (hi <= mid + rad))
     for m, r, a, b in zip(mid[:500], rad[:500], lo[:500], hi[:500], strict=True):
         assert Fraction(m) - Fraction(r) <= Fraction(a) and Fraction(b) <= Fraction(m) + Fraction(r)
+
+
+def test_outward_step_is_at_least_one_ulp() -> None:
+    """up/down (Rump et al.'s successor) vs nextafter, special values included."""
+    with np.errstate(over="ignore"):  # ±realmax steps to ±inf on purpose
+        x = np.concatenate([
+            rng.normal(size=N_POINTS) * 10.0 ** rng.uniform(-320, 308, N_POINTS),
+            2.0 ** np.arange(-1074, 1024, dtype=float),
+            -(2.0 ** np.arange(-1074, 1024, dtype=float)),
+            [0.0, -0.0, 5e-324, -5e-324, np.finfo(float).max, -np.finfo(float).max,
+             np.finfo(float).tiny],
+        ])
+        x = x[np.isfinite(x)]
+        u, d = iv.up(x), iv.down(x)
+        assert np.all(u >= np.nextafter(x, np.inf)) and np.all(d <= np.nextafter(x, -np.inf))
+        finite = np.isfinite(u)
+        two_up = np.nextafter(np.nextafter(x, np.inf), np.inf)
+        assert np.all(u[finite] <= two_up[finite])  # at most two ulps
+    assert iv.up(np.array([-np.inf]))[0] == -np.inf and iv.down(np.array([np.inf]))[0] == np.inf

@@ -5,11 +5,15 @@ stands for every real ``x`` with ``lo[k] <= x <= hi[k]``. Each operation returns
 enclosure of the exact (real) range of the operation over its inputs.
 
 numpy has no directed rounding, so every result computed in round-to-nearest is pushed
-one ulp outward with ``np.nextafter``. That is enough for ``+ − × ÷ sqrt``: IEEE 754
-rounds them correctly (error ≤ ½ ulp), and the neighbouring float below (above) a
-correctly rounded result is below (above) the exact value, including at powers of two,
-in the subnormal range, and on overflow (the float below +inf is the largest finite).
-Multiplication by a power of two (``twice``) and negation are exact and not widened.
+at least one ulp outward. That is enough for ``+ − × ÷ sqrt``: IEEE 754 rounds them
+correctly (error ≤ ½ ulp), and the neighbouring float below (above) a correctly rounded
+result is below (above) the exact value, including at powers of two, in the subnormal
+range, and on overflow (the float below +inf is the largest finite). The step is
+``x ± (φ|x| + η)`` with φ = u(1 + 2u), η = 2⁻¹⁰⁷⁴, which Rump, Zimmermann, Boldo and
+Melquiond (BIT 49, 2009, "Computing predecessor and successor in rounding to nearest")
+prove to be at least the neighbouring float (at most two ulps); it is ~5x faster than
+``np.nextafter`` and equal to it on almost all inputs. Multiplication by a power of two
+(``twice``) and negation are exact and not widened.
 
 ``sin`` and ``cos`` come from the platform's libm through numpy, which IEEE does not
 require to be correctly rounded. Their endpoint values are widened by :data:`TRIG_ULPS`
@@ -44,16 +48,23 @@ PI_HI = math.nextafter(math.pi, math.inf)
 """The float above π."""
 
 _INF = np.inf
+_PHI = 2.0**-53 * (1.0 + 2.0**-52)  # u(1 + 2u), exactly representable
+_ETA = 2.0**-1074  # smallest subnormal
+_BIG = np.finfo(float).max  # caps the step, so that ±inf stays ±inf (not inf − inf)
+
+
+def _step(x: np.ndarray) -> np.ndarray:
+    return np.minimum(np.abs(x) * _PHI + _ETA, _BIG)
 
 
 def down(x: np.ndarray) -> np.ndarray:
-    """The float below each entry (a lower bound of a value correctly rounded to ``x``)."""
-    return np.nextafter(x, -_INF)
+    """A float at least one ulp below each entry (≤ the exact value rounded to ``x``)."""
+    return x - _step(x)
 
 
 def up(x: np.ndarray) -> np.ndarray:
-    """The float above each entry."""
-    return np.nextafter(x, _INF)
+    """A float at least one ulp above each entry."""
+    return x + _step(x)
 
 
 def point(x: np.ndarray | float) -> Pair:
