@@ -86,3 +86,33 @@ def test_ur5_certified_fraction_regression() -> None:
         b = bounder(centres, np.full_like(centres, radius))
         assert np.median(b.lam_min / b.centre_min) >= floor
         assert np.median(b.lam_max / b.centre_max) <= 1 + (1 - floor)
+
+
+@pytest.mark.parametrize("name,radius", [("ur5", 0.1), ("panda", 0.05), ("planar_2link", 0.4)])
+def test_remainder_encloses_taylor_error(name: str, radius: float) -> None:
+    """M(q) − M(c) − Σ δ_k ∂_k M(c) lies in E_mid ± E_rad at random points of each cell.
+
+    M(c) and ∂M(c) from CasADi in floating point: their rounding (~1e-15 ‖M‖) is the
+    tolerance, far below the remainders tested (~1e-4 to 1e-1 ‖M‖).
+    """
+    import casadi as ca
+
+    robot, mm, lo, hi = loaded(name)
+    bounder = CellBounder(mm)
+    act = bounder.active
+    fns = mm.taylor_functions()
+    centres = rng.uniform(lo[act] + radius, hi[act] - radius, (20, len(act)))
+    radii = np.full_like(centres, radius)
+    e_mid, e_rad, _ = bounder.remainder(centres - radius, centres + radius, radii)
+    n, iu = mm.n, np.triu_indices(mm.n)
+    for k, c in enumerate(centres):
+        q0 = np.zeros(n)
+        q0[act] = c
+        m0, grad = (np.asarray(v.full()) for v in fns["value"](q0))
+        deltas = rng.uniform(-radius, radius, (300, len(act)))
+        qs = np.tile(q0, (300, 1))
+        qs[:, act] += deltas
+        vals = np.asarray(ca.Function("u", [mm.q], [mm.upper()]).map(300)(qs.T).full()).T
+        err = vals - m0[:, 0] - deltas @ grad.T
+        tol = 1e-13 * np.abs(m0).max()
+        assert np.all(np.abs(err - e_mid[k][iu]) <= e_rad[k][iu] + tol), (name, k)

@@ -49,8 +49,8 @@ def _cholesky_ok(b: np.ndarray) -> np.ndarray:
     return ok
 
 
-def _row_sum_up(a: np.ndarray) -> np.ndarray:
-    """Upper bound of the largest row sum of nonnegative matrices (N, n, n)."""
+def row_sum_upper(a: np.ndarray) -> np.ndarray:
+    """Upper bound of the largest row sum of nonnegative matrices (..., n, n) (≥ ρ(a))."""
     s = a[..., 0]
     for j in range(1, a.shape[-1]):
         s = iv.up(s + a[..., j])
@@ -92,7 +92,7 @@ def lambda_min_point(a: np.ndarray) -> np.ndarray:
         diag = b[:, np.arange(n), np.arange(n)] - shift[:, None]
         b[:, np.arange(n), np.arange(n)] = diag
         ok = _cholesky_ok(b)
-        trace = _row_sum_up(np.abs(diag)[:, None, :])  # sum of |B_ii|, rounded up
+        trace = row_sum_upper(np.abs(diag)[:, None, :])  # sum of |B_ii|, rounded up
         eta = iv.up(coef * trace)
         shift_err = np.spacing(np.abs(diag)).max(axis=-1)  # |fl(a_ii − x') − (a_ii − x')|
         bound = iv.down(iv.down(iv.down(shift - eta) - shift_err) - TINY)
@@ -108,7 +108,7 @@ def lambda_min_lower(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Certified lower bound of λ_min over each symmetric interval matrix [lo, hi]."""
     mid, rad = _symmetric(np.asarray(lo, float), np.asarray(hi, float))
     n = mid.shape[-1]
-    r = _row_sum_up(rad.reshape(-1, n, n)).reshape(mid.shape[:-2])
+    r = row_sum_upper(rad.reshape(-1, n, n)).reshape(mid.shape[:-2])
     return iv.down(lambda_min_point(mid) - r)
 
 

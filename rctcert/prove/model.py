@@ -238,6 +238,8 @@ class MassModel:
         M: The n×n SX inertia matrix (kg·m²).
         depends: Per joint, whether M depends on it *structurally* (CasADi's
             ``which_depends`` on the graph, not a numerical test).
+        revolute: Per joint, revolute (M then depends on q_i only through sin and cos of
+            q_i and 2q_i, so it is 2π-periodic in q_i) or prismatic.
 
     """
 
@@ -245,6 +247,7 @@ class MassModel:
     q: ca.SX
     M: ca.SX
     depends: tuple[bool, ...]
+    revolute: tuple[bool, ...]
 
     @property
     def active(self) -> tuple[int, ...]:
@@ -282,7 +285,8 @@ def mass_model(model: pin.Model, *, scales: np.ndarray | None = None) -> MassMod
     m = crba(model, q, scales=scales)
     fn = ca.Function("rct_crba", [q], [m], ["q"], ["M"])
     depends = tuple(bool(d) for d in fn.which_depends("q", ["M"], 1, False))
-    return MassModel(n=model.nv, q=q, M=m, depends=depends)
+    revolute = tuple(j.revolute for j in _joints(model))
+    return MassModel(n=model.nv, q=q, M=m, depends=depends, revolute=revolute)
 
 
 def unpack_upper(flat: np.ndarray, n: int) -> np.ndarray:

@@ -1,0 +1,104 @@
+"""Branch and bound over q-cells: closed-form truth (planar_2link), structure, soundness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from prove_support import loaded
+from test_prove_cell import pinocchio_eigs, planar_exact
+
+from rctcert.prove import intervals as iv
+from rctcert.prove.bnb import BUDGET, LAMBDA_MAX, LAMBDA_MIN, PROVEN, prove, search_box
+
+FLOAT_TOL = 1e-12  # relative: attained values are floating-point evaluations at points
+
+
+@pytest.mark.parametrize("target", [0.05, 0.01, 0.001])
+def test_planar_against_closed_form(target: float) -> None:
+    _, mm, lo, hi = loaded("planar_2link")
+    exact_min, exact_max = planar_exact(lo[1], hi[1])
+    sup = prove(mm, lo, hi, LAMBDA_MAX, gap=target)
+    inf = prove(mm, lo, hi, LAMBDA_MIN, gap=target)
+    for p in (sup, inf):
+        assert p.status == PROVEN and p.gap <= target and p.joints == (1,)
+    assert exact_max <= sup.bound <= exact_max * (1 + target)
+    assert sup.attained <= exact_max * (1 + FLOAT_TOL)
+    assert exact_min * (1 - target) <= inf.bound <= exact_min
+    assert inf.attained >= exact_min * (1 - FLOAT_TOL)
+
+
+def test_planar_off_centre_box() -> None:
+    """A box whose extremes are at an interior critical point (q2 = 0) and at an edge."""
+    _, mm, _, _ = loaded("planar_2link")
+    lo, hi = np.array([0.0, -0.3]), np.array([1.0, 1.7])
+    exact_min, exact_max = planar_exact(-0.3, 1.7)
+    sup = prove(mm, lo, hi, LAMBDA_MAX, gap=0.002)
+    inf = prove(mm, lo, hi, LAMBDA_MIN, gap=0.002)
+    assert exact_max <= sup.bound <= exact_max * 1.002
+    assert exact_min * 0.998 <= inf.bound <= exact_min
+
+
+def test_budget_is_still_a_proof() -> None:
+    _, mm, lo, hi = loaded("planar_2link")
+    exact_min, exact_max = planar_exact(lo[1], hi[1])
+    p = prove(mm, lo, hi, LAMBDA_MIN, gap=1e-6, max_cells=40)
+    assert p.status == BUDGET and p.cells >= 40 and p.gap > 1e-6
+    assert p.bound <= exact_min
+    assert p.history[-1][1] == p.bound and p.history[0][3] == 1
+
+
+def test_structural_reduction_and_periods() -> None:
+    """ur5's M does not depend on q1 (structurally; pinocchio agrees) and does on the rest."""
+    robot, mm, lo, hi = loaded("ur5")
+    assert mm.active == (1, 2, 3, 4, 5)
+    rng = np.random.default_rng(15)
+    data = robot.model.createData()
+    for q in rng.uniform(lo, hi, (5, 6)):
+        base = pin.crba(robot.model, data, q).copy()
+        for j in range(6):
+            moved = q.copy()
+            moved[j] += 0.7
+            change = np.abs(pin.crba(robot.model, data, moved) - base).max()
+            assert (change > 1e-6) if j in mm.active else (change < 1e-12)
+    box_lo, box_hi = search_box(mm, lo, hi)
+    flint = pytest.importorskip("flint")
+    full = [j for j in mm.active  # the range covers a full turn, decided exactly
+            if bool(flint.arb(float(hi[j])) - flint.arb(float(lo[j])) >= 2 * flint.arb.pi())]
+    for k, j in enumerate(mm.active):
+        if j in full:
+            assert (box_lo[k], box_hi[k]) == (-iv.PI_HI, iv.PI_HI)
+        else:
+            assert (box_lo[k], box_hi[k]) == (lo[j], hi[j])
+    assert full  # ur5's wrists turn ±2π
+    _, planar, p_lo, p_hi = loaded("planar_2link")
+    assert np.array_equal(search_box(planar, p_lo, p_hi)[0], p_lo[[1]])
+
+
+def test_ur5_partial_proof_is_sound_and_leaves_cover() -> None:
+    """A budget-limited proof on a ±0.4 rad box: 10⁴ pinocchio samples stay on the safe side,
+    and the leaves tile the box (volumes add up, all inside)."""
+    robot, mm, lo, hi = loaded("ur5")
+    centre = np.array([0.0, -1.0, 1.2, -0.5, 1.0, 0.3])
+    box_lo, box_hi = centre - 0.4, centre + 0.4
+    rng = np.random.default_rng(16)
+    qs = rng.uniform(box_lo, box_hi, (10_000, 6))
+    ev = pinocchio_eigs(robot, qs)
+    for quantity in (LAMBDA_MAX, LAMBDA_MIN):
+        p = prove(mm, box_lo, box_hi, quantity, gap=0.01, max_cells=3000)
+        if quantity == LAMBDA_MAX:
+            assert ev[:, -1].max() <= p.bound and p.attained <= p.bound
+        else:
+            assert p.bound <= ev[:, 0].min() and p.bound <= p.attained
+        leaf_lo, leaf_hi, bounds = p.leaves
+        d_lo, d_hi = p.domain
+        assert np.all((leaf_lo >= d_lo) & (leaf_hi <= d_hi))
+        volume = np.prod(leaf_hi - leaf_lo, axis=1).sum()
+        assert volume == pytest.approx(np.prod(d_hi - d_lo), rel=1e-12)
+        assert (bounds.max() if quantity == LAMBDA_MAX else bounds.min()) == p.bound
+
+
+def test_bad_quantity() -> None:
+    _, mm, lo, hi = loaded("planar_2link")
+    with pytest.raises(ValueError, match="lambda_max"):
+        prove(mm, lo, hi, "norm")
