@@ -99,7 +99,8 @@ class CellBounder:
         [0, r_k²] and δ_k δ_l ∈ [−r_k r_l, r_k r_l]: the diagonal terms keep the sign of
         the curvature (near a maximum of λ_max it is negative, which halves the radius),
         and the two enclosures of ∂²_kl = ∂²_lk are intersected. Also returns each joint's
-        share (N, d), ‖r_k Σ_l r_l |∂²_kl M|‖_F, a splitting heuristic.
+        part (N, d, n, n), ``r_k Σ_l r_l |∂²_kl M|`` in floating point, for the splitting
+        heuristic only.
         """
         n, d, size = self.model.n, self.d, lo.shape[0]
         t = n * (n + 1) // 2
@@ -111,7 +112,7 @@ class CellBounder:
         h_hi = np.minimum(h_hi, np.swapaxes(h_hi, -1, -2))
         mag = iv.mag(h_lo, h_hi)
         e_lo, e_hi = np.zeros((size, t)), np.zeros((size, t))
-        share = np.zeros((size, d))
+        parts = np.zeros((size, d, t))
         for k in range(d):
             w = 0.5 * iv.up(radius[:, k] * radius[:, k])[:, None]  # ≥ ½ r_k², exact halving
             e_lo, e_hi = iv.add(e_lo, e_hi, iv.down(w * np.minimum(h_lo[:, :, k, k], 0.0)),
@@ -123,9 +124,9 @@ class CellBounder:
                 if m > k:
                     w = iv.up(iv.up(radius[:, k] * radius[:, m])[:, None] * mag[:, :, k, m])
                     e_lo, e_hi = iv.add(e_lo, e_hi, -w, w)
-            share[:, k] = np.linalg.norm(row, axis=1)
+            parts[:, k] = row
         e_mid, e_rad = iv.mid_rad(unpack_upper(e_lo, n), unpack_upper(e_hi, n))
-        return e_mid, e_rad, share
+        return e_mid, e_rad, unpack_upper(parts, n)
 
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
                  upper: bool = True) -> CellBounds:
@@ -143,14 +144,20 @@ class CellBounder:
         t = n * (n + 1) // 2
         g_lo = unpack_upper(g_lo.reshape(size, d, t), n)  # (N, d, n, n)
         g_hi = unpack_upper(g_hi.reshape(size, d, t), n)
-        e_mid, e_rad, share = self.remainder(lo, hi, radius)
+        e_mid, e_rad, parts = self.remainder(lo, hi, radius)
+        share = np.linalg.norm(parts, axis=(-1, -2))
         mid = 0.5 * (m0_lo + m0_hi)
         w = np.linalg.eigvalsh(mid)
         hull_lo, hull_hi = unpack_upper(mb_lo, n), unpack_upper(mb_hi, n)
 
         lam_min, rho = np.full(size, -np.inf), np.full(size, np.inf)
         if lower:
-            rho = self._energy_rho(m0_lo, m0_hi, e_rad)
+            rho, tmat = self._energy_rho(m0_lo, m0_hi, e_rad)
+            # Split heuristic for σ: each joint's share in the energy norm of the centre
+            # where the Taylor bound works (ρ < 1); the widest joint where it does not.
+            at = np.abs(tmat)
+            energy = np.linalg.norm(np.einsum("nji,nkjl,nlm->nkim", at, parts, at), axis=(-1, -2))
+            share = np.where((rho < 1)[:, None], energy, radius)
             finite = np.isfinite(rho)
             scale = iv.down(1.0 - np.where(finite, rho, 0.0))  # ≤ 1 − ρ, and M(c) ⪰ 0
             mids, rad = self._corners(scale, m0_lo, m0_hi, g_lo, g_hi, radius, e_mid)
@@ -195,8 +202,9 @@ class CellBounder:
         return mids, row_sum_upper(rad)
 
     @staticmethod
-    def _energy_rho(m0_lo: np.ndarray, m0_hi: np.ndarray, rem: np.ndarray) -> np.ndarray:
-        """ρ with −ρ M(c) ⪯ E ⪯ ρ M(c) for |E| ≤ rem, certified (inf if not)."""
+    def _energy_rho(m0_lo: np.ndarray, m0_hi: np.ndarray, rem: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """ρ with −ρ M(c) ⪯ E ⪯ ρ M(c) for |E| ≤ rem, certified (inf if not), and T."""
         w, v = np.linalg.eigh(0.5 * (m0_lo + m0_hi))
         ok = w[:, 0] > 0
         inv_sqrt = np.where(ok[:, None], 1.0 / np.sqrt(np.where(ok[:, None], w, 1.0)), 1.0)
@@ -207,4 +215,4 @@ class CellBounder:
         _, p_hi = iv.matmul(*iv.matmul(at.swapaxes(-1, -2), at.swapaxes(-1, -2), rem, rem),
                             at, at)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(gamma > 0, iv.up(perron_upper(p_hi) / gamma), np.inf)
+            return np.where(gamma > 0, iv.up(perron_upper(p_hi) / gamma), np.inf), tmat
