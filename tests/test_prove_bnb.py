@@ -102,3 +102,15 @@ def test_bad_quantity() -> None:
     _, mm, lo, hi = loaded("planar_2link")
     with pytest.raises(ValueError, match="lambda_max"):
         prove(mm, lo, hi, "norm")
+
+
+def test_attained_point_is_inside_the_region() -> None:
+    """With period reduction the witness is moved back into the given box and re-evaluated."""
+    robot, mm, _, _ = loaded("ur5")
+    lo = np.array([0.0, 0.5, -3.0, 0.0, 0.0, 0.0])
+    hi = lo + np.array([1.0, 7.0, 6.3, 7.0, 6.5, 7.0])  # q2, q3 (and on) cover full turns
+    p = prove(mm, lo, hi, LAMBDA_MAX, gap=0.5, max_cells=200)
+    assert np.all((lo <= p.at) & (p.at <= hi))
+    assert p.attained == pytest.approx(np.linalg.eigvalsh(robot.mass_matrix(p.at))[-1],
+                                       rel=1e-12)
+    assert p.attained <= p.bound

@@ -20,9 +20,11 @@ rad (or m) for q, seconds for time.
 from __future__ import annotations
 
 import heapq
+import math
 import time
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
@@ -50,7 +52,9 @@ class Proof:
         status: :data:`PROVEN` (gap ≤ target) or :data:`BUDGET`.
         bound: The proven bound, kg·m².
         attained: λ(M(at)) in floating point, a value reached at a real point, kg·m².
-        at: That configuration, all n joints (rad or m); inactive joints at 0.
+        at: That configuration, all n joints (rad or m), inside the given box (a joint
+            searched over one period is moved back by whole turns); inactive joints at
+            their lower end (M does not depend on them).
         gap: ``|bound − attained| / |attained|``.
         cells: Cells evaluated.
         seconds: Wall time of the search.
@@ -183,8 +187,8 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
         evaluate(np.vstack([p_lo, right_lo]), np.vstack([left_hi, p_hi]))
 
     upper = -heap[0][0]
-    at = np.zeros(model.n)
-    at[list(model.active)] = best_q
+    at = _into_region(model, best_q, q_min, q_max)
+    best = _value(m_fn, sign, at)  # the same point, up to the rounding of whole turns
     live = np.flatnonzero(alive[:size])
     return Proof(
         quantity=quantity, status=status, bound=sign * upper, attained=sign * best, at=at,
@@ -195,16 +199,36 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
     )
 
 
-def _polish(m_fn, model: MassModel, sign: float, start: np.ndarray, lo: np.ndarray,
-            hi: np.ndarray) -> tuple[float, np.ndarray]:
+def _value(m_fn: ca.Function, sign: float, q: np.ndarray) -> float:
+    """sign·λ_max or −λ_min of M(q), in floating point."""
+    ev = np.linalg.eigvalsh(np.asarray(m_fn(q).full()))
+    return sign * float(ev[-1] if sign > 0 else ev[0])
+
+
+def _into_region(model: MassModel, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
+                 ) -> np.ndarray:
+    """The full configuration of an active-joint point, moved into [q_min, q_max]."""
+    q = np.array(q_min, dtype=float)
+    q[list(model.active)] = point
+    turn = 2 * math.pi
+    for j in model.active:
+        while q[j] < q_min[j]:
+            q[j] += turn
+        while q[j] > q_max[j]:
+            q[j] -= turn
+        q[j] = min(max(q[j], q_min[j]), q_max[j])
+    return q
+
+
+def _polish(m_fn: ca.Function, model: MassModel, sign: float, start: np.ndarray,
+            lo: np.ndarray, hi: np.ndarray) -> tuple[float, np.ndarray]:
     """A local maximum of sign·λ(M(q)) near ``start``, in floating point, inside the box."""
     act = list(model.active)
     q = np.zeros(model.n)
 
     def negative(x: np.ndarray) -> float:
         q[act] = np.clip(x, lo, hi)
-        ev = np.linalg.eigvalsh(np.asarray(m_fn(q).full()))
-        return -sign * float(ev[-1] if sign > 0 else ev[0])
+        return -_value(m_fn, sign, q)
 
     res = minimize(negative, start, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
                    options={"maxfun": 40 * (len(act) + 1)})

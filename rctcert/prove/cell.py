@@ -204,7 +204,7 @@ class CellBounder:
     @staticmethod
     def _energy_rho(m0_lo: np.ndarray, m0_hi: np.ndarray, rem: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
-        """ρ with −ρ M(c) ⪯ E ⪯ ρ M(c) for |E| ≤ rem, certified (inf if not), and T."""
+        """ρ with −ρ M(c) ⪯ E − S ⪯ ρ M(c) for |E − S| ≤ rem, certified (inf if not), and T."""
         w, v = np.linalg.eigh(0.5 * (m0_lo + m0_hi))
         ok = w[:, 0] > 0
         inv_sqrt = np.where(ok[:, None], 1.0 / np.sqrt(np.where(ok[:, None], w, 1.0)), 1.0)
