@@ -17,9 +17,13 @@ CRBA), every quantity kept in the moving body's own frame:
   body ``i`` up to its ancestor ``j``.
 
 Constants are the pinocchio model's, with the rotation entries snapped as the mirror
-snaps them (within 1e-10 of 0 or ±1); products of non-axis-aligned constant rotations are
-rounded once in floating point, so for such joints the enclosure is of a model within
-~1e-16 relative of the given one. The result is checked against pinocchio's ``crba``.
+snaps them (within 1e-10 of 0 or ±1). Two roundings of *constants* happen before any
+interval is formed, so an enclosure is exact for the SX graph but for a model within
+~1e-16 relative of the pinocchio one (more where snapping moved an entry, up to 1e-10):
+products of non-axis-aligned constant rotations and the body inertias re-expressed in
+the joint frames are computed in floating point, and CasADi folds constant
+sub-expressions (e.g. ``(I_xx + I_yy)/2`` of a leaf body) in floating point when the
+graph is built. The result is checked against pinocchio's ``crba``.
 """
 
 from __future__ import annotations
