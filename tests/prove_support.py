@@ -1,4 +1,4 @@
-"""Shared helpers of the tests of :mod:`rctcert.prove`: bundled robots, loaded once."""
+"""Shared helpers of the tests of :mod:`rctcert.prove`: robots loaded once, references."""
 
 from __future__ import annotations
 
@@ -6,7 +6,9 @@ import functools
 import math
 from pathlib import Path
 
+import closed_form as cf
 import numpy as np
+import pinocchio as pin
 
 from rctcert.prove.model import MassModel, mass_model
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot
@@ -25,3 +27,23 @@ def loaded(name: str) -> tuple[Robot, MassModel, np.ndarray, np.ndarray]:
     q_min, q_max = np.where(missing, -math.pi, lo), np.where(missing, math.pi, hi)
     robot = load_robot(src, q_min, q_max, payload_frame=None, source="<test>")
     return robot, mass_model(robot.model), q_min, q_max
+
+
+def planar_exact(q2_lo: float, q2_hi: float) -> tuple[float, float]:
+    """inf λ_min and sup λ_max of M over q2 ∈ [q2_lo, q2_hi], from the closed form.
+
+    M is affine in x = cos q2, so λ_min (concave) and λ_max (convex) take their extremes
+    at the ends of the range of x, reached at q2_lo, q2_hi or a multiple of π inside.
+    """
+    cands = [q2_lo, q2_hi] + [k * math.pi for k in range(-4, 5) if q2_lo <= k * math.pi <= q2_hi]
+    ev = np.linalg.eigvalsh(cf.robot(np.array([[0.0, q] for q in cands])).M)
+    return float(ev[:, 0].min()), float(ev[:, -1].max())
+
+
+def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
+    data = robot.model.createData()
+    ms = np.empty((len(qs), robot.dof, robot.dof))
+    for i, q in enumerate(qs):
+        m = pin.crba(robot.model, data, q)
+        ms[i] = np.triu(m) + np.triu(m, 1).T
+    return np.linalg.eigvalsh(ms)

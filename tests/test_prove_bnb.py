@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from prove_support import loaded
-from test_prove_cell import pinocchio_eigs, planar_exact
+from prove_support import loaded, pinocchio_eigs, planar_exact
 
 from rctcert.prove import intervals as iv
 from rctcert.prove.bnb import BUDGET, LAMBDA_MAX, LAMBDA_MIN, PROVEN, prove, search_box

@@ -6,24 +6,12 @@ import math
 
 import closed_form as cf
 import numpy as np
-import pinocchio as pin
 import pytest
-from prove_support import loaded
+from prove_support import loaded, pinocchio_eigs, planar_exact
 
 from rctcert.prove.cell import CellBounder
 
 rng = np.random.default_rng(14)
-
-
-def planar_exact(q2_lo: float, q2_hi: float) -> tuple[float, float]:
-    """inf λ_min and sup λ_max of M over q2 ∈ [q2_lo, q2_hi], from the closed form.
-
-    M is affine in x = cos q2, so λ_min (concave) and λ_max (convex) take their extremes
-    at the ends of the range of x, reached at q2_lo, q2_hi or a multiple of π inside.
-    """
-    cands = [q2_lo, q2_hi] + [k * math.pi for k in range(-4, 5) if q2_lo <= k * math.pi <= q2_hi]
-    ev = np.linalg.eigvalsh(cf.robot(np.array([[0.0, q] for q in cands])).M)
-    return float(ev[:, 0].min()), float(ev[:, -1].max())
 
 
 @pytest.mark.parametrize("radius", [0.01, 0.05, 0.2, 0.5])
@@ -38,19 +26,13 @@ def test_planar_bounds_against_closed_form(radius: float) -> None:
     for k, c in enumerate(centres):
         exact_min, exact_max = planar_exact(c - radius, c + radius)
         assert b.lam_min[k] <= exact_min and exact_max <= b.lam_max[k]
+        dense = np.linalg.eigvalsh(cf.robot(np.column_stack(
+            [np.zeros(2001), np.linspace(c - radius, c + radius, 2001)])).M)
+        assert b.lam_min[k] <= dense[:, 0].min() and dense[:, -1].max() <= b.lam_max[k]
         # tightness (measured: λ_min within 0.9 %, λ_max within 0.1 % of exact at 0.05 rad)
         if radius <= 0.05:
             assert b.lam_min[k] >= exact_min - 0.05 * exact_min
             assert b.lam_max[k] <= exact_max + 0.05 * exact_max
-
-
-def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
-    data = robot.model.createData()
-    ms = np.empty((len(qs), robot.dof, robot.dof))
-    for i, q in enumerate(qs):
-        m = pin.crba(robot.model, data, q)
-        ms[i] = np.triu(m) + np.triu(m, 1).T
-    return np.linalg.eigvalsh(ms)
 
 
 @pytest.mark.parametrize("name,radius", [("ur5", 0.05), ("ur5", 0.2), ("panda", 0.03)])
@@ -75,17 +57,18 @@ def test_cell_bounds_contain_pinocchio_samples(name: str, radius: float) -> None
 def test_ur5_certified_fraction_regression() -> None:
     """proof.md's table: fraction of the centre's λ_min certified over the cell.
 
-    Measured here (seed 14, 200 cells): median 0.98 at 0.05 rad, 0.999 at 0.01 rad
-    (the prototype: 0.948 and 0.9987 without armature).
+    Measured (200 cells): λ_min median 0.988 at 0.1 rad, 0.996 at 0.05, 0.9993 at 0.01
+    (the isotropic energy-norm form: 0.93, 0.985, 0.999; the prototype 0.948 at 0.05 and
+    0.9987 at 0.01); λ_max median 1.06, 1.021, 1.005 of the centre's.
     """
     _, mm, lo, hi = loaded("ur5")
     bounder = CellBounder(mm)
     act = bounder.active
-    for radius, floor in ((0.05, 0.95), (0.01, 0.995)):
+    for radius, floor, ceiling in ((0.1, 0.98, 1.08), (0.05, 0.99, 1.03), (0.01, 0.999, 1.01)):
         centres = rng.uniform(lo[act] + radius, hi[act] - radius, (200, len(act)))
         b = bounder(centres, np.full_like(centres, radius))
         assert np.median(b.lam_min / b.centre_min) >= floor
-        assert np.median(b.lam_max / b.centre_max) <= 1 + (1 - floor)
+        assert np.median(b.lam_max / b.centre_max) <= ceiling
 
 
 @pytest.mark.parametrize("name,radius", [("ur5", 0.1), ("panda", 0.05), ("planar_2link", 0.4)])
