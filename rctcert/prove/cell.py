@@ -23,7 +23,8 @@ ur5, against 0.85 here). Hence, exactly,
 affine in δ, and ``λ_min(M) ≥ min_y yᵀN(δ)y / yᵀVᵀVy``, a minimum of affine functions of
 δ, so concave: its minimum over the cell is at one of the 2^d corners. There N is
 enclosed with outward rounding, its λ_min certified (:mod:`rctcert.prove.eig`) and divided
-by the certified extreme eigenvalue of VᵀV (≈ 1). α = ½ and 1 are both tried.
+by the certified extreme eigenvalue of VᵀV (≈ 1). α = ½ and α = 1 are both certified
+and the better bound kept.
 
 **λ_max.** The absolute form ``M(q) ⪯ M(c) + Σ_k δ_k ∂_k M(c) + S + ρ(R) I`` (Weyl;
 λ_max is convex, so corners again): ‖M‖ is set by the large eigenvalues, where a
@@ -52,6 +53,9 @@ from rctcert.prove.eig import (
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.model import MassModel, unpack_upper
 from rctcert.vertices import sign_patterns
+
+ALPHAS = (0.5, 1.0)
+"""Exponents tried for the Gershgorin weights v_i = λ_i^{-α} of the λ_min bound."""
 
 
 @dataclass(frozen=True)
@@ -229,19 +233,21 @@ class CellBounder:
                             av, av)
         gram = iv.matmul(vt, vt, vecs, vecs)
         g_min, g_max = lambda_min_lower(*gram), lambda_max_upper(*gram)
+        # v_i = λ_i^{-α}: α = 1 charges the smallest direction least, α = ½ the large
+        # ones less; both are certified and the better kept (choosing one by a float
+        # prediction at the centre lost panda's median from 0.85 to 0.60 at 0.05 rad).
+        n = w.shape[1]
         best = np.full(len(w), -np.inf)
         loss = np.full(len(w), np.inf)
-        for alpha in (0.5, 1.0):
+        for alpha in ALPHAS:
             v = w ** -alpha
             dd = iv.up(_matvec_up(q_hi, v) / v)  # ≥ (Qv)_i / v_i
-            shift = iv.sub(*sv, np.eye(w.shape[1]) * dd[:, None, :], np.eye(w.shape[1])
-                           * dd[:, None, :])
-            mids, rad = self._corners(*a0, *ag, radius, shift)
+            diag = np.eye(n) * dd[:, None, :]
+            mids, rad = self._corners(*a0, *ag, radius, iv.sub(*sv, diag, diag))
             t_n = iv.down(lambda_min_point(mids).min(axis=1) - rad)
             with np.errstate(divide="ignore", invalid="ignore"):
                 bound = np.where(t_n >= 0, iv.down(t_n / g_max), iv.down(t_n / g_min))
-            bound = np.where(ok & (g_min > 0), bound, -np.inf)
-            best = np.maximum(best, bound)
+            best = np.maximum(best, np.where(ok & (g_min > 0), bound, -np.inf))
             loss = np.minimum(loss, dd[:, 0] / w[:, 0])
         scale = av / np.sqrt(w)[:, None, :]  # |V| Λ^{-1/2}
         energy = np.linalg.norm(np.swapaxes(scale, -1, -2)[:, None] @ parts @ scale[:, None],
