@@ -1,0 +1,131 @@
+"""Re-check a proof from its leaves, independently of the search that found it.
+
+A :class:`~rctcert.prove.bnb.Proof` keeps its final partition of the searched box.
+:func:`recheck` trusts nothing of the search and verifies:
+
+1. the joints and the box: the model's structurally active joints (recomputed from the
+   graph) are the proof's, and the box is the one :func:`~rctcert.prove.bnb.search_box`
+   derives from the region (period reduction included);
+2. the tiling: the leaves tile the box exactly. Every split of the search cuts a box at
+   the float ``½lo + ½hi`` of one joint, so the box is either a single leaf, equal to it,
+   or is cut at that float on some joint with no leaf straddling the cut, and both halves
+   are tiled in turn. Anything else (a gap, an overlap, a leaf outside, a foreign cut)
+   fails;
+3. the bound: a fresh per-cell bound of every leaf is on the safe side of the proven one.
+
+Checking costs one cell evaluation per leaf, about half of the cells the search used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rctcert.prove import intervals as iv
+from rctcert.prove.bnb import LAMBDA_MAX, Proof, search_box
+from rctcert.prove.cell import CellBounder
+from rctcert.prove.model import MassModel
+
+MAX_PROBLEMS = 10
+"""Problems listed before the check stops looking for more."""
+
+
+@dataclass(frozen=True)
+class Recheck:
+    """Outcome of :func:`recheck`.
+
+    Attributes:
+        ok: Every check passed: the proof's bound holds (up to outward-rounded floating
+            point, for the model's SX graph).
+        problems: What failed, one sentence each (at most :data:`MAX_PROBLEMS`).
+        bound: The bound recomputed from the leaves (kg·m²); on the safe side of the
+            proof's whenever ``ok``.
+        leaves: Leaves checked.
+
+    """
+
+    ok: bool
+    problems: tuple[str, ...]
+    bound: float
+    leaves: int
+
+
+def _tiling_problem(lo: np.ndarray, hi: np.ndarray, leaf_lo: np.ndarray,
+                    leaf_hi: np.ndarray) -> str | None:
+    """None if the leaves tile [lo, hi] by bisection, else where they do not."""
+    stack = [(lo, hi, np.arange(len(leaf_lo)))]
+    while stack:
+        b_lo, b_hi, idx = stack.pop()
+        if len(idx) == 0:
+            return f"no leaf covers the box {b_lo.tolist()} .. {b_hi.tolist()}"
+        if len(idx) == 1:
+            k = int(idx[0])
+            if np.array_equal(leaf_lo[k], b_lo) and np.array_equal(leaf_hi[k], b_hi):
+                continue
+            return (f"leaf {k} ({leaf_lo[k].tolist()} .. {leaf_hi[k].tolist()}) is not the "
+                    f"box it alone must tile, {b_lo.tolist()} .. {b_hi.tolist()}")
+        cuts = 0.5 * b_lo + 0.5 * b_hi
+        for axis in range(len(b_lo)):
+            cut = cuts[axis]
+            below = leaf_hi[idx, axis] <= cut
+            above = leaf_lo[idx, axis] >= cut
+            if cut > b_lo[axis] and cut < b_hi[axis] and np.all(below | above) \
+                    and below.any() and above.any():
+                left_hi, right_lo = b_hi.copy(), b_lo.copy()
+                left_hi[axis], right_lo[axis] = cut, cut
+                stack.append((b_lo, left_hi, idx[below]))
+                stack.append((right_lo, b_hi, idx[above]))
+                break
+        else:
+            return (f"{len(idx)} leaves in the box {b_lo.tolist()} .. {b_hi.tolist()} are "
+                    "not split at its midpoint on any joint (overlap, gap or foreign cut)")
+    return None
+
+
+def recheck(model: MassModel, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
+            batch: int = 4096, bounder: CellBounder | None = None) -> Recheck:
+    """Verify ``proof`` for ``model`` over the region ``q_min ≤ q ≤ q_max`` (rad or m).
+
+    Args:
+        model: The CRBA model the proof is claimed for (rebuilt by the checker).
+        proof: The proof to check; only its quantity, bound, joints, domain and leaves
+            are read.
+        q_min: Lower corner of the region, all n joints.
+        q_max: Upper corner.
+        batch: Leaves evaluated at once.
+        bounder: A :class:`CellBounder` of ``model`` to reuse.
+
+    """
+    problems: list[str] = []
+    leaf_lo, leaf_hi, _ = proof.leaves
+    if tuple(model.active) != tuple(proof.joints):
+        problems.append(f"the proof is over joints {list(proof.joints)} but M depends on "
+                        f"joints {list(model.active)}")
+    lo, hi = search_box(model, q_min, q_max)
+    if len(lo) != len(proof.domain[0]) or not (
+            np.array_equal(lo, proof.domain[0]) and np.array_equal(hi, proof.domain[1])):
+        problems.append(f"the proof's box {proof.domain[0].tolist()} .. "
+                        f"{proof.domain[1].tolist()} is not the region's {lo.tolist()} .. "
+                        f"{hi.tolist()}")
+    if problems:
+        return Recheck(False, tuple(problems), np.nan, len(leaf_lo))
+    tiling = _tiling_problem(lo, hi, leaf_lo, leaf_hi)
+    if tiling is not None:
+        problems.append(f"the leaves do not tile the box: {tiling}")
+    bounder = bounder or CellBounder(model)
+    sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
+    worst = -np.inf
+    for start in range(0, len(leaf_lo), batch):
+        c_lo, c_hi = leaf_lo[start:start + batch], leaf_hi[start:start + batch]
+        c = 0.5 * c_lo + 0.5 * c_hi
+        r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))
+        b = bounder(c, r, lower=sign < 0, upper=sign > 0)
+        s = b.lam_max if sign > 0 else -b.lam_min
+        worst = max(worst, float(s.max()))
+        for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
+            problems.append(f"leaf {start + k}: its bound {sign * s[k]:.10g} is beyond the "
+                            f"proven {proof.bound:.10g}")
+        if len(problems) >= MAX_PROBLEMS:
+            break
+    return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo))

@@ -1,0 +1,68 @@
+"""Re-checking a proof from its leaves: a fresh proof passes, every alteration fails."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from prove_support import loaded
+
+from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof, prove
+from rctcert.prove.recheck import recheck
+
+
+@pytest.fixture(scope="module")
+def ur5_proofs() -> tuple[Proof, Proof, np.ndarray, np.ndarray]:
+    _, mm, _, _ = loaded("ur5")
+    centre = np.array([0.0, -1.0, 1.2, -0.5, 1.0, 0.3])
+    lo, hi = centre - 0.3, centre + 0.3
+    sup = prove(mm, lo, hi, LAMBDA_MAX, gap=0.01, max_cells=1500)
+    inf = prove(mm, lo, hi, LAMBDA_MIN, gap=0.01, max_cells=1500)
+    return sup, inf, lo, hi
+
+
+def test_fresh_proofs_pass(ur5_proofs) -> None:
+    _, mm, _, _ = loaded("ur5")
+    sup, inf, lo, hi = ur5_proofs
+    for p in (sup, inf):
+        r = recheck(mm, p, lo, hi)
+        assert r.ok, r.problems
+        assert r.leaves == len(p.leaves[0]) > 100
+        assert r.bound == p.bound  # same leaves, same deterministic bound
+    _, planar, p_lo, p_hi = loaded("planar_2link")
+    p = prove(planar, p_lo, p_hi, LAMBDA_MIN, gap=0.001)
+    assert recheck(planar, p, p_lo, p_hi).ok
+
+
+def altered_leaves(p: Proof, lo: np.ndarray, hi: np.ndarray) -> Proof:
+    return dataclasses.replace(p, leaves=(lo, hi, p.leaves[2][: len(lo)]))
+
+
+def test_alterations_fail(ur5_proofs) -> None:
+    _, mm, _, _ = loaded("ur5")
+    sup, inf, lo, hi = ur5_proofs
+    leaf_lo, leaf_hi, _ = sup.leaves
+    k = int(np.argmax(sup.leaves[2]))  # the leaf that sets the bound
+    cases = {
+        "bound": dataclasses.replace(sup, bound=sup.bound * 0.999),
+        "inf bound": dataclasses.replace(inf, bound=inf.bound * 1.001),
+        "leaf removed": altered_leaves(sup, np.delete(leaf_lo, 7, 0), np.delete(leaf_hi, 7, 0)),
+        "leaf duplicated": altered_leaves(sup, np.vstack([leaf_lo, leaf_lo[7:8]]),
+                                          np.vstack([leaf_hi, leaf_hi[7:8]])),
+        "leaf shrunk": altered_leaves(sup, leaf_lo, np.where(
+            np.arange(len(leaf_hi))[:, None] == 7, leaf_hi - 1e-9, leaf_hi)),
+        "worst leaf removed": altered_leaves(sup, np.delete(leaf_lo, k, 0),
+                                             np.delete(leaf_hi, k, 0)),
+        "domain": dataclasses.replace(sup, domain=(sup.domain[0] + 0.01, sup.domain[1])),
+        "joints": dataclasses.replace(sup, joints=(1, 2, 3, 4)),
+    }
+    for what, p in cases.items():
+        r = recheck(mm, p, lo, hi)
+        assert not r.ok, what
+        assert r.problems, what
+    # the region is part of the claim: a proof over a smaller box does not cover a larger
+    assert not recheck(mm, sup, lo - 0.1, hi).ok
+    messages = " ".join(recheck(mm, cases["leaf removed"], lo, hi).problems)
+    assert "do not tile" in messages
+    assert "beyond the proven" in " ".join(recheck(mm, cases["bound"], lo, hi).problems)
