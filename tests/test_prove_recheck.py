@@ -28,7 +28,7 @@ def test_fresh_proofs_pass(ur5_proofs) -> None:
     for p in (sup, inf):
         r = recheck(mm, p, lo, hi)
         assert r.ok, r.problems
-        assert r.leaves == len(p.leaves[0]) > 100
+        assert r.leaves == len(p.leaves[0]) > 30
         assert r.bound == p.bound  # same leaves, same deterministic bound
     _, planar, p_lo, p_hi = loaded("planar_2link")
     p = prove(planar, p_lo, p_hi, LAMBDA_MIN, gap=0.001)

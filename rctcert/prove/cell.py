@@ -10,25 +10,12 @@ R = ½ Σ_kl r_k r_l |∂²_kl M| in the plain form; the diagonal terms δ_k² �
 of the curvature, so S ≠ 0 and R is smaller, see :meth:`CellBounder.remainder`). S joins
 the affine part; R is what remains to bound.
 
-**λ_min.** In the eigenvector basis V of M(c) (floating point, any invertible V will do),
-``X = Vᵀ(E − S)V`` has ``|X| ≤ Q = |V|ᵀR|V|``, and for any v > 0 the scaled
-Gershgorin argument gives ``X ⪰ −D``, ``D = diag((Qv)_i / v_i)``. With ``v_i = λ_i^{-α}``
-the subtraction in the smallest direction, ``D_ss = Σ_j Q_sj (λ_s/λ_j)^α``, barely sees
-the large, slowly relevant remainders of the shoulder entries (an isotropic energy-norm
-bound −ρM(c) charged them to σ too: 0.65 of the centre's λ_min certified at 0.2 rad on
-ur5, against 0.85 here). Hence, exactly,
-
-    VᵀM(q)V ⪰ N(δ) = Vᵀ(M(c) + Σ_k δ_k ∂_k M(c) + S)V − D,
-
-affine in δ, and ``λ_min(M) ≥ min_y yᵀN(δ)y / yᵀVᵀVy``, a minimum of affine functions of
-δ, so concave: its minimum over the cell is at one of the 2^d corners. There N is
-enclosed with outward rounding, its λ_min certified (:mod:`rctcert.prove.eig`) and divided
-by the certified extreme eigenvalue of VᵀV (≈ 1). α = ½ and α = 1 are both certified
-and the better bound kept.
-
-**λ_max.** The absolute form ``M(q) ⪯ M(c) + Σ_k δ_k ∂_k M(c) + S + ρ(R) I`` (Weyl;
-λ_max is convex, so corners again): ‖M‖ is set by the large eigenvalues, where a
-relative scale only hurts.
+The affine model and the remainder become certified eigenvalue bounds at the cell's
+2^d corners (:mod:`rctcert.prove.corners`): for λ_min by a directional Gershgorin bound
+in the eigenbasis of M(c); for λ_max by Weyl,
+``M(q) ⪯ M(c) + Σ_k δ_k ∂_k M(c) + S + ρ(R) I`` (the directional form is ~3x smaller in
+ur5's largest direction, but moving the model into the eigenbasis cost 2.6x per cell for
+a 1 % tighter bound at 0.1 rad: ur5's ‖M‖ fell from 5 % to 10.6 % after 60 s).
 
 Each bound kept is the better of this and the eigenvalue bound of the interval hull of
 M over the cell (both are sound).
@@ -42,20 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.eig import (
-    U,
-    lambda_max_upper,
-    lambda_min_lower,
-    lambda_min_point,
-    perron_upper,
-    row_sum_upper,
-)
+from rctcert.prove.corners import corners, lambda_min_corners, rotate
+from rctcert.prove.eig import lambda_max_upper, lambda_min_lower, lambda_min_point, perron_upper
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.model import MassModel, unpack_upper
 from rctcert.vertices import sign_patterns
-
-ALPHAS = (0.5, 1.0)
-"""Exponents tried for the Gershgorin weights v_i = λ_i^{-α} of the λ_min bound."""
 
 
 @dataclass(frozen=True)
@@ -166,99 +144,21 @@ class CellBounder:
 
         lam_min, rho = np.full(size, -np.inf), np.full(size, np.inf)
         if lower:
-            lam_min, rho, share = self._lower(m0_lo, m0_hi, g_lo, g_hi, radius, e_mid, e_rad,
-                                              parts)
+            rot = rotate((m0_lo, m0_hi), (g_lo, g_hi), e_mid, e_rad)
+            lam_min, rho = lambda_min_corners(rot, self._signs, radius)
             lam_min = np.maximum(lam_min, lambda_min_lower(hull_lo, hull_hi))
+            # Split heuristic for σ: each joint's share of the remainder in the centre's
+            # energy norm where the bound works (ρ < 1); the widest joint where it does not.
+            scale = np.abs(rot.vecs) / np.sqrt(rot.w)[:, None, :]  # |V| Λ^{-1/2}
+            energy = np.linalg.norm(np.swapaxes(scale, -1, -2)[:, None] @ parts
+                                    @ scale[:, None], axis=(-1, -2))
+            share = np.where((rho < 1)[:, None], energy, radius)
         lam_max = np.full(size, np.inf)
         if upper:
-            # Weyl with the absolute remainder, M ⪯ L(δ) + ρ(R) I: measured tighter than
-            # the energy form (1 + ρ)M(c) on every cell tried (ur5, panda, 0.01-0.2 rad).
-            mids, rad = self._corners(m0_lo, m0_hi, g_lo, g_hi, radius, (e_mid, e_mid))
-            corner = -lambda_min_point(-mids).min(axis=1)  # max over corners of λ_max
-            lam_max = iv.up(iv.up(corner + rad) + perron_upper(e_rad))
-            lam_max = np.minimum(lam_max, lambda_max_upper(hull_lo, hull_hi))
+            mids, rad = corners(self._signs, (m0_lo, m0_hi), (g_lo, g_hi), radius,
+                                (e_mid, e_mid))
+            weyl = iv.up(iv.up(-lambda_min_point(-mids).min(axis=1) + rad)
+                         + perron_upper(e_rad))
+            lam_max = np.minimum(weyl, lambda_max_upper(hull_lo, hull_hi))
         return CellBounds(lam_min=lam_min, lam_max=lam_max, centre_min=w[:, 0],
                           centre_max=w[:, -1], rho=rho, split=share)
-
-    def _corners(self, m0_lo: np.ndarray, m0_hi: np.ndarray, g_lo: np.ndarray,
-                 g_hi: np.ndarray, radius: np.ndarray, shift: iv.Pair
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Corners ``M₀ + Σ_k s_k r_k G_k + S`` as float midpoints and one radius.
-
-        M₀, G_k (N, d, n, n) and S are interval matrices. Returns ``mids`` (N, 2^d, n, n)
-        and ``rad`` (N,) such that every corner matrix, for every choice inside the
-        enclosures, is within spectral distance ``rad`` of its midpoint. The radius is
-        corner-independent: the enclosures' radii, plus the rounding of the float
-        products and sums (any order: γ_{d+3} of the absolute terms, Higham §3.1), all
-        rounded up.
-        """
-        d = self.d
-        m0_mid, m0_rad = iv.mid_rad(m0_lo, m0_hi)
-        s_mid, s_rad = iv.mid_rad(*shift)
-        g_mid, g_rad = iv.mid_rad(g_lo, g_hi)
-        rg = radius[:, :, None, None] * g_mid  # (N, d, n, n)
-        mids = (m0_mid + s_mid)[:, None] + np.einsum("cd,ndij->ncij", self._signs, rg)
-        gamma = (d + 4) * U / (1 - (d + 4) * U) * 1.01
-        absolute = iv.up(iv.up(np.abs(m0_mid) + np.abs(s_mid))
-                         + iv.up(np.abs(rg).sum(axis=1) * (1 + 2 * d * U)))
-        spread = iv.up(iv.up(radius[:, :, None, None] * g_rad).sum(axis=1) * (1 + 2 * d * U))
-        rad = iv.up(iv.up(m0_rad + s_rad) + spread)
-        rad = iv.up(rad + iv.up(gamma * absolute))
-        return mids, row_sum_upper(rad)
-
-    def _lower(self, m0_lo: np.ndarray, m0_hi: np.ndarray, g_lo: np.ndarray,
-               g_hi: np.ndarray, radius: np.ndarray, e_mid: np.ndarray, e_rad: np.ndarray,
-               parts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Certified λ_min lower bound (N,) by the directional Gershgorin form (module doc).
-
-        Also returns, for the search only (floating point): the relative loss D_ss/λ_s in
-        the smallest direction, and each joint's share of the remainder in the centre's
-        energy norm (the widest joint where the loss is ≥ 1).
-        """
-        w, vecs = np.linalg.eigh(0.5 * m0_lo + 0.5 * m0_hi)
-        ok = w[:, 0] > 0
-        w = np.where(ok[:, None], w, 1.0)
-        vt = np.swapaxes(vecs, -1, -2)
-
-        def rotate(lo: np.ndarray, hi: np.ndarray) -> iv.Pair:  # Vᵀ[A]V, outward rounded
-            left = vt if lo.ndim == 3 else vt[:, None]
-            right = vecs if lo.ndim == 3 else vecs[:, None]
-            return iv.matmul(*iv.matmul(left, left, lo, hi), right, right)
-
-        a0 = rotate(m0_lo, m0_hi)
-        ag = rotate(g_lo, g_hi)
-        sv = rotate(e_mid, e_mid)
-        av = np.abs(vecs)
-        _, q_hi = iv.matmul(*iv.matmul(av.swapaxes(-1, -2), av.swapaxes(-1, -2), e_rad, e_rad),
-                            av, av)
-        gram = iv.matmul(vt, vt, vecs, vecs)
-        g_min, g_max = lambda_min_lower(*gram), lambda_max_upper(*gram)
-        # v_i = λ_i^{-α}: α = 1 charges the smallest direction least, α = ½ the large
-        # ones less; both are certified and the better kept (choosing one by a float
-        # prediction at the centre lost panda's median from 0.85 to 0.60 at 0.05 rad).
-        n = w.shape[1]
-        best = np.full(len(w), -np.inf)
-        loss = np.full(len(w), np.inf)
-        for alpha in ALPHAS:
-            v = w ** -alpha
-            dd = iv.up(_matvec_up(q_hi, v) / v)  # ≥ (Qv)_i / v_i
-            diag = np.eye(n) * dd[:, None, :]
-            mids, rad = self._corners(*a0, *ag, radius, iv.sub(*sv, diag, diag))
-            t_n = iv.down(lambda_min_point(mids).min(axis=1) - rad)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bound = np.where(t_n >= 0, iv.down(t_n / g_max), iv.down(t_n / g_min))
-            best = np.maximum(best, np.where(ok & (g_min > 0), bound, -np.inf))
-            loss = np.minimum(loss, dd[:, 0] / w[:, 0])
-        scale = av / np.sqrt(w)[:, None, :]  # |V| Λ^{-1/2}
-        energy = np.linalg.norm(np.swapaxes(scale, -1, -2)[:, None] @ parts @ scale[:, None],
-                                axis=(-1, -2))
-        share = np.where((loss < 1)[:, None], energy, radius)
-        return best, loss, share
-
-
-def _matvec_up(p: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Upper bound of P v for nonnegative P (N, n, n) and v (N, n)."""
-    s = iv.up(p[..., 0] * v[:, None, 0])
-    for j in range(1, p.shape[-1]):
-        s = iv.up(s + iv.up(p[..., j] * v[:, None, j]))
-    return s
