@@ -52,7 +52,7 @@ def main() -> None:
     parser.add_argument("robots", nargs="*", default=["ur5"])
     parser.add_argument("--budget", type=float, default=120.0, help="seconds per run")
     parser.add_argument("--gap", type=float, default=0.05, help="target relative gap")
-    parser.add_argument("--boxes", type=float, nargs="*", default=[0.25, 0.5],
+    parser.add_argument("--boxes", type=float, nargs="*", default=[0.25, 0.5, 1.0],
                         help="half-widths (rad) of the boxes for σ around the centre")
     args = parser.parse_args()
     print(f"{'robot':6} {'':4} {'region':12} {'to 10 % (s/cells)':>18} "

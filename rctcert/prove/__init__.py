@@ -1,4 +1,14 @@
-"""The sound core of the proof over q: intervals, the model, eigenvalue bounds, B&B.
+"""The sound core of the proof over q, one idea per module, in pipeline order.
 
-Nothing here is wired into the command line or the certificate yet.
+* :mod:`~rctcert.prove.intervals`: outward-rounded interval arithmetic on numpy arrays.
+* :mod:`~rctcert.prove.interpreter`: a CasADi SX function evaluated on interval boxes.
+* :mod:`~rctcert.prove.model`: M(q) as a body-frame CRBA, written for tight intervals.
+* :mod:`~rctcert.prove.eig`: certified eigenvalue bounds (Cholesky with an error bound).
+* :mod:`~rctcert.prove.corners`: certified λ_min of an affine model at a box's corners.
+* :mod:`~rctcert.prove.cell`: per-cell bounds of λ_min(M) and λ_max(M) (Taylor model).
+* :mod:`~rctcert.prove.bnb`: anytime best-first branch and bound over q-cells.
+* :mod:`~rctcert.prove.recheck`: a proof re-checked from its leaves alone.
+
+Bounds are for the model's SX graph, up to outward-rounded floating point. Nothing here
+is wired into the command line or the certificate yet.
 """
