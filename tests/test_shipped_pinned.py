@@ -2,7 +2,8 @@
 
 This is the guard for behaviour-preserving changes (a restructure, a faster kernel): every
 field of ``reports/<spec>/certificate.json`` must come out the same, apart from the
-timestamp, the digest that covers it and the library versions. A change that is meant to
+timestamp, the digest that covers it, the library versions and where the URDF sits on this
+machine. A change that is meant to
 move a number regenerates the reports (``python -m rctcert.report.shipped``) in the same
 commit, and the diff of the certificates shows what moved.
 """
@@ -19,6 +20,18 @@ import pytest
 from rctcert.report.shipped import regenerate_one, shipped_specs
 
 UNPINNED = ("created", "digest", "versions")
+"""Top-level fields that change without the result changing."""
+
+
+def pinned(cert: dict[str, Any]) -> dict[str, Any]:
+    """The fields a behaviour-preserving change must reproduce.
+
+    ``robot.urdf`` is where the file sits on this machine (a bundled robot lives in the
+    virtual environment); ``robot.urdf_sha256`` pins its content.
+    """
+    out = {k: v for k, v in cert.items() if k not in UNPINNED}
+    out["robot"] = {k: v for k, v in out["robot"].items() if k != "urdf"}
+    return out
 
 
 def _differences(a: Any, b: Any, where: str = "") -> list[str]:
@@ -44,6 +57,5 @@ def test_shipped_certificate_is_reproduced(spec: str, repo_root: Path,
     stored = json.loads((repo_root / "reports" / Path(spec).stem / "certificate.json")
                         .read_text(encoding="utf-8"))
     fresh = regenerate_one(Path(os.path.relpath(repo_root / "specs" / spec)), write=False)
-    diff = _differences({k: v for k, v in fresh.items() if k not in UNPINNED},
-                        {k: v for k, v in stored.items() if k not in UNPINNED})
+    diff = _differences(pinned(fresh), pinned(stored))
     assert not diff, "\n".join(diff[:20])
