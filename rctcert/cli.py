@@ -18,9 +18,9 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from rctcert import __version__
-from rctcert.catalog import is_path, locate
 from rctcert.errors import InputError
 from rctcert.files import write_atomic
+from rctcert.robot.catalog import is_path, locate
 
 if TYPE_CHECKING:
     from rctcert.certificate import Certificate
@@ -408,7 +408,7 @@ def simulate(
 @app.command()
 def robots() -> None:
     """List the bundled robots."""
-    from rctcert.catalog import BUNDLED
+    from rctcert.robot.catalog import BUNDLED
 
     table = Table(title="Bundled robots (rctcert check NAME --spec FILE, or robot = NAME)")
     for col in ("name", "locked by default", "payload frame", "description"):
@@ -482,7 +482,7 @@ def init(
 
 
 def _bundled_names() -> set[str]:
-    from rctcert.catalog import BUNDLED
+    from rctcert.robot.catalog import BUNDLED
 
     return set(BUNDLED)
 

@@ -204,8 +204,8 @@ def test_trajectory_as_fast_as_the_region_is_warned(payload: Result) -> None:
 
 
 def test_region_beyond_urdf_limits_is_warned(cli: Any, tmp_path: Path) -> None:
-    from rctcert.catalog import BUNDLED
-    from rctcert.urdf import read_urdf
+    from rctcert.robot.catalog import BUNDLED
+    from rctcert.robot.urdf import read_urdf
 
     joints = {j.name: j for j in read_urdf(BUNDLED["planar_2link"].urdf_path()).movable()}
     upper, velocity = joints["elbow"].upper, joints["elbow"].velocity
@@ -443,7 +443,7 @@ def test_editing_a_robot_file_invalidates_the_cache(name: str, cli: Any,
                                                     tmp_path: Path) -> None:
     """The cache key hashes the file the spec names, whatever its ending (it hashed the
     string "unreadable:arm.xml" for an .xml robot, so an edit served the old verdict)."""
-    from rctcert.catalog import BUNDLED
+    from rctcert.robot.catalog import BUNDLED
 
     urdf = tmp_path / name
     urdf.parent.mkdir(parents=True, exist_ok=True)

@@ -17,8 +17,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rctcert.catalog import BUNDLED
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot
+from rctcert.robot.catalog import BUNDLED
 from rctcert.symbolic import Basis, christoffel
 
 # --------------------------------------------------------------------------------------

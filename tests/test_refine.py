@@ -25,9 +25,9 @@ from scipy.optimize import minimize_scalar
 
 import rctcert.refine as rf
 from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
-from rctcert.catalog import BUNDLED
 from rctcert.problem import resolve
 from rctcert.refine import NOT_REFINED, Refinement, refine, refined_values, spread_starts
+from rctcert.robot.catalog import BUNDLED
 from rctcert.samples import sample_region
 from rctcert.spec import Spec, parse_spec
 from rctcert.symbolic import Basis

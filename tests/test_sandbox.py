@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from rctcert.catalog import bundled
 from rctcert.errors import InputError
-from rctcert.sandbox import probe_load
+from rctcert.robot.catalog import bundled
+from rctcert.robot.sandbox import probe_load
 
 INERTIA = 'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"'
 LIMIT = '<limit lower="-1.5" upper="1.5" velocity="2.0" effort="10"/>'

@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 
 from rctcert.bounds import CONSTANTS
-from rctcert.catalog import bundled
 from rctcert.check import Result, check
+from rctcert.robot.catalog import bundled
 from rctcert.spec import parse_spec
 
 LAMBDA = 3.7

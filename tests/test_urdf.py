@@ -8,10 +8,10 @@ from pathlib import Path
 import pinocchio as pin
 import pytest
 
-from rctcert.catalog import BUNDLED, bundled
 from rctcert.errors import InputError
-from rctcert.sandbox import probe_load
-from rctcert.urdf import MAX_LINKS, MAX_MOVABLE_JOINTS, normalized_urdf, read_urdf
+from rctcert.robot.catalog import BUNDLED, bundled
+from rctcert.robot.sandbox import probe_load
+from rctcert.robot.urdf import MAX_LINKS, MAX_MOVABLE_JOINTS, normalized_urdf, read_urdf
 
 INERTIA = 'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"'
 LIMIT = '<limit lower="-1.5" upper="1.5" velocity="2.0" effort="10"/>'
@@ -408,7 +408,7 @@ def test_missing_example_robot_data(monkeypatch):
     import importlib.metadata
     import sys
 
-    from rctcert import catalog
+    from rctcert.robot import catalog
 
     def no_dist(name):
         raise importlib.metadata.PackageNotFoundError(name)

@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 from rctcert import __version__
-from rctcert.catalog import locate
 from rctcert.certificate.document import SCHEMA, Certificate
 from rctcert.errors import InputError
 from rctcert.files import write_atomic
+from rctcert.robot.catalog import locate
 from rctcert.spec import Spec
 
 

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rctcert.catalog import BUNDLED
 from rctcert.certificate.document import SCHEMA
 from rctcert.certificate.seal import certificate_digest, seal
 from rctcert.errors import InputError
+from rctcert.robot.catalog import BUNDLED
 from rctcert.rounding import exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND
 from rctcert.status import Verdict

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from rctcert import catalog
+from rctcert.robot import catalog
 
 TABLES: tuple[str, ...] = ("region", "trajectory", "uncertainty", "controller", "sampling")
 """The spec's tables, in the order of the format."""
@@ -234,7 +234,7 @@ class Spec:
         return catalog.is_path(self.robot)
 
     def robot_path(self) -> Path:
-        """Return the robot's URDF file (:func:`rctcert.catalog.locate`)."""
+        """Return the robot's URDF file (:func:`rctcert.robot.catalog.locate`)."""
         return catalog.locate(self.robot, self.base_dir)
 
     def to_dict(self) -> dict[str, Any]:

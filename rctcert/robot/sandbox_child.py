@@ -1,4 +1,4 @@
-"""The child side of :func:`rctcert.sandbox.probe_load`: load a URDF where a crash is harmless.
+"""The child of :func:`rctcert.robot.sandbox.probe_load`: load a URDF where a crash is harmless.
 
 Run as ``python -P sandbox_child.py MEMORY_MB SAMPLES SEED`` with the URDF text on stdin.
 It writes one JSON object on the original stdout; C-level stdout is redirected to stderr

@@ -34,7 +34,7 @@ _STAGE_MARK = "rctcert-probe-stage: "
 # stdout is redirected to stderr so nothing pinocchio prints can corrupt it. Before each
 # stage it prints a marker on stderr, so the parent can tell where a crash happened.
 CHILD = Path(__file__).resolve().parent / "sandbox_child.py"
-"""The child program (:mod:`rctcert.sandbox_child`), run by path in a fresh interpreter."""
+"""The child program (:mod:`rctcert.robot.sandbox_child`), run by path in a fresh interpreter."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ def probe_load(
     torque g(q), and checks both are finite and that M(q) is positive definite.
 
     Args:
-        urdf_text: The URDF text, normally from :func:`rctcert.urdf.normalized_urdf`.
+        urdf_text: The URDF text, normally from :func:`rctcert.robot.urdf.normalized_urdf`.
         source: The file the text came from, for messages.
         timeout_s: Wall-clock limit of the child in seconds.
         memory_mb: Address-space limit (RLIMIT_AS) of the child in MiB.
@@ -166,7 +166,7 @@ def _failure(reply: dict[str, object], source: str, memory_mb: int,
         return InputError(
             f"pinocchio refused the file while {stage}: {str(reply.get('error')).rstrip('.')}. "
             "Check the file "
-            f"with rctcert.urdf.read_urdf and fix the element named.{more}{tail}",
+            f"with rctcert.robot.urdf.read_urdf and fix the element named.{more}{tail}",
             source=source,
         )
     if kind == "nq_nv":
@@ -177,7 +177,7 @@ def _failure(reply: dict[str, object], source: str, memory_mb: int,
         return InputError(
             f"pinocchio models the joints {shown} with more position coordinates than "
             f"velocities (nq={reply.get('nq')}, nv={reply.get('nv')}); rctcert needs "
-            "nq == nv: load the text from rctcert.urdf.normalized_urdf, which turns "
+            "nq == nv: load the text from rctcert.robot.urdf.normalized_urdf, which turns "
             "continuous joints into revolute ones, and give their range in "
             "[region].q_min / q_max",
             source=source,
@@ -219,11 +219,11 @@ def _signal_message(signum: int, stage: str, memory_mb: int) -> str:
     elif name == "SIGABRT":
         hint = (f"pinocchio aborted, often an out-of-memory inside C++ (limit {memory_mb} "
                 "MiB) or an internal assertion: give a smaller model and check the file "
-                "with rctcert.urdf.read_urdf")
+                "with rctcert.robot.urdf.read_urdf")
     else:
         hint = ("pinocchio crashes like this on structures it cannot handle, such as very "
                 "long chains (thousands of links) or kinematic cycles: check the file with "
-                "rctcert.urdf.read_urdf and give the URDF of the arm alone")
+                "rctcert.robot.urdf.read_urdf and give the URDF of the arm alone")
     return f"pinocchio crashed ({name}) while {stage}; {hint}."
 
 

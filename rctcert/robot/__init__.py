@@ -1,0 +1,47 @@
+"""The robot: from a name or a URDF file to a validated, loaded pinocchio model.
+
+Loading goes in four steps, because pinocchio can crash, hang or accept nonsense on a bad
+file:
+
+* :mod:`~rctcert.robot.catalog` turns a bundled name or a path into a URDF file (the one
+  rule for "is it a path?");
+* :mod:`~rctcert.robot.urdf` validates the XML before pinocchio sees it and writes the
+  normalised text (the certified region's joint ranges, continuous joints as revolute);
+* :mod:`~rctcert.robot.sandbox` loads that text in a child process
+  (:mod:`~rctcert.robot.sandbox_child`) that may crash without taking us down;
+* :mod:`~rctcert.robot.load` loads it here, removes the locked joints and checks the
+  result again (:class:`Robot`).
+
+The names below are imported on first use: ``rctcert.robot.catalog`` (used by the spec and
+the cache) must not pull in pinocchio.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+_LOAD_NAMES = ("Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot",
+               "open_robot", "periodic_joints", "tip_locks")
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rctcert.robot.load import (
+        Robot,
+        RobotSource,
+        inertia_gap,
+        joint_limits,
+        load_robot,
+        open_robot,
+        periodic_joints,
+        tip_locks,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LOAD_NAMES:
+        return getattr(import_module("rctcert.robot.load"), name)
+    raise AttributeError(f"module 'rctcert.robot' has no attribute {name!r}")
+
+
+__all__ = ["Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot", "open_robot",
+           "periodic_joints", "tip_locks"]
