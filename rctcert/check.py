@@ -8,6 +8,7 @@ parses, calls this, and renders.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rctcert import __version__
+from rctcert.blocks import BlockEngine, independent_blocks, refine_blocks
 from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
 from rctcert.confidence import (
@@ -49,6 +51,9 @@ Progress = Callable[[str, int, int], None]
 
 TRACE_POINTS = 200
 """Points kept per trace in the certificate (the full run is written by ``simulate``)."""
+
+NO_BLOCKS_ENV = "RCTCERT_NO_BLOCKS"
+"""Set (to anything but "" or "0") to compute a tree robot as one chain (benchmarks)."""
 
 LOWER_EIGEN_BOUNDS = {"sigma": "M_max", "sigma_c": "Mc_max"}
 """The eigenvalue lower bounds lowered by their rounding allowance, with the norm it scales
@@ -114,7 +119,12 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     t0 = time.perf_counter()
     s = spec.sampling
     opts = options or CheckOptions()
-    engine = BoundEngine(problem, basis, exact_limit=exact_limit)
+    blocks = independent_blocks(robot.model) if use_blocks() else []
+    engine: BoundEngine | BlockEngine
+    if len(blocks) >= 2:  # M block-diagonal: per block (rctcert.blocks)
+        engine = BlockEngine(problem, exact_limit=exact_limit, blocks=blocks)
+    else:
+        engine = BoundEngine(problem, basis, exact_limit=exact_limit)
     report = None if progress is None else (lambda done, total: progress("bounds", done, total))
     count = s.samples
     while True:
@@ -134,7 +144,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         t0 = time.perf_counter()
         if progress is not None:
             progress("refine", 0, 1)
-        refinements = refine(engine, bounds, qs)
+        refinements = (refine_blocks(engine, bounds, qs) if isinstance(engine, BlockEngine)
+                       else refine(engine, bounds, qs))
         timings["refine"] = time.perf_counter() - t0
     computed = {name: (refinements[name].value if name in refinements else b.value)
                 for name, b in bounds.items()}
@@ -160,6 +171,16 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
                          looks)
     basis_entry["assumptions"] = assumptions(problem)
     basis_entry["floating_point"] = _floating_point(allowances)
+    if isinstance(engine, BlockEngine):
+        basis_entry["blocks"] = {
+            "joints": [[robot.joint_names[i] for i in idx] for idx in engine.blocks],
+            "statement": (f"The joints form {len(engine.blocks)} dynamically independent "
+                          "blocks (branches of the kinematic tree that share no moving "
+                          "ancestor): M, C and the controller's model are block-diagonal, "
+                          "each block a function of its own joints, so every constant was "
+                          "computed per block and combined (rctcert.blocks; each bound's "
+                          "basis and refined_by say how)."),
+        }
 
     data: dict[str, Any] = {
         "schema": SCHEMA,
@@ -304,7 +325,12 @@ def _threshold_entry(t: Threshold) -> dict[str, Any]:
     return entry
 
 
-def _w_terms(engine: BoundEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
+def use_blocks() -> bool:
+    """Whether tree robots are computed per block (not when RCTCERT_NO_BLOCKS is set)."""
+    return os.environ.get(NO_BLOCKS_ENV, "") in ("", "0")
+
+
+def _w_terms(engine: BoundEngine | BlockEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
     """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
     names = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
     parts = r.details.get("w_terms") if r is not None and r.improved else None

@@ -134,6 +134,8 @@ class Refinement:
             ``dC_max``; ``w_terms`` (the four parts of the ‖w‖ bound, N·m) for ``w_max``.
         refined_at: Where ``refined`` is attained, in the format of ``Bound.at`` (``None``
             if nothing was solved); ``refined_at["q"]`` is the configuration by joint.
+        refined_by: How ``refined`` was obtained, when not :data:`REFINED_BY`'s text (the
+            block-wise combination of :func:`rctcert.blocks.refine_blocks`).
 
     """
 
@@ -150,6 +152,7 @@ class Refinement:
     start_statuses: tuple[str, ...] = ()
     details: dict[str, Any] = field(default_factory=dict)
     refined_at: dict[str, Any] | None = None
+    refined_by: str | None = None
 
     @property
     def refined_q(self) -> dict[str, float] | None:
@@ -179,7 +182,8 @@ class Refinement:
             "sampled": self.sampled,
             "refined": self.refined,
             "refined_at": self.refined_at,
-            "refined_by": REFINED_BY.get(self.name, ""),
+            "refined_by": (self.refined_by if self.refined_by is not None
+                           else REFINED_BY.get(self.name, "")),
             "refine_status": self.status,
             "refine_starts": self.starts_tried,
         }
