@@ -8,7 +8,6 @@ parses, calls this, and renders.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -18,7 +17,7 @@ import numpy as np
 
 from rctcert import __version__
 from rctcert.blocks import BlockEngine, independent_blocks, refine_blocks
-from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
+from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine, use_blocks
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
 from rctcert.confidence import (
     DEFAULT_CONFIDENCE,
@@ -51,9 +50,6 @@ Progress = Callable[[str, int, int], None]
 
 TRACE_POINTS = 200
 """Points kept per trace in the certificate (the full run is written by ``simulate``)."""
-
-NO_BLOCKS_ENV = "RCTCERT_NO_BLOCKS"
-"""Set (to anything but "" or "0") to compute a tree robot as one chain (benchmarks)."""
 
 LOWER_EIGEN_BOUNDS = {"sigma": "M_max", "sigma_c": "Mc_max"}
 """The eigenvalue lower bounds lowered by their rounding allowance, with the norm it scales
@@ -323,11 +319,6 @@ def _threshold_entry(t: Threshold) -> dict[str, Any]:
         entry["alpha"] = t.alpha
         entry["lyapunov"] = t.lyapunov
     return entry
-
-
-def use_blocks() -> bool:
-    """Whether tree robots are computed per block (not when RCTCERT_NO_BLOCKS is set)."""
-    return os.environ.get(NO_BLOCKS_ENV, "") in ("", "0")
 
 
 def _w_terms(engine: BoundEngine | BlockEngine, w: Bound, r: Refinement | None) -> dict[str, float]:

@@ -156,9 +156,10 @@ def resolve(spec: Spec) -> Problem:
     _positive(viscous, names, "[uncertainty].viscous_friction", src, strict=False)
     _positive(coulomb, names, "[uncertainty].coulomb_friction", src, strict=False)
 
-    from rctcert.bounds import check_vertex_budget  # before the (slow) load of a big model
+    from rctcert.bounds import check_vertex_budget, tree_blocks, use_blocks  # before loading
 
-    check_vertex_budget(qdot_max, src)
+    blocks = tree_blocks(robot_src.urdf.joints, names) if use_blocks() else None
+    check_vertex_budget(qdot_max, src, blocks, names)
     robot = load_robot(robot_src, q_min, q_max, payload_frame=spec.uncertainty.payload_frame,
                        source=src)
     spanned = [names[i] for i in periodic

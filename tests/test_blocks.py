@@ -124,3 +124,82 @@ def test_kappa_life_is_not_the_largest_blocks(tree) -> None:
     per_block = max(float(e.evaluate(qs[:, idx]).values["kappa_life"].max())
                     for e, idx in zip(blocks.engines, blocks.blocks, strict=True))
     assert got["kappa_life"].max() > 10 * per_block
+
+
+# -- refinement per block, against the whole robot and brute force --------------------------
+@pytest.fixture(scope="module")
+def refined(tree):
+    from rctcert.blocks import refine_blocks
+    from rctcert.refine import refine
+
+    problem, whole, blocks, qs = tree
+    whole_bounds = whole.run(qs, workers=1)
+    block_bounds = blocks.run(qs)
+    return (refine(whole, whole_bounds, qs, workers=1),
+            refine_blocks(blocks, block_bounds, qs, workers=1), block_bounds)
+
+
+def test_refined_constants_equal_the_whole_robots(tree, refined) -> None:
+    """Every constant combined exactly is the whole robot's refined value (local NLPs
+    from the same samples reach the same optimum here); ‖w‖'s combination is above it."""
+    whole, got, _ = refined
+    for c in CONSTANTS:
+        if c.name == "w_max":
+            assert got[c.name].value >= whole[c.name].value * (1 - 1e-9)
+            continue
+        assert got[c.name].value == pytest.approx(whole[c.name].value, rel=1e-6), c.name
+
+
+def test_refined_witnesses_attain_the_values(tree, refined) -> None:
+    """refined_at is a configuration of the region where the engine gives ``refined``."""
+    problem, _, blocks, _ = tree
+    _, got, _ = refined
+    names = problem.joint_names
+    for name, r in got.items():
+        if r.refined_at is None:
+            assert name == "w_max"
+            continue
+        q = np.array([r.refined_at["q"][j] for j in names])
+        assert np.all(q >= problem.q_min) and np.all(q <= problem.q_max)
+        vals, _ = blocks.evaluate(q[None])
+        assert vals[name][0] == pytest.approx(r.refined, rel=1e-9), name
+        worse = max if CONSTANTS[[c.name for c in CONSTANTS].index(name)].kind == "sup" else min
+        assert r.value == worse(r.sampled, r.refined), name
+
+
+def test_w_combination_is_above_dense_sampling(tree, refined) -> None:
+    """The ‖w‖ upper combination is never exceeded by the per-configuration bound."""
+    problem, _, blocks, _ = tree
+    _, got, _ = refined
+    rng = np.random.default_rng(11)
+    dense = rng.uniform(problem.q_min, problem.q_max, size=(20000, 4))
+    # and the corners of the box, where inertia extremes often sit
+    ends = zip(problem.q_min, problem.q_max, strict=True)
+    corners = np.array(np.meshgrid(*ends)).reshape(4, -1).T
+    worst = 0.0
+    for lo in range(0, len(dense), 2000):
+        worst = max(worst, float(blocks.evaluate(dense[lo:lo + 2000])[0]["w_max"].max()))
+    worst = max(worst, float(blocks.evaluate(corners)[0]["w_max"].max()))
+    w = got["w_max"]
+    assert w.value >= worst
+    assert w.refined_at is None and "upper combination" in w.entry()["refined_by"]
+    assert w.details["w_at_witnesses"]["value"] <= w.value
+
+
+def test_kappa_life_combination_beats_every_block_pair(tree, refined) -> None:
+    """κ_life ≥ sup λmax of one block over inf σ_c of the other, both refined."""
+    _, got, _ = refined
+    kl = got["kappa_life"].value
+    assert kl >= got["M_max"].value / got["sigma_c"].value * (1 - 1e-9)
+
+
+def test_tree_blocks_from_the_urdf_match_the_model(tree) -> None:
+    from rctcert.bounds import tree_blocks
+    from rctcert.urdf import read_urdf
+
+    problem, _, _, _ = tree
+    info = read_urdf(problem.robot.urdf.path)
+    movable = [j.name for j in info.movable()]
+    assert tree_blocks(info.joints, movable) == independent_blocks(problem.robot.model)
+    # a locked hip leaves its knee a block of its own
+    assert tree_blocks(info.joints, ["a_knee", "b_hip", "b_knee"]) == [[0], [1, 2]]

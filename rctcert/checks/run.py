@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rctcert.bounds import MAX_VELOCITY_JOINTS
 from rctcert.certificate import _clean
 from rctcert.checks import riccati, sdp
 from rctcert.checks.empirical import minimal_gain, threshold_entry
@@ -91,6 +92,21 @@ def run_checks(result: Result, *, kv: float | None, sdp: bool = True, riccati: b
     mu = float(problem.spec.controller.mu)
     gr = result.gating_robustness
     names = problem.joint_names
+
+    moving = int(np.count_nonzero(problem.qdot_max > 0))
+    if (sdp or riccati) and moving > MAX_VELOCITY_JOINTS:
+        # A tree whose blocks the bounds took one by one (rctcert.blocks): Corollary 2's L
+        # is a full matrix, so the state checks do not split per block, and the whole
+        # velocity box has too many vertices to choose their states from.
+        why = (f"not run: {moving} moving joints, so the states would be chosen over the "
+               f"2^{moving - 1} vertices of the whole velocity box (at most "
+               f"{MAX_VELOCITY_JOINTS} joints); the bounds were computed per independent "
+               "block, but this check couples the blocks (L is a full matrix)")
+        for name, on in (("corollary2_sdp", sdp), ("riccati_frozen", riccati)):
+            if on:
+                report.checks[name] = {"status": CheckStatus.INCONCLUSIVE, "kv": kv,
+                                       "samples": 0, "reason": why}
+        sdp = riccati = False
 
     if sdp or riccati:
         t0 = time.perf_counter()
