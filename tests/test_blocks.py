@@ -203,3 +203,30 @@ def test_tree_blocks_from_the_urdf_match_the_model(tree) -> None:
     assert tree_blocks(info.joints, movable) == independent_blocks(problem.robot.model)
     # a locked hip leaves its knee a block of its own
     assert tree_blocks(info.joints, ["a_knee", "b_hip", "b_knee"]) == [[0], [1, 2]]
+
+
+def test_block_wise_velocity_choice_finds_the_exhaustive_worst(tree) -> None:
+    """On the small tree, the block-by-block search reaches the worst screening score of
+    every vertex of the whole velocity box, at every configuration screened."""
+    from rctcert.checks import states as st
+
+    problem, _, blocks, qs = tree
+    model = st.StateModel(problem)
+    bounds = blocks.run(qs)
+    picks = {}
+    for label, value in (("whole", None), ("blocks", blocks.blocks)):
+        model.blocks = value
+        _, info = st.select_states(model, bounds, qs, count=16)
+        picks[label] = info
+        cands, _ = st.candidate_configurations(model, bounds, qs, 16)
+        up = model.upper_vertex(cands)
+        if value is None:
+            vel = model.velocity_vertices()
+            c2 = model.cor2(np.repeat(cands, len(vel), axis=0), np.tile(vel, (len(cands), 1)),
+                            *(np.repeat(u, len(vel), axis=0) for u in up))
+            exhaustive = st.screen_gain(c2).reshape(len(cands), len(vel)).max(axis=1)
+        else:
+            _, by_block, scored = st._velocity_by_block(model, cands, *up)
+    np.testing.assert_allclose(by_block, exhaustive, rtol=1e-9)
+    assert scored == 1 + st.BLOCK_SWEEPS * (4 + 4)  # a 2-joint block: 4 vertices
+    assert "block by block" in picks["blocks"]["velocity"]

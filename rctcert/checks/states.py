@@ -31,14 +31,18 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds import BoundEngine
+from rctcert.blocks import independent_blocks
+from rctcert.bounds import BoundEngine, use_blocks
 from rctcert.checks.lmi import Cor2, screen_gain
 from rctcert.problem import Problem
 from rctcert.symbolic import Basis, christoffel
-from rctcert.vertices import sign_patterns
+from rctcert.vertices import box_vertices, sign_patterns
 
 DEFAULT_STATES = 64
 PARAM_BUDGET = 256
+BLOCK_VELOCITY_LIMIT = 256
+"""Velocity vertices (both signs) of a tree's whole box above which the worst velocity is
+chosen block by block instead of over every vertex (:func:`select_states`)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,12 @@ class StateModel:
         self.engine = BoundEngine(problem, self.basis)
         self.n = robot.dof
         self.n_bodies = len(self.basis.body_joints)
+        # A tree whose whole velocity box is large: the worst velocity is chosen block by
+        # block (select_states); None to score every vertex of the whole box.
+        blocks = independent_blocks(robot.model) if use_blocks() else []
+        whole = 2 * len(self.engine.velocity_vertices)
+        self.blocks: list[list[int]] | None = (
+            blocks if len(blocks) >= 2 and whole > BLOCK_VELOCITY_LIMIT else None)
 
     def evaluate(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
                  payload_mass: np.ndarray, payload_offset: np.ndarray,
@@ -147,9 +157,13 @@ class StateModel:
         return m, dm, np.array(mc)[inv], cc
 
     # -- the parameter and velocity vertices --------------------------------------------
-    def velocity_vertices(self) -> np.ndarray:
-        """Every vertex of the velocity box, both signs, (V, n)."""
-        half = self.engine.velocity_vertices
+    def velocity_vertices(self, idx: list[int] | None = None) -> np.ndarray:
+        """Every vertex of the velocity box, both signs, (V, n).
+
+        With ``idx``, the vertices of those joints' box only, (V, len(idx)).
+        """
+        half = (self.engine.velocity_vertices if idx is None
+                else box_vertices(self.problem.qdot_max[idx]))
         both = np.vstack([half, -half])
         return np.unique(both, axis=0)
 
@@ -243,22 +257,26 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
     """
     qs, origin = candidate_configurations(model, result_bounds, samples, count, extra)
     nq = len(qs)
-    vel = model.velocity_vertices()
     scales, mass, offsets, how = model.param_vertices(param_budget)
 
-    # Step 2: every velocity vertex at the all-upper mass vertex.
+    # Step 2: every velocity vertex at the all-upper mass vertex (block by block for a tree).
     up_s, up_m, up_o = model.upper_vertex(qs)
-    c2 = model.cor2(np.repeat(qs, len(vel), axis=0), np.tile(vel, (nq, 1)),
-                    np.repeat(up_s, len(vel), axis=0), np.repeat(up_m, len(vel)),
-                    np.repeat(up_o, len(vel), axis=0))
-    score_v = screen_gain(c2).reshape(nq, len(vel))
-    worst_v = vel[np.argmax(score_v, axis=1)]
+    if model.blocks is not None:
+        worst_v, first, velocity = _velocity_by_block(model, qs, up_s, up_m, up_o)
+    else:
+        vel = model.velocity_vertices()
+        velocity = len(vel)
+        c2 = model.cor2(np.repeat(qs, len(vel), axis=0), np.tile(vel, (nq, 1)),
+                        np.repeat(up_s, len(vel), axis=0), np.repeat(up_m, len(vel)),
+                        np.repeat(up_o, len(vel), axis=0))
+        score_v = screen_gain(c2).reshape(nq, len(vel))
+        worst_v = vel[np.argmax(score_v, axis=1)]
+        first = score_v.max(axis=1)
 
     # Step 3: every parameter candidate at that velocity, for the witnesses and the
     # configurations that scored worst so far.
     count = max(count, 1)
     witnesses = [i for i, o in enumerate(origin) if not o.startswith("top:")]
-    first = score_v.max(axis=1)
     ranked = witnesses + [int(i) for i in np.argsort(first)[::-1] if i not in set(witnesses)]
     keep = np.array(ranked[:max(count, len(witnesses))])
     npar, nk = len(scales), len(keep)
@@ -279,7 +297,7 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
     info = {
         "count": len(states),
         "configurations_screened": nq,
-        "velocity_vertices": len(vel),
+        "velocity_vertices": velocity,
         "parameter_candidates": npar,
         "parameters": how,
         "selection": ("the engine's witness configurations (refined where a refinement "
@@ -287,4 +305,43 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
                       "at each, the worst velocity vertex and then the worst parameter "
                       "vertex by that bound"),
     }
+    if model.blocks is not None:
+        info["velocity"] = (
+            f"block by block ({len(model.blocks)} dynamically independent blocks): from the "
+            "all-positive vertex, each block's velocity vertices in turn with the others "
+            f"held, keeping the worst, {BLOCK_SWEEPS} sweeps (a local search over the "
+            "vertices, not every vertex of the whole velocity box; velocity_vertices "
+            "counts the vertices scored per configuration)")
     return states, info
+
+
+BLOCK_SWEEPS = 2
+"""Sweeps over the blocks of a tree in the block-wise choice of the worst velocity."""
+
+
+def _velocity_by_block(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m: np.ndarray,
+                       up_o: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """The worst velocity vertex per configuration, block by block (coordinate ascent).
+
+    Returns the vertices (nq, n), their scores and the vertices scored per configuration.
+    """
+    assert model.blocks is not None
+    nq = len(qs)
+    current = np.tile(model.problem.qdot_max, (nq, 1)).astype(float)
+    best = screen_gain(model.cor2(qs, current, up_s, up_m, up_o))
+    scored = 1
+    for _ in range(BLOCK_SWEEPS):
+        for idx in model.blocks:
+            vk = model.velocity_vertices(idx)
+            cand = np.repeat(current, len(vk), axis=0)
+            cand[:, idx] = np.tile(vk, (nq, 1))
+            c2 = model.cor2(np.repeat(qs, len(vk), axis=0), cand,
+                            np.repeat(up_s, len(vk), axis=0), np.repeat(up_m, len(vk)),
+                            np.repeat(up_o, len(vk), axis=0))
+            score = screen_gain(c2).reshape(nq, len(vk))
+            pick = np.argmax(score, axis=1)
+            better = score[np.arange(nq), pick] > best
+            current[better] = cand.reshape(nq, len(vk), -1)[better, pick[better]]
+            best = np.maximum(best, score[np.arange(nq), pick])
+            scored += len(vk)
+    return current, best, scored
