@@ -222,6 +222,16 @@ class BlockEngine:
             qdot = np.zeros(self.n)
             qdot[self.blocks[block]] = engine.velocity_vertices[witness["qdot"][idx % chunk]]
             at["qdot"] = {n: float(v) for n, v in zip(names, qdot, strict=True)}
+        # The parameter vertex, as BoundEngine states it (the block's own payload, if any).
+        if "payload_position" in witness and engine.has_payload:
+            at["payload_offset"] = engine.payload_positions[
+                witness["payload_position"][idx % chunk]].tolist()
+        if name in ("M_max", "kappa_life", "kappa_relax") and engine.has_payload:
+            at["payload_mass"] = engine.m_hi
+        if engine.x > 0 and name in ("M_max", "kappa_life", "kappa_relax"):
+            at["mass_scale"] = 1 + engine.x
+        if engine.x > 0 and name in ("sigma", "Minv_max"):
+            at["mass_scale"] = 1 - engine.x
         method, basis = self._method(name)
         attained = float(dc_attained[idx]) if name == "dC_max" and method == Method.SOUND \
             else None

@@ -228,5 +228,5 @@ def test_block_wise_velocity_choice_finds_the_exhaustive_worst(tree) -> None:
         else:
             _, by_block, scored = st._velocity_by_block(model, cands, *up)
     np.testing.assert_allclose(by_block, exhaustive, rtol=1e-9)
-    assert scored == 1 + st.BLOCK_SWEEPS * (4 + 4)  # a 2-joint block: 4 vertices
+    assert scored <= 1 + st.BLOCK_SWEEPS * (4 + 4)  # a 2-joint block: 4 vertices
     assert "block by block" in picks["blocks"]["velocity"]

@@ -309,39 +309,57 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
         info["velocity"] = (
             f"block by block ({len(model.blocks)} dynamically independent blocks): from the "
             "all-positive vertex, each block's velocity vertices in turn with the others "
-            f"held, keeping the worst, {BLOCK_SWEEPS} sweeps (a local search over the "
+            f"held, keeping the worst, until no block changes (at most {BLOCK_SWEEPS} "
+            "sweeps; a local search over the "
             "vertices, not every vertex of the whole velocity box; velocity_vertices "
             "counts the vertices scored per configuration)")
     return states, info
 
 
-BLOCK_SWEEPS = 2
-"""Sweeps over the blocks of a tree in the block-wise choice of the worst velocity."""
+BLOCK_SWEEPS = 3
+"""Most sweeps over the blocks of a tree in the block-wise choice of the worst velocity."""
+SCREEN_BATCH = 8192
+"""States screened together in the block-wise choice (memory grows with it)."""
 
 
 def _velocity_by_block(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m: np.ndarray,
                        up_o: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """The worst velocity vertex per configuration, block by block (coordinate ascent).
 
-    Returns the vertices (nq, n), their scores and the vertices scored per configuration.
+    A sweep after the first scores only the configurations whose velocity changed in the
+    previous one (the others are already worst block by block). The states are screened
+    in batches of at most :data:`SCREEN_BATCH`. Returns the vertices (nq, n), their scores
+    and the vertices scored per configuration (at most).
     """
     assert model.blocks is not None
     nq = len(qs)
     current = np.tile(model.problem.qdot_max, (nq, 1)).astype(float)
     best = screen_gain(model.cor2(qs, current, up_s, up_m, up_o))
     scored = 1
+    active = np.arange(nq)
     for _ in range(BLOCK_SWEEPS):
+        changed = np.zeros(nq, dtype=bool)
         for idx in model.blocks:
             vk = model.velocity_vertices(idx)
-            cand = np.repeat(current, len(vk), axis=0)
-            cand[:, idx] = np.tile(vk, (nq, 1))
-            c2 = model.cor2(np.repeat(qs, len(vk), axis=0), cand,
-                            np.repeat(up_s, len(vk), axis=0), np.repeat(up_m, len(vk)),
-                            np.repeat(up_o, len(vk), axis=0))
-            score = screen_gain(c2).reshape(nq, len(vk))
-            pick = np.argmax(score, axis=1)
-            better = score[np.arange(nq), pick] > best
-            current[better] = cand.reshape(nq, len(vk), -1)[better, pick[better]]
-            best = np.maximum(best, score[np.arange(nq), pick])
+            per = max(1, SCREEN_BATCH // len(vk))
+            for lo in range(0, len(active), per):
+                rows = active[lo:lo + per]
+                cand = np.repeat(current[rows], len(vk), axis=0)
+                cand[:, idx] = np.tile(vk, (len(rows), 1))
+                c2 = model.cor2(np.repeat(qs[rows], len(vk), axis=0), cand,
+                                np.repeat(up_s[rows], len(vk), axis=0),
+                                np.repeat(up_m[rows], len(vk)),
+                                np.repeat(up_o[rows], len(vk), axis=0))
+                score = screen_gain(c2).reshape(len(rows), len(vk))
+                pick = np.argmax(score, axis=1)
+                top = score[np.arange(len(rows)), pick]
+                better = top > best[rows]
+                current[rows[better]] = cand.reshape(len(rows), len(vk), -1)[better,
+                                                                            pick[better]]
+                best[rows] = np.maximum(best[rows], top)
+                changed[rows[better]] = True
             scored += len(vk)
+        active = np.flatnonzero(changed)
+        if not len(active):
+            break
     return current, best, scored
