@@ -234,7 +234,13 @@ def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.
         qs.append(np.asarray(q, dtype=float))
         origin.append(label)
     scales, mass, offsets = model.upper_vertex(samples)
-    at_rest = screen_gain(model.cor2(samples, np.zeros_like(samples), scales, mass, offsets))
+    # In batches: the model's ∂M/∂q per body is (N, K, n, n, n), gigabytes for a big tree.
+    step = SAMPLE_BATCH
+    at_rest = np.concatenate([
+        screen_gain(model.cor2(samples[lo:lo + step], np.zeros_like(samples[lo:lo + step]),
+                               scales[lo:lo + step], mass[lo:lo + step],
+                               offsets[lo:lo + step]))
+        for lo in range(0, len(samples), step)])
     over_v = at_rest + result_bounds["Cc_max"].per_sample * result_bounds["Mcinv_max"].per_sample
     for label, score, take in (("gain_bound", over_v, count), ("gain_at_rest", at_rest,
                                                                 count // 2)):
@@ -318,6 +324,8 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
 
 BLOCK_SWEEPS = 3
 """Most sweeps over the blocks of a tree in the block-wise choice of the worst velocity."""
+SAMPLE_BATCH = 256
+"""Samples screened together at rest (:func:`candidate_configurations`)."""
 SCREEN_BATCH = 8192
 """States screened together in the block-wise choice (memory grows with it)."""
 
