@@ -290,7 +290,10 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
         "kind": d.kind,
         "at": r.at if improved and r is not None else b.at,
         "method": b.method,
-        "over_q": "sampled, then refined by NLP" if improved else "sampled",
+        "over_q": ("sampled" if not improved else "sampled, then refined by NLP"
+                   if r is None or r.refined_at is not None else
+                   "sampled, then refined by NLP per block and bounded above by combining "
+                   "separate worst cases (refined_by)"),
         "basis": b.basis,
         "sampled": b.value,
         "refined": None,

@@ -123,6 +123,7 @@ def test_every_constant_agrees_with_the_whole_robot(both) -> None:
             assert got["refined_at"] is None and "upper combination" in got["refined_by"]
             assert got["value"] >= got["w_at_witnesses"]["value"]
             assert got["value"] >= got["sampled"]
+            assert "combining separate worst cases" in got["over_q"]
         elif got["method"] == b["method"]:
             assert got["sampled"] == pytest.approx(b["sampled"], rel=1e-9), name
             assert got["value"] == pytest.approx(b["value"], rel=1e-5), name
