@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 
 from rctcert import __version__
+from rctcert.blocks import BlockEngine, independent_blocks, refine_blocks
 from rctcert.bounds import EXACT_LIMIT, Bound, BoundEngine
+from rctcert.budget import use_blocks
 from rctcert.certificate import SCHEMA, Certificate, timestamp, versions
 from rctcert.checks.inputs import CheckInputs, refined_witnesses
 from rctcert.confidence import (
@@ -118,7 +120,12 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     t0 = time.perf_counter()
     s = spec.sampling
     opts = options or CheckOptions()
-    engine = BoundEngine(problem, basis, exact_limit=exact_limit)
+    blocks = independent_blocks(robot.model) if use_blocks() else []
+    engine: BoundEngine | BlockEngine
+    if len(blocks) >= 2:  # M block-diagonal: per block (rctcert.blocks)
+        engine = BlockEngine(problem, exact_limit=exact_limit, blocks=blocks)
+    else:
+        engine = BoundEngine(problem, basis, exact_limit=exact_limit)
     report = None if progress is None else (lambda done, total: progress("bounds", done, total))
     count = s.samples
     while True:
@@ -138,7 +145,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         t0 = time.perf_counter()
         if progress is not None:
             progress("refine", 0, 1)
-        refinements = refine(engine, bounds, qs)
+        refinements = (refine_blocks(engine, bounds, qs) if isinstance(engine, BlockEngine)
+                       else refine(engine, bounds, qs))
         timings["refine"] = time.perf_counter() - t0
     computed = {name: (refinements[name].value if name in refinements else b.value)
                 for name, b in bounds.items()}
@@ -164,6 +172,16 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
                          looks)
     basis_entry["assumptions"] = assumptions(problem)
     basis_entry["floating_point"] = _floating_point(allowances)
+    if isinstance(engine, BlockEngine):
+        basis_entry["blocks"] = {
+            "joints": [[robot.joint_names[i] for i in idx] for idx in engine.blocks],
+            "statement": (f"The joints form {len(engine.blocks)} dynamically independent "
+                          "blocks (branches of the kinematic tree that share no moving "
+                          "ancestor): M, C and the controller's model are block-diagonal, "
+                          "each block a function of its own joints, so every constant was "
+                          "computed per block and combined (rctcert.blocks; each bound's "
+                          "basis and refined_by say how)."),
+        }
 
     data: dict[str, Any] = {
         "schema": SCHEMA,
@@ -278,7 +296,10 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
         "kind": d.kind,
         "at": r.at if improved and r is not None else b.at,
         "method": b.method,
-        "over_q": "sampled, then refined by NLP" if improved else "sampled",
+        "over_q": ("sampled" if not improved else "sampled, then refined by NLP"
+                   if r is None or r.refined_at is not None else
+                   "sampled, then refined by NLP per block and bounded above by combining "
+                   "separate worst cases (refined_by)"),
         "basis": b.basis,
         "sampled": b.value,
         "refined": None,
@@ -309,7 +330,7 @@ def _threshold_entry(t: Threshold) -> dict[str, Any]:
     return entry
 
 
-def _w_terms(engine: BoundEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
+def _w_terms(engine: BoundEngine | BlockEngine, w: Bound, r: Refinement | None) -> dict[str, float]:
     """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
     names = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
     parts = r.details.get("w_terms") if r is not None and r.improved else None

@@ -1,4 +1,4 @@
-"""Tests of rctcert.sandbox: pinocchio failures in the child become InputError."""
+"""Tests of rctcert.robot.sandbox: pinocchio failures in the child become InputError."""
 
 from __future__ import annotations
 

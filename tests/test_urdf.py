@@ -1,4 +1,4 @@
-"""Tests of rctcert.urdf: every class of bad URDF is refused with a useful message."""
+"""Tests of rctcert.robot.urdf: every class of bad URDF is refused with a useful message."""
 
 from __future__ import annotations
 
