@@ -15,8 +15,9 @@ returns a :class:`Run`: the sealed :class:`Certificate` and the typed stage resu
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from rctcert.lazy import exports
 
 __version__ = "0.1.0"
 
@@ -38,10 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rctcert.spec import Spec, load_spec
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'rctcert' has no attribute {name!r}")
+__getattr__ = exports(__name__, _EXPORTS)
 
 
 __all__ = ["Certificate", "CheckOptions", "InputError", "Run", "Spec", "__version__", "certify",

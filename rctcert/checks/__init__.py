@@ -16,8 +16,9 @@ pipeline can build the inputs without loading cvxpy and SciPy's integrators.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from rctcert.lazy import exports
 
 _EXPORTS = {
     "plot_trace": "rctcert.checks.plot",
@@ -40,10 +41,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'rctcert.checks' has no attribute {name!r}")
+__getattr__ = exports(__name__, _EXPORTS)
 
 
 __all__ = ["STATUSES", "ChecksReport", "ScenarioConfig", "Trace", "plot_trace", "run_checks",

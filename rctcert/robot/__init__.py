@@ -18,8 +18,9 @@ the cache) must not pull in pinocchio.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from rctcert.lazy import exports
 
 _LOAD_NAMES = ("Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot",
                "open_robot", "periodic_joints", "tip_locks")
@@ -37,10 +38,7 @@ if TYPE_CHECKING:  # pragma: no cover
     )
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LOAD_NAMES:
-        return getattr(import_module("rctcert.robot.load"), name)
-    raise AttributeError(f"module 'rctcert.robot' has no attribute {name!r}")
+__getattr__ = exports(__name__, dict.fromkeys(_LOAD_NAMES, "rctcert.robot.load"))
 
 
 __all__ = ["Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot", "open_robot",
