@@ -24,6 +24,8 @@ import scipy.linalg
 from scipy.optimize import minimize_scalar
 
 import rctcert.refine as rf
+import rctcert.refine.driver as rf_driver
+import rctcert.refine.problems as rf_problems
 from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
 from rctcert.problem import resolve
 from rctcert.refine import NOT_REFINED, Refinement, refine, refined_values, spread_starts
@@ -319,18 +321,18 @@ def test_a_wrong_nlp_cannot_raise_the_bound(monkeypatch):
     """An NLP that overstates ‖M‖ tenfold: the reported value is still the engine's."""
     engine = make_engine(planar_spec())
     qs, bounds = sampled(engine)
-    real = rf._problem
+    real = rf_problems._problem
 
     def wrong(engine_, cache, name):
         prob = real(engine_, cache, name)
         if name != "M_max":
             return prob
         m = cache.model
-        return rf._Rayleigh("M_max", "sup", m, lambda b: 10 * b.eig(m.m_up, "max"), True,
+        return rf_problems._Rayleigh("M_max", "sup", m, lambda b: 10 * b.eig(m.m_up, "max"), True,
                             engine_.payload_positions, 100)
 
-    rf._CACHE.pop(engine, None)
-    monkeypatch.setattr(rf, "_problem", wrong)
+    rf_problems._CACHE.pop(engine, None)
+    monkeypatch.setattr(rf_driver, "_problem", wrong)  # where the driver looks it up
     r = refine(engine, bounds, qs, names=["M_max"], workers=1)["M_max"]
     assert r.nlp_value > 9 * r.refined  # the NLP's own number is wrong ...
     true = closed_form_extreme("M_max", "nominal", "nominal")
@@ -352,7 +354,7 @@ def test_solver_exception_keeps_the_sampled_value(monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("simulated IPOPT crash")
 
-    monkeypatch.setattr(rf, "_warm_start", boom)
+    monkeypatch.setattr(rf_driver, "_warm_start", boom)
     refs = refine(engine, bounds, qs, names=["sigma", "Minv_max"], workers=1)
     assert list(refs) == ["sigma", "Minv_max"]
     for r in refs.values():
@@ -363,10 +365,10 @@ def test_solver_exception_keeps_the_sampled_value(monkeypatch):
 
 def test_nlps_are_built_once_per_engine():
     engine, bounds, _, qs = planar_refined("nominal", "nominal")
-    cache = rf._CACHE[engine]
+    cache = rf_problems._CACHE[engine]
     before = {k: id(v) for k, v in cache.problems.items()}
     refine(engine, bounds, qs, starts=1, workers=1)
-    assert {k: id(v) for k, v in rf._CACHE[engine].problems.items()} == before
+    assert {k: id(v) for k, v in rf_problems._CACHE[engine].problems.items()} == before
 
 
 def test_spread_starts():

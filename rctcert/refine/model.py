@@ -1,0 +1,88 @@
+"""The engine's model rebuilt in CasADi SX for the NLPs: the same bodies, the same controller."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+
+from rctcert.bounds import BoundEngine
+
+
+# ------------------------------------------------------------------------------------------
+# The symbolic model, replicating BoundEngine (and its _controller) in CasADi SX.
+# ------------------------------------------------------------------------------------------
+def _mat(flat: ca.SX, n: int) -> ca.SX:
+    """An n×n matrix from a row-major flat column."""
+    return ca.reshape(flat, n, n).T
+
+
+def _is_zero(expr: Any) -> bool:
+    """Whether an SX expression is identically (structurally) zero."""
+    if isinstance(expr, int | float):
+        return expr == 0
+    sx = ca.SX(expr)
+    return all(sx.nz[k].is_zero() for k in range(sx.nnz()))
+
+
+def _coriolis(dm: Sequence[ca.SX], v: ca.SX) -> ca.SX:
+    """Christoffel Coriolis matrix from ∂M/∂q_l (list over l) at velocity v.
+
+    ``C_ij = Σ_k ½(∂_k M_ij + ∂_j M_ik − ∂_i M_kj) v_k = ½(Ṁ + A − Aᵀ)`` with
+    ``Ṁ = Σ_k v_k ∂_k M`` and column j of A equal to ``(∂_j M) v``.
+    """
+    mdot = sum((v[k] * dm[k] for k in range(len(dm))), ca.SX(*dm[0].shape))
+    a = ca.horzcat(*[ca.mtimes(d, v) for d in dm])
+    return 0.5 * (mdot + a - a.T)
+
+
+class _Model:
+    """The engine's real and controller models as CasADi SX expressions of q (and c)."""
+
+    def __init__(self, engine: BoundEngine):
+        b, n, nb = engine.basis, engine.n, engine.n_bodies
+        self.n = n
+        self.q = q = ca.SX.sym("q", n)
+        self.c = c = ca.SX.sym("c", 3)
+        mf, dmf, gf = b.bodies_function(q)
+        self.m_k = [_mat(mf[k * n * n:(k + 1) * n * n], n) for k in range(nb)]
+        self.d_k = [[_mat(dmf[k * n**3 + j:(k + 1) * n**3:n], n) for j in range(n)]
+                    for k in range(nb)]
+        self.g_k = [gf[k * n:(k + 1) * n] for k in range(nb)]
+        mp, dmp, gp = b.payload_function(q, c)
+        self.m_p, self.g_p = _mat(mp, n), gp
+        self.d_p = [_mat(dmp[j::n], n) for j in range(n)]
+        self.m_p0 = _mat(b.payload_function(q, ca.DM.zeros(3))[0], n)
+
+        self.m0 = sum(self.m_k[1:], self.m_k[0])
+        self.d0 = [sum((d[j] for d in self.d_k[1:]), self.d_k[0][j]) for j in range(n)]
+        self.g0 = sum(self.g_k[1:], self.g_k[0])
+
+        ctl = engine.p.spec.controller
+        self.inertia, self.coriolis_model, self.gravity = ctl.inertia, ctl.coriolis, ctl.gravity
+        if ctl.inertia == "nominal":
+            self.mc: ca.SX = self.m0
+            self.dc: list[ca.SX] | None = self.d0
+        elif ctl.inertia == "diagonal":
+            self.mc = ca.diag(ca.diag(self.m0))
+            self.dc = [ca.diag(ca.diag(d)) for d in self.d0]
+        else:  # constant: M at the region's centre, as BoundEngine computes it
+            centre = b.bodies(engine.p.q_centre[None, :]).M.sum(axis=1)[0]
+            self.mc = ca.SX(ca.DM(centre))
+            self.dc = None
+        x = engine.x
+        self.m_up = (1 + x) * self.m0 + engine.m_hi * self.m_p
+        self.m_lo = (1 - x) * self.m0
+        if engine.m_lo > 0 and len(engine.payload_positions) == 1:
+            self.m_lo = self.m_lo + engine.m_lo * self.m_p0
+
+    def c_c(self, v: ca.SX) -> ca.SX | None:
+        """The controller's Coriolis matrix (None when the controller has none)."""
+        return _coriolis(self.d0, v) if self.coriolis_model == "nominal" else None
+
+    def mc_dot(self, v: ca.SX) -> ca.SX | None:
+        """Σ_k v_k ∂M_c/∂q_k (None when M_c is constant)."""
+        if self.dc is None:
+            return None
+        return sum((v[k] * self.dc[k] for k in range(self.n)), ca.SX(self.n, self.n))

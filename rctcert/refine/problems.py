@@ -1,0 +1,383 @@
+"""Each constant's per-configuration worst case as an NLP over q (and unit vectors)."""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
+from rctcert.refine.model import _coriolis, _is_zero, _Model
+from rctcert.refine.nlp import _NLP, _Builder, _finish, _sense
+from rctcert.refine.result import NOT_REFINED
+from rctcert.vertices import sign_patterns
+
+
+# ------------------------------------------------------------------------------------------
+# Per-constant problems: how the NLP is written and how the start's vertex is chosen.
+# ------------------------------------------------------------------------------------------
+@dataclass
+class _Affine:
+    """A sup over the parameter box of ‖base + Σ δ_k r_k T_k‖, as the engine handles it.
+
+    ``terms`` are the kept directions (radius > 0 and not identically zero); ``exact``
+    says whether the engine enumerates the vertices (then the NLP holds δ fixed through
+    the parameter ``weights``) or uses the triangle bound.
+    """
+
+    base: ca.SX | None
+    terms: list[ca.SX]
+    radii: np.ndarray
+    exact: bool
+    matrix: bool
+    weights: ca.SX | None  # NLP parameter, exact only
+
+    def expression(self, bld: _Builder) -> ca.SX:
+        norm = bld.norm if self.matrix else bld.vnorm
+        if self.zero:
+            return ca.SX(0)
+        if self.exact:
+            assert self.weights is not None
+            total = self.base if self.base is not None else ca.SX.zeros(*self.terms[0].shape)
+            for k, t in enumerate(self.terms):
+                total = total + self.weights[k] * t
+            return norm(total)
+        out = norm(self.base) if self.base is not None else ca.SX(0)
+        for r, t in zip(self.radii, self.terms, strict=True):
+            out = out + float(r) * norm(t)
+        return out
+
+    @property
+    def zero(self) -> bool:
+        """Whether the sup is identically zero (no base, no uncertain direction)."""
+        return self.base is None and not self.terms
+
+    def evaluator(self, inputs: list[ca.SX]) -> ca.Function:
+        zero = ca.SX.zeros(*self.terms[0].shape) if self.terms else ca.SX(0)
+        outs = [self.base if self.base is not None else zero] + list(self.terms)
+        return ca.Function("rct_affine", inputs, outs)
+
+
+def _affine(base: ca.SX | None, terms: list[ca.SX], radii: np.ndarray, *, exact: bool,
+            matrix: bool, tag: str) -> _Affine:
+    keep = [k for k, (t, r) in enumerate(zip(terms, radii, strict=True))
+            if r > 0 and not _is_zero(t)]
+    if base is not None and _is_zero(base):
+        base = None
+    weights = ca.SX.sym(f"w_{tag}", len(keep)) if exact and keep else None
+    return _Affine(base, [terms[k] for k in keep], np.asarray(radii, float)[keep], exact,
+                   matrix, weights)
+
+
+def _best_pattern(base: np.ndarray, terms: np.ndarray, radii: np.ndarray, matrix: bool
+                  ) -> tuple[np.ndarray, float]:
+    """Weights δ_k r_k of the worst sign pattern, and its norm (numeric, one config).
+
+    ``base`` is ``(B, ...)`` and ``terms`` ``(B, K, ...)`` over a batch B of candidate
+    vertices (velocity or acceleration); returns the best over the batch and the patterns.
+    """
+    k = terms.shape[1]
+    pats = sign_patterns(k) * radii  # (P, K)
+    if matrix:
+        mats = base[:, None] + np.einsum("pk,bkij->bpij", pats, terms)
+        vals = np.linalg.norm(mats, 2, axis=(-2, -1))
+    else:
+        vecs = base[:, None] + np.einsum("pk,bki->bpi", pats, terms)
+        vals = np.linalg.norm(vecs, axis=-1)
+    b, pidx = np.unravel_index(int(np.argmax(vals)), vals.shape)
+    return np.concatenate([[b], pats[pidx]]), float(vals[b, pidx])
+
+
+class _Problem:
+    """Build the NLP of one constant and choose its parameters at a start."""
+
+    name: str
+    kind: str
+    nlp: _NLP
+
+    @property
+    def sense(self) -> float:
+        """IPOPT's objective is ``sense`` times the constant."""
+        return _sense(self.kind)
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        """NLP parameters (the vertex held fixed) at start q0; ``wit`` is the engine's."""
+        raise NotImplementedError
+
+
+class _Rayleigh(_Problem):
+    """Every eigenvalue-type constant: an objective of q (and the payload position c)."""
+
+    def __init__(self, name: str, kind: str, model: _Model, build: Callable[[_Builder], ca.SX],
+                 uses_c: bool, positions: np.ndarray, max_iter: int):
+        self.name, self.kind = name, kind
+        self.uses_c, self.positions = uses_c, positions
+        bld = _Builder(model)
+        objective = build(bld)
+        self.nlp = _finish(model, bld, objective, [model.c] if uses_c else [], kind, max_iter)
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        if not self.uses_c:
+            return np.zeros(0)
+        return self.positions[int(wit.get("payload_position", 0))]
+
+
+class _EigFamily:
+    """One NLP for λmax/λmin of M (all-upper, all-lower) and of M_c.
+
+    The sense and the matrix are NLP parameters: ``sgn · xᵀ(a·M_up(c) + b·M_lo + d·M_c)x``.
+    """
+
+    def __init__(self, model: _Model, max_iter: int):
+        coef = ca.SX.sym("coef", 4)  # sgn, a, b, d
+        bld = _Builder(model)
+        a = coef[1] * model.m_up + coef[2] * model.m_lo + coef[3] * model.mc
+        self.nlp = _finish(model, bld, coef[0] * bld.eig(a, "auto"), [coef, model.c], None,
+                           max_iter)
+
+
+class _EigView(_Problem):
+    """``M_max``, ``sigma``, ``Mc_max`` or ``sigma_c`` on the shared :class:`_EigFamily`."""
+
+    COEF: Mapping[str, tuple[float, float, float]] = {
+        "M_max": (1.0, 0.0, 0.0), "sigma": (0.0, 1.0, 0.0),
+        "Mc_max": (0.0, 0.0, 1.0), "sigma_c": (0.0, 0.0, 1.0),
+    }
+
+    def __init__(self, name: str, family: _EigFamily, positions: np.ndarray):
+        self.name, self.kind = name, CONSTANT_BY_NAME[name].kind
+        self.nlp, self.positions = family.nlp, positions
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        c = (self.positions[int(wit.get("payload_position", 0))] if self.name == "M_max"
+             else np.zeros(3))
+        return np.concatenate([[self.sense, *self.COEF[self.name]], c])
+
+
+class _VelocityNorm(_Problem):
+    """‖A(q, v)‖ at the start's worst velocity vertex v (``Cc_max``, ``Mcdot_max``)."""
+
+    def __init__(self, name: str, model: _Model, matrix: Callable[[ca.SX], ca.SX | None],
+                 vertices: np.ndarray, max_iter: int):
+        self.name, self.kind, self.vertices = name, "sup", vertices
+        v = ca.SX.sym("v", model.n)
+        a = matrix(v)
+        assert a is not None
+        bld = _Builder(model)
+        self.nlp = _finish(model, bld, bld.norm(a), [v], "sup", max_iter)
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        return self.vertices[int(wit["qdot"])]
+
+
+class _DeltaParts:
+    """The three parameter-box sups of ‖w‖ (and ``dC_max``) with their NLP parameters."""
+
+    def __init__(self, engine: BoundEngine, model: _Model):
+        n = model.n
+        self.engine, self.model = engine, model
+        radii = engine.radii
+        m_mid = engine.m_mid
+        # ΔC = C_nom − C_c + m_mid C_p  +  Σ δ_k C_k + δ_p C_p
+        self.c_dc = ca.SX.sym("c_dc", 3)
+        self.v = ca.SX.sym("v", n)
+        sub = ca.Function("rct_sub", [model.q, model.c], [model.m_p, *model.d_p, model.g_p])
+        _, *dp_c = sub(model.q, self.c_dc)[:n + 1]
+        c_p = _coriolis(dp_c, self.v)
+        base = None if model.coriolis_model == "nominal" else _coriolis(model.d0, self.v)
+        if m_mid != 0:
+            base = m_mid * c_p if base is None else base + m_mid * c_p
+        terms = [_coriolis(d, self.v) for d in model.d_k] + [c_p]
+        self.dc = _affine(base, terms, radii, exact=engine.params_exact, matrix=True, tag="dc")
+        self.dc_eval = self.dc.evaluator([model.q, self.c_dc, self.v])
+        # ΔM q̈_d = (M0 − M_c + m_mid M_p) a + Σ δ_k M_k a + δ_p M_p a  (linear in a)
+        self.c_ma = ca.SX.sym("c_ma", 3)
+        self.a = ca.SX.sym("a", n)
+        mp_a = sub(model.q, self.c_ma)[0]
+        base_m = None if model.inertia == "nominal" else model.m0 - model.mc
+        if m_mid != 0:
+            base_m = m_mid * mp_a if base_m is None else base_m + m_mid * mp_a
+        mats = list(model.m_k) + [mp_a]
+        self.ma = _affine(None if base_m is None else ca.mtimes(base_m, self.a),
+                          [ca.mtimes(m, self.a) for m in mats], radii,
+                          exact=engine.accel_exact, matrix=False, tag="ma")
+        zero_m = ca.SX.zeros(n, n)
+        self.ma_eval = ca.Function("rct_ma", [model.q, self.c_ma],
+                                   [base_m if base_m is not None else zero_m, *mats])
+        # Δg = g0 − g_c + m_mid g_p + Σ δ_k g_k + δ_p g_p
+        self.c_g = ca.SX.sym("c_g", 3)
+        gp = sub(model.q, self.c_g)[n + 1]
+        base_g = None if model.gravity == "nominal" else model.g0
+        if m_mid != 0:
+            base_g = m_mid * gp if base_g is None else base_g + m_mid * gp
+        self.dg = _affine(base_g, list(model.g_k) + [gp], radii, exact=engine.gravity_exact,
+                          matrix=False, tag="dg")
+        zero_g = ca.SX.zeros(n, 1)
+        self.dg_eval = ca.Function("rct_dg", [model.q, self.c_g],
+                                   [base_g if base_g is not None else zero_g,
+                                    *model.g_k, gp])
+        self.keep_ma = self._kept(mats, radii)
+        self.keep_g = self._kept(list(model.g_k) + [gp], radii)
+
+    @staticmethod
+    def _kept(terms: list[ca.SX], radii: np.ndarray) -> list[int]:
+        return [k for k, (t, r) in enumerate(zip(terms, radii, strict=True))
+                if r > 0 and not _is_zero(t)]
+
+    # -- parameters of each part at a start ----------------------------------------------
+    def dc_params(self, q0: np.ndarray, wit: Mapping[str, int]) -> list[np.ndarray]:
+        e = self.engine
+        c = e.payload_positions[int(wit.get("payload_position", 0))]
+        v = e.velocity_vertices[int(wit["qdot"])]
+        out = [c, v]
+        if self.dc.weights is not None:
+            vals = [np.array(m) for m in self.dc_eval(q0, c, v)]
+            choice, _ = _best_pattern(vals[0][None], np.stack(vals[1:])[None],
+                                      self.dc.radii, True)
+            out.append(choice[1:])
+        return out
+
+    def ma_params(self, q0: np.ndarray) -> list[np.ndarray]:
+        e = self.engine
+        acc = e.accel_vertices
+        best: tuple[float, list[np.ndarray]] = (-1.0, [])
+        for c in (e.payload_positions if e.has_payload else e.payload_positions[:1]):
+            base_m, *mats = (np.array(m) for m in self.ma_eval(q0, c))
+            base = acc @ base_m.T  # (A, n)
+            terms = np.einsum("kij,aj->aki", np.stack([mats[k] for k in self.keep_ma]), acc) \
+                if self.keep_ma else np.zeros((len(acc), 0, len(q0)))
+            if self.ma.exact:
+                choice, val = _best_pattern(base, terms, self.ma.radii, False)
+                params = [c, acc[int(choice[0])]]
+                params += [choice[1:]] if self.ma.weights is not None else []
+            else:
+                vals = (np.linalg.norm(base, axis=-1)
+                        + np.linalg.norm(terms, axis=-1) @ self.ma.radii)
+                i = int(np.argmax(vals))
+                val, params = float(vals[i]), [c, acc[i]]
+            if val > best[0]:
+                best = (val, params)
+        return best[1]
+
+    def dg_params(self, q0: np.ndarray) -> list[np.ndarray]:
+        e = self.engine
+        best: tuple[float, list[np.ndarray]] = (-1.0, [])
+        for c in (e.payload_positions if e.has_payload else e.payload_positions[:1]):
+            base, *terms = (np.array(g).reshape(-1) for g in self.dg_eval(q0, c))
+            kept = np.stack([terms[k] for k in self.keep_g]) if self.keep_g else np.zeros((0,
+                                                                                          len(q0)))
+            if self.dg.exact:
+                choice, val = _best_pattern(base[None], kept[None], self.dg.radii, False)
+                params = [c] + ([choice[1:]] if self.dg.weights is not None else [])
+            else:
+                val = float(np.linalg.norm(base) + np.linalg.norm(kept, axis=-1) @ self.dg.radii)
+                params = [c]
+            if val > best[0]:
+                best = (val, params)
+        return best[1]
+
+
+class _DeltaC(_Problem):
+    """``dC_max``: the engine's exact vertex maximum, or its triangle bound, over q."""
+
+    def __init__(self, parts: _DeltaParts, model: _Model, max_iter: int):
+        self.name, self.kind, self.parts = "dC_max", "sup", parts
+        bld = _Builder(model)
+        objective = parts.dc.expression(bld)
+        params = [parts.c_dc, parts.v] + ([parts.dc.weights] if parts.dc.weights is not None
+                                          else [])
+        self.nlp = _finish(model, bld, objective, params, "sup", max_iter)
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        return np.concatenate(self.parts.dc_params(q0, wit))
+
+
+class _W(_Problem):
+    """``w_max``: (sup‖ΔM q̈_d‖ + ‖q̇_d‖ sup‖ΔC‖ + sup‖Δg‖ + friction) / λmin(M_lo)."""
+
+    def __init__(self, parts: _DeltaParts, engine: BoundEngine, model: _Model, max_iter: int):
+        self.name, self.kind, self.parts = "w_max", "sup", parts
+        bld = _Builder(model)
+        numerator = (parts.ma.expression(bld) + engine.qd_dot_norm * parts.dc.expression(bld)
+                     + parts.dg.expression(bld) + engine.friction_norm)
+        objective = numerator / bld.eig(model.m_lo, "min")
+        params = [parts.c_dc, parts.v]
+        params += [parts.dc.weights] if parts.dc.weights is not None else []
+        params += [parts.c_ma, parts.a] + ([parts.ma.weights] if parts.ma.weights is not None
+                                           else [])
+        params += [parts.c_g] + ([parts.dg.weights] if parts.dg.weights is not None else [])
+        self.nlp = _finish(model, bld, objective, params, "sup", max_iter)
+
+    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
+        return np.concatenate(self.parts.dc_params(q0, wit) + self.parts.ma_params(q0)
+                              + self.parts.dg_params(q0))
+
+
+# ------------------------------------------------------------------------------------------
+# Per-engine cache
+# ------------------------------------------------------------------------------------------
+@dataclass
+class _Cache:
+    model: _Model
+    problems: dict[str, _Problem | str] = field(default_factory=dict)
+    parts: _DeltaParts | None = None
+    eig: _EigFamily | None = None
+    max_iter: int = 100
+
+
+_CACHE: weakref.WeakKeyDictionary[BoundEngine, _Cache] = weakref.WeakKeyDictionary()
+
+_WITNESS_OF = {"kappa_life": "M_max", "w_max": "dC_max"}
+"""Constants whose start vertex is read from another constant's witness."""
+
+
+def _cache(engine: BoundEngine, max_iter: int) -> _Cache:
+    cache = _CACHE.get(engine)
+    if cache is None or cache.max_iter != max_iter:
+        cache = _Cache(_Model(engine), max_iter=max_iter)
+        _CACHE[engine] = cache
+    return cache
+
+
+def _problem(engine: BoundEngine, cache: _Cache, name: str) -> _Problem | str:
+    """The constant's NLP (built on first use), or why it is not refined."""
+    if name in cache.problems:
+        return cache.problems[name]
+    m, it = cache.model, cache.max_iter
+    pos = engine.payload_positions
+    prob: _Problem | str
+    if name in ("Mc_max", "sigma_c") and m.inertia == "constant":
+        prob = f"{NOT_REFINED}: M_c is constant in q (exact)"
+    elif name == "Cc_max" and m.coriolis_model != "nominal":
+        prob = f"{NOT_REFINED}: the controller has no Coriolis term (C_c = 0)"
+    elif name == "Mcdot_max" and m.dc is None:
+        prob = f"{NOT_REFINED}: M_c is constant in q (Ṁ_c = 0)"
+    elif name in _EigView.COEF:
+        if cache.eig is None:
+            cache.eig = _EigFamily(m, it)
+        prob = _EigView(name, cache.eig, pos)
+    elif name == "kappa_life":
+        prob = _Rayleigh(name, "sup", m,
+                         lambda b: b.eig(m.m_up, "max") / b.eig(m.mc, "min"), True, pos, it)
+    elif name == "kappa_relax":
+        prob = _Rayleigh(name, "sup", m, lambda b: b.geig(m.m_up, m.mc), True, pos, it)
+    elif name == "Cc_max":
+        prob = _VelocityNorm(name, m, m.c_c, engine.velocity_vertices, it)
+    elif name == "Mcdot_max":
+        prob = _VelocityNorm(name, m, m.mc_dot, engine.velocity_vertices, it)
+    elif name in ("dC_max", "w_max"):
+        if cache.parts is None:
+            cache.parts = _DeltaParts(engine, m)
+        if name == "w_max":
+            prob = _W(cache.parts, engine, m, it)
+        elif cache.parts.dc.zero:
+            prob = f"{NOT_REFINED}: ΔC is identically zero (no uncertainty in C)"
+        else:
+            prob = _DeltaC(cache.parts, m, it)
+    else:
+        raise KeyError(name)
+    cache.problems[name] = prob
+    return prob
