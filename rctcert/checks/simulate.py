@@ -345,16 +345,18 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
     s = edot + np.einsum("tij,tj->ti", ric.L, e)
     cor2 = np.full(len(t), np.nan)
     lam_min = np.inf
-    energy = np.full(len(t), np.nan)  # ‖P^½ s‖
+    energy = np.full(len(t), np.nan)  # ‖M_c^½ s‖, for the controller metric
     tau = np.empty_like(q)
     for i, ti in enumerate(t):
-        m = real.mass(q[i])
-        p = m if metric == "M" else ctrl.mass(q[i])
-        lam_min = min(lam_min, float(np.linalg.eigvalsh(p)[0]))
-        energy[i] = math.sqrt(max(float(s[i] @ p @ s[i]), 0.0))
+        m, mc = real.mass(q[i]), ctrl.mass(q[i])
+        p = m if metric == "M" else mc
+        if sigma is None:  # the run's own σ_P, only when none is given
+            lam_min = min(lam_min, float(np.linalg.eigvalsh(p)[0]))
+        if metric == "M_c":
+            energy[i] = math.sqrt(max(float(s[i] @ p @ s[i]), 0.0))
         tau[i] = torque(ti, q[i], v[i])
         if np.all(np.isfinite(ric.L[i])):
-            a = sym(m @ ric.L[i] - kv * ctrl.mass(q[i]) + ctrl.coriolis(q[i], v[i]))
+            a = sym(m @ ric.L[i] - kv * mc + ctrl.coriolis(q[i], v[i]))
             lam = np.linalg.eigvalsh(a)
             # An upper bound of the true λmax: the computed one plus its rounding allowance.
             cor2[i] = lam[-1] + eigenvalue_allowance(n, np.abs(lam).max())
