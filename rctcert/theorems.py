@@ -76,12 +76,14 @@ class Lyapunov:
         metric: ``"M"`` (the real inertia, living choice) or ``"M_c"`` (the controller's).
         sigma: Key of the bound constant inf λmin(P) (``sigma`` or ``sigma_c``).
         norm: Key of the bound constant sup ‖P‖ (``M_max`` or ``Mc_max``).
+        sigma_symbol: How inf λmin(P) is written (``σ`` or ``σ_c``).
 
     """
 
     metric: str
     sigma: str
     norm: str
+    sigma_symbol: str
 
     @property
     def function(self) -> str:
@@ -89,8 +91,8 @@ class Lyapunov:
         return f"V = ½ sᵀ {self.metric} s"
 
 
-REAL_METRIC = Lyapunov("M", "sigma", "M_max")
-CONTROLLER_METRIC = Lyapunov("M_c", "sigma_c", "Mc_max")
+REAL_METRIC = Lyapunov("M", "sigma", "M_max", "σ")
+CONTROLLER_METRIC = Lyapunov("M_c", "sigma_c", "Mc_max", "σ_c")
 LYAPUNOV = {"k_life": REAL_METRIC, "k_relax": CONTROLLER_METRIC, "k_original": CONTROLLER_METRIC}
 """The Lyapunov function of each theorem (theory.md): the living choice uses M (that is what
 lets it exploit passivity); the relaxed and original theorems use M_c, as their terms
@@ -133,14 +135,13 @@ class Robustness:
     @property
     def rule(self) -> str:
         """How α was set, in symbols."""
-        s = "σ" if self.lyapunov.metric == "M" else "σ_c"
+        s = self.lyapunov.sigma_symbol
         return f"α = 1/(s̄√{s})" if self.given == "ultimate_bound" else f"α given; s̄ = 1/(α√{s})"
 
     @property
     def conclusion(self) -> str:
         """What the theorem concludes after T_b."""
-        p = self.lyapunov.metric
-        s = "σ" if p == "M" else "σ_c"
+        p, s = self.lyapunov.metric, self.lyapunov.sigma_symbol
         return f"‖{p}^½ s‖ ≤ 1/α after T_b, so ‖s‖ ≤ 1/(α√{s}) = s̄"
 
     def entry(self) -> dict[str, object]:
