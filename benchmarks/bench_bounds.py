@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rctcert.bounds import BoundEngine
+from rctcert.bounds.engine import BoundEngine
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve
 from rctcert.samples import sample_region
 from rctcert.spec import load_spec
-from rctcert.symbolic import Basis
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 

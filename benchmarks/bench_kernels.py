@@ -1,4 +1,4 @@
-"""Microseconds per small matrix: the C kernels of rctcert.kernels against the numpy route.
+"""Microseconds per small matrix: the C kernels of rctcert.native.kernels against the numpy route.
 
     python benchmarks/bench_kernels.py [--configs 4096] [--bodies 8] [--repeats 5]
                                        [--chunk 256] [case ...]
@@ -7,13 +7,14 @@ A case is ``n:P`` (matrix size : velocity vertices); default ``6:32 7:64``. For 
 times, interleaved so that machine noise hits both alike, on random Christoffel tensors
 ``Γ`` of shape ``(configs, bodies, n, n, n)`` and ±1 vertices ``(P, n)``:
 
-* ``C``: :func:`rctcert.kernels.vertex_spectral_norms` on the whole batch;
+* ``C``: :func:`rctcert.native.kernels.vertex_spectral_norms` on the whole batch;
 * ``numpy``: the engine's current route, ``spectral_norm(contract(Γ, V, out_axis=1))``
   (tensordot, Gram matrices, eigvalsh), on chunks of ``--chunk`` configurations as the
   engine calls it (``--chunk 0``: the whole batch at once);
 
 and, per configuration rather than per (body, vertex), the two symmetric kernels
-(:func:`~rctcert.kernels.vertex_sym_abs_max` for Ṁ_c, :func:`~rctcert.kernels.sym_eig_extremes`
+(:func:`~rctcert.native.kernels.vertex_sym_abs_max` for Ṁ_c,
+:func:`~rctcert.native.kernels.sym_eig_extremes`
 for M) against ``eigvalsh``. It prints medians over the repeats (µs per matrix) and the
 largest difference between the two routes, relative to the largest value in its row.
 """
@@ -28,8 +29,8 @@ from functools import partial
 
 import numpy as np
 
-from rctcert import kernels
-from rctcert.vertices import contract, spectral_norm
+from rctcert.bounds.vertices import contract, spectral_norm
+from rctcert.native import kernels
 
 
 def _chunked(fn: Callable[[np.ndarray], np.ndarray], x: np.ndarray, chunk: int) -> np.ndarray:

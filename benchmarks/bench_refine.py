@@ -27,14 +27,15 @@ import statistics
 import time
 from pathlib import Path
 
-from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
+from rctcert.bounds.confidence import scenario_epsilon
+from rctcert.bounds.constants import CONSTANT_BY_NAME
+from rctcert.bounds.engine import BoundEngine
 from rctcert.check import check
-from rctcert.confidence import scenario_epsilon
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve
 from rctcert.refine import refine
 from rctcert.samples import sample_region
 from rctcert.spec import load_spec
-from rctcert.symbolic import Basis
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 

@@ -37,3 +37,13 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
 
 
 __all__ = ["write_atomic"]
+
+
+def cache_root() -> Path:
+    """The one root of rctcert's caches: ``$RCTCERT_CACHE``, else ``~/.cache/rctcert``.
+
+    Compiled models live in ``compiled/`` under it (:func:`rctcert.native.build.cache_dir`),
+    certificates in ``certificates/`` (:func:`rctcert.certificate.cache.cache_dir`).
+    """
+    return Path(os.environ.get("RCTCERT_CACHE") or Path.home() / ".cache" / "rctcert")
+

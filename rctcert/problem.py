@@ -156,7 +156,7 @@ def resolve(spec: Spec) -> Problem:
     _positive(viscous, names, "[uncertainty].viscous_friction", src, strict=False)
     _positive(coulomb, names, "[uncertainty].coulomb_friction", src, strict=False)
 
-    from rctcert.budget import check_vertex_budget, tree_blocks, use_blocks  # before loading
+    from rctcert.bounds.budget import check_vertex_budget, tree_blocks, use_blocks  # before loading
 
     blocks = tree_blocks(robot_src.urdf.joints, names) if use_blocks() else None
     check_vertex_budget(qdot_max, src, blocks, names)

@@ -6,7 +6,7 @@ form gates and the printed one is computed beside it, labelled ``printed``: it i
 never used for the verdict.
 
 Notation: ``‖M^-½‖ = 1/√σ`` and ``‖M⁻¹‖ = 1/σ`` with σ the lower bound of λmin(M); the
-other constants are those of :mod:`rctcert.bounds`. Every term has unit 1/s.
+other constants are those of :mod:`rctcert.bounds.engine`. Every term has unit 1/s.
 
 **The frozen-time comparison gain** ``k_1_frozen``, for the frozen Riccati check (evidence,
 not a threshold of any theorem). Lemma 1 follows Q = L − μI along the motion; with Q̇ from

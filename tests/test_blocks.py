@@ -1,4 +1,4 @@
-"""Tree robots computed block by block (rctcert.blocks) against the whole-robot engine.
+"""Tree robots computed block by block (rctcert.bounds.blocks) against the whole-robot engine.
 
 The tree is written here: a fixed base carrying two two-joint branches, one heavy and one
 light, so that the largest ‖M‖ and the smallest σ_c sit in different blocks, with mass
@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rctcert.blocks import BlockEngine, independent_blocks
-from rctcert.bounds import CONSTANTS, BoundEngine
+from rctcert.bounds.blocks import BlockEngine, independent_blocks
+from rctcert.bounds.constants import CONSTANTS
+from rctcert.bounds.engine import BoundEngine
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve
 from rctcert.spec import load_spec
-from rctcert.symbolic import Basis
 
 RTOL = 1e-9
 
@@ -129,7 +130,7 @@ def test_kappa_life_is_not_the_largest_blocks(tree) -> None:
 # -- refinement per block, against the whole robot and brute force --------------------------
 @pytest.fixture(scope="module")
 def refined(tree):
-    from rctcert.blocks import refine_blocks
+    from rctcert.bounds.blocks import refine_blocks
     from rctcert.refine import refine
 
     problem, whole, blocks, qs = tree
@@ -194,7 +195,7 @@ def test_kappa_life_combination_beats_every_block_pair(tree, refined) -> None:
 
 
 def test_tree_blocks_from_the_urdf_match_the_model(tree) -> None:
-    from rctcert.budget import tree_blocks
+    from rctcert.bounds.budget import tree_blocks
     from rctcert.robot.urdf import read_urdf
 
     problem, _, _, _ = tree

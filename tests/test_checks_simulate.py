@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rctcert.bounds import BoundEngine
+from rctcert.bounds.engine import BoundEngine
 from rctcert.checks.models import (
     ControllerModel,
     Dynamics,
@@ -27,9 +27,9 @@ from rctcert.checks.models import (
 )
 from rctcert.checks.plot import plot_trace
 from rctcert.checks.simulate import ScenarioConfig, draw_scenario, run_scenario
+from rctcert.dynamics.symbolic import Basis, christoffel
 from rctcert.problem import Problem, resolve
 from rctcert.spec import load_spec, parse_spec
-from rctcert.symbolic import Basis, christoffel
 
 TIGHT = ScenarioConfig(rtol=1e-10, atol=1e-12, samples=301)
 
@@ -92,7 +92,7 @@ def test_controller_model_matches_the_engine(inertia: str, coriolis: str, gravit
     qs = rng.uniform(p.q_min, p.q_max, size=(4, 2))
     v = rng.uniform(-1, 1, size=2)
     bt = basis.bodies(qs)
-    mc, _, gamma, gc = engine._controller(bt.M.sum(1), bt.dM.sum(1), bt.g.sum(1))
+    mc, _, gamma, gc = engine.controller.batch(bt.M.sum(1), bt.dM.sum(1), bt.g.sum(1))
     for i, q in enumerate(qs):
         np.testing.assert_allclose(ctrl.mass(q), mc[i], atol=1e-12)
         np.testing.assert_allclose(ctrl.coriolis(q, v), gamma[i] @ v, atol=1e-11)

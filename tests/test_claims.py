@@ -25,18 +25,18 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rctcert.certificate.verify import verify_data
-from rctcert.check import Result, check
-from rctcert.checks import riccati
-from rctcert.checks.models import ControllerModel
-from rctcert.checks.simulate import run_scenario
-from rctcert.confidence import (
+from rctcert.bounds.confidence import (
     binomial_tail,
     joint_scenario_epsilon,
     scenario_epsilon,
     stopping_looks,
 )
-from rctcert.kernels import sym_eig_extremes
+from rctcert.certificate.verify import verify_data
+from rctcert.check import Result, check
+from rctcert.checks import riccati
+from rctcert.checks.models import ControllerModel
+from rctcert.checks.simulate import run_scenario
+from rctcert.native.kernels import sym_eig_extremes
 from rctcert.options import CheckOptions
 from rctcert.problem import resolve
 from rctcert.rounding import THRESHOLD_RTOL, eigenvalue_allowance, exceeds

@@ -20,11 +20,12 @@ import pytest
 import scipy.linalg
 from scipy.optimize import minimize, minimize_scalar
 
-from rctcert.bounds import CONSTANTS, BoundEngine
+from rctcert.bounds.constants import CONSTANTS
+from rctcert.bounds.engine import BoundEngine
 from rctcert.check import check
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem, resolve
 from rctcert.spec import Spec, parse_spec
-from rctcert.symbolic import Basis
 
 # --------------------------------------------------------------------------------------
 # Tolerances, all in one place.

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rctcert.confidence import (
+from rctcert.bounds.confidence import (
     assess,
     converged,
     iid_worst,
@@ -187,7 +187,7 @@ def test_sampling_rejects_bad_input():
 # assess: the fields of one bound
 # --------------------------------------------------------------------------------------
 def _bound(name: str, per_sample: np.ndarray):
-    from rctcert.bounds import CONSTANT_BY_NAME, Bound
+    from rctcert.bounds.constants import CONSTANT_BY_NAME, Bound
 
     kind = CONSTANT_BY_NAME[name].kind
     i = int(np.argmax(per_sample) if kind == "sup" else np.argmin(per_sample))

@@ -1,6 +1,6 @@
 """Dynamics of every bundled robot: pinocchio, finite differences and the CasADi mirror.
 
-pinocchio is the one source of the model (``rctcert.symbolic``); the engine evaluates a
+pinocchio is the one source of the model (``rctcert.dynamics.symbolic``); the engine evaluates a
 CasADi mirror of it. Here pinocchio's Coriolis matrix is checked against the Christoffel
 symbols of its own mass matrix (by finite differences), the mirror against pinocchio, the
 passivity property the theorems rely on, and the compiled path against CasADi's VM.
@@ -17,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from rctcert.dynamics.symbolic import Basis, christoffel
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot
 from rctcert.robot.catalog import BUNDLED
-from rctcert.symbolic import Basis, christoffel
 
 # --------------------------------------------------------------------------------------
 # Tolerances, all in one place (norm-wise: Frobenius norm of the difference over that of

@@ -1,4 +1,4 @@
-"""``rctcert.kernels`` against numpy (SVD and eigvalsh) on hard small eigenproblems."""
+"""``rctcert.native.kernels`` against numpy (SVD and eigvalsh) on hard small eigenproblems."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rctcert import kernels
-from rctcert.vertices import contract, spectral_norm
+from rctcert.bounds.vertices import contract, spectral_norm
+from rctcert.native import kernels
 
 TOL = {
     # Largest singular value / spectral radius: both routes are backward stable with an
@@ -314,7 +314,7 @@ def test_compiled_kernel_does_not_materialise_the_vertex_batch() -> None:
 
 @needs_c
 def test_library_is_cached_under_cache_dir(tmp_path: Path) -> None:
-    code = ("from rctcert import kernels; import numpy as np; assert kernels.available(); "
+    code = ("from rctcert.native import kernels; import numpy as np; assert kernels.available(); "
             "print(kernels.sym_eig_extremes(np.diag([1.0, 2.0]), backend='c'))")
     env = {**os.environ, "RCTCERT_CACHE": str(tmp_path)}
     env.pop("RCTCERT_NO_COMPILE", None)

@@ -9,7 +9,8 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
-from rctcert.compiled import NATIVE, BatchFunction, native_source
+from rctcert.dynamics.batch import BatchFunction
+from rctcert.native.build import NATIVE, native_source
 
 CC = shutil.which("gcc") or shutil.which("cc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")

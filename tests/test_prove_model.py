@@ -15,9 +15,9 @@ import pinocchio as pin
 import pytest
 from prove_support import loaded
 
+from rctcert.dynamics.symbolic import Basis
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.model import mass_model, unpack_upper
-from rctcert.symbolic import Basis
 
 TOL_CRBA = 1e-10
 N_Q = 25

@@ -26,13 +26,14 @@ from scipy.optimize import minimize_scalar
 import rctcert.refine as rf
 import rctcert.refine.driver as rf_driver
 import rctcert.refine.problems as rf_problems
-from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
+from rctcert.bounds.constants import CONSTANT_BY_NAME
+from rctcert.bounds.engine import BoundEngine
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve
 from rctcert.refine import NOT_REFINED, Refinement, refine, refined_values, spread_starts
 from rctcert.robot.catalog import BUNDLED
 from rctcert.samples import sample_region
 from rctcert.spec import Spec, parse_spec
-from rctcert.symbolic import Basis
 
 TOL = {
     # Refined vs the closed-form extreme. The NLP converges to IPOPT's tol (1e-10) at a

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from rctcert.bounds import CONSTANTS
+from rctcert.bounds.constants import CONSTANTS
 from rctcert.check import Result, check
 from rctcert.robot.catalog import bundled
 from rctcert.spec import parse_spec

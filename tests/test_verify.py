@@ -265,7 +265,7 @@ def test_the_code_digest_covers_the_whole_package() -> None:
     """Every stage's source is hashed (the digest lives in a subpackage now)."""
     root = Path(cache.__file__).resolve().parents[1]
     files = {p.relative_to(root).as_posix() for p in cache.source_files()}
-    for needed in ("bounds.py", "theorems.py", "spec/schema.py", "checks/run.py",
+    for needed in ("bounds/engine.py", "theorems.py", "spec/schema.py", "checks/run.py",
                    "native/kernels.c", "report/templates/report.html.j2",
                    "robots/planar_2link.urdf"):
         assert needed in files, needed

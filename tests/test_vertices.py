@@ -1,4 +1,4 @@
-"""``rctcert.vertices`` against brute force on random small problems."""
+"""``rctcert.bounds.vertices`` against brute force on random small problems."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ import itertools
 import numpy as np
 import pytest
 
-from rctcert.status import Method
-from rctcert.vertices import (
+from rctcert.bounds.vertices import (
     box_vertices,
     contract,
     spectral_norm,
     sup_norm_affine,
 )
+from rctcert.status import Method
 
 TOL = {
     # Same quantity, different floating-point routes (sqrt(λmax(AᵀA)) by eigvalsh vs SVD,

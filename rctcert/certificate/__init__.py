@@ -1,6 +1,8 @@
 """The certificate: the single source of truth, and what is done with it.
 
 * :mod:`~rctcert.certificate.document`: :class:`Certificate`, the JSON document, its schema;
+* :mod:`~rctcert.certificate.build`: the document laid out from the stages' typed results;
+* :mod:`~rctcert.certificate.statements`: its sentences (summary, basis, assumptions);
 * :mod:`~rctcert.certificate.seal`: the digest that makes an edit visible;
 * :mod:`~rctcert.certificate.cache`: unchanged runs served from disk;
 * :mod:`~rctcert.certificate.verify`: re-derive everything a certificate claims.

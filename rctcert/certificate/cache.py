@@ -7,7 +7,7 @@ the stored certificate instead of sampling again: hashing two files and reading 
 file costs milliseconds.
 
 Entries live in ``$RCTCERT_CACHE/certificates`` (the same root as the compiled models of
-:mod:`rctcert.compiled`), default ``~/.cache/rctcert/certificates``, one ``<key>.json``
+:mod:`rctcert.native.build`), default ``~/.cache/rctcert/certificates``, one ``<key>.json``
 per key, written atomically. A missing, unreadable or foreign entry is a miss, never an
 error. Delete the folder to empty the cache.
 """
@@ -25,7 +25,7 @@ from typing import Any
 from rctcert import __version__
 from rctcert.certificate.document import SCHEMA, Certificate
 from rctcert.errors import InputError
-from rctcert.files import write_atomic
+from rctcert.files import cache_root, write_atomic
 from rctcert.robot.catalog import locate
 from rctcert.spec import Spec
 
@@ -38,8 +38,7 @@ def cache_dir() -> Path:
     """
     if os.environ.get("RCTCERT_CERT_CACHE"):
         return Path(os.environ["RCTCERT_CERT_CACHE"])
-    root = os.environ.get("RCTCERT_CACHE") or Path.home() / ".cache" / "rctcert"
-    return Path(root) / "certificates"
+    return cache_root() / "certificates"
 
 
 PACKAGE = Path(__file__).resolve().parents[1]

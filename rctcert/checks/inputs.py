@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds import Bound
+from rctcert.bounds.constants import Bound
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem
-from rctcert.symbolic import Basis
 from rctcert.theorems import Robustness, Threshold
 
 

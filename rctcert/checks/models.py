@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from rctcert.dynamics.controller import Controller
 from rctcert.problem import Problem
 
 
@@ -145,36 +146,23 @@ class Dynamics:
 
 
 class ControllerModel:
-    """The controller's (M_c, C_c, g_c) at a state, per ``spec.controller``.
+    """The controller's (M_c, C_c, g_c) at a state, from the nominal pinocchio model.
 
-    Derived from the nominal pinocchio model as :meth:`rctcert.bounds.BoundEngine._controller`
-    derives it from the mirror: ``inertia`` nominal | diagonal | constant (M at the region's
-    centre); ``coriolis`` nominal (the nominal model's Christoffel matrix, whatever M_c is)
-    | none; ``gravity`` nominal | none.
+    The rule is :class:`~rctcert.dynamics.controller.Controller`'s, the one the bounds use.
     """
 
     def __init__(self, problem: Problem):
-        self.spec = problem.spec.controller
+        self.rule = Controller.of(problem)
         self.nominal = Dynamics(problem.robot.model)
-        self.n = problem.robot.dof
-        self._constant = (self.nominal.mass(problem.q_centre)
-                          if self.spec.inertia == "constant" else None)
 
     def mass(self, q: np.ndarray) -> np.ndarray:
         """M_c(q)."""
-        if self._constant is not None:
-            return self._constant.copy()
-        m = self.nominal.mass(q)
-        return np.diag(np.diag(m)) if self.spec.inertia == "diagonal" else m
+        return self.rule.mass(self.nominal.mass(q))
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C_c(q, q̇)."""
-        if self.spec.coriolis == "none":
-            return np.zeros((self.n, self.n))
-        return self.nominal.coriolis(q, v)
+        return self.rule.coriolis_matrix(self.nominal.coriolis(q, v))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """g_c(q)."""
-        if self.spec.gravity == "none":
-            return np.zeros(self.n)
-        return self.nominal.gravity(q)
+        return self.rule.gravity_vector(self.nominal.gravity(q))

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.budget import MAX_VELOCITY_JOINTS
+from rctcert.bounds.budget import MAX_VELOCITY_JOINTS
 from rctcert.certificate.document import _clean
 from rctcert.checks import riccati, sdp
 from rctcert.checks.empirical import minimal_gain, threshold_entry
@@ -31,6 +31,7 @@ from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
 from rctcert.checks.states import DEFAULT_STATES, StateModel, States, select_states
 from rctcert.status import CheckStatus
 from rctcert.theorems import Robustness
+from rctcert.ties import worst_index
 
 STATUSES = tuple(CheckStatus)
 """Every status a check may report (:class:`rctcert.status.CheckStatus`)."""
@@ -94,7 +95,7 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
 
     moving = int(np.count_nonzero(problem.qdot_max > 0))
     if (sdp or riccati) and moving > MAX_VELOCITY_JOINTS:
-        # A tree whose blocks the bounds took one by one (rctcert.blocks): Corollary 2's L
+        # A tree whose blocks the bounds took one by one (rctcert.bounds.blocks): Corollary 2's L
         # is a full matrix, so the state checks do not split per block, and the whole
         # velocity box has too many vertices to choose their states from.
         why = (f"not run: {moving} moving joints, so the states would be chosen over the "
@@ -173,7 +174,7 @@ def _corollary2(st: States, mu: float, kv: float | None, names: tuple[str, ...],
         gap = abs(k_batch - float(each.certified.max())) / abs(k_batch)
         if gap > sdp.AGREE_RTOL:
             problems.append(f"batch SDP gain differs from the largest per-state gain by {gap:.2g}")
-    worst = int(np.nanargmax(np.where(np.isfinite(each.value), each.value, golden.upper)))
+    worst = int(worst_index(np.where(np.isfinite(each.value), each.value, golden.upper)))
     entry: dict[str, Any] = {
         "status": CheckStatus.INCONCLUSIVE,
         "k_min": k_batch,
@@ -291,7 +292,7 @@ def _riccati_frozen(st: States, mu: float, kv: float | None, names: tuple[str, .
         entry["reason"] = "no gain given (the ratio at k_1 is reported under at_k_1)"
         return entry
     sol = riccati.solve_frozen(data, kv)
-    worst = int(np.argmax(sol.ratio))
+    worst = int(worst_index(sol.ratio))
     predicted = kv > k_frozen
     entry.update({
         "max_ratio": _num(sol.ratio.max()),

@@ -31,13 +31,14 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.blocks import independent_blocks
-from rctcert.bounds import BoundEngine
-from rctcert.budget import use_blocks
+from rctcert.bounds.blocks import independent_blocks
+from rctcert.bounds.budget import use_blocks
+from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.vertices import box_vertices, sign_patterns
 from rctcert.checks.lmi import Cor2, screen_gain
+from rctcert.dynamics.symbolic import Basis, christoffel
 from rctcert.problem import Problem
-from rctcert.symbolic import Basis, christoffel
-from rctcert.vertices import box_vertices, sign_patterns
+from rctcert.ties import worst_first, worst_index
 
 DEFAULT_STATES = 64
 PARAM_BUDGET = 256
@@ -152,7 +153,7 @@ class StateModel:
                 m[rows] += mass[rows, None, None] * pt.M[inv[rows], 0]
                 if dm is not None:
                     dm[rows] += mass[rows, None, None, None] * pt.dM[inv[rows], 0]
-        mc, _, gamma_c, _ = self.engine._controller(bt.M.sum(axis=1), bt.dM.sum(axis=1),
+        mc, _, gamma_c, _ = self.engine.controller.batch(bt.M.sum(axis=1), bt.dM.sum(axis=1),
                                                     bt.g.sum(axis=1))
         cc = np.einsum("nijk,nk->nij", gamma_c[inv], qdot)
         return m, dm, np.array(mc)[inv], cc
@@ -180,7 +181,7 @@ class StateModel:
         lam = np.stack([np.linalg.eigvalsh(self.cor2(
             qs, np.zeros_like(qs), scales, mass, np.repeat(c[None], nq, axis=0)).M)[:, -1]
             for c in positions])
-        return scales, mass, positions[np.argmax(lam, axis=0)]
+        return scales, mass, positions[worst_index(lam, axis=0)]
 
     def param_vertices(self, budget: int = PARAM_BUDGET) -> tuple[np.ndarray, np.ndarray,
                                                                    np.ndarray, str]:
@@ -245,7 +246,7 @@ def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.
     over_v = at_rest + result_bounds["Cc_max"].per_sample * result_bounds["Mcinv_max"].per_sample
     for label, score, take in (("gain_bound", over_v, count), ("gain_at_rest", at_rest,
                                                                 count // 2)):
-        for i in np.argsort(score)[::-1][:take]:
+        for i in worst_first(score)[:take]:
             qs.append(np.asarray(samples[i], dtype=float))
             origin.append(f"top:{label}")
     q = np.array(qs)
@@ -277,24 +278,24 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
                         np.repeat(up_s, len(vel), axis=0), np.repeat(up_m, len(vel)),
                         np.repeat(up_o, len(vel), axis=0))
         score_v = screen_gain(c2).reshape(nq, len(vel))
-        worst_v = vel[np.argmax(score_v, axis=1)]
+        worst_v = vel[worst_index(score_v, axis=1)]
         first = score_v.max(axis=1)
 
     # Step 3: every parameter candidate at that velocity, for the witnesses and the
     # configurations that scored worst so far.
     count = max(count, 1)
     witnesses = [i for i, o in enumerate(origin) if not o.startswith("top:")]
-    ranked = witnesses + [int(i) for i in np.argsort(first)[::-1] if i not in set(witnesses)]
+    ranked = witnesses + [int(i) for i in worst_first(first) if i not in set(witnesses)]
     keep = np.array(ranked[:max(count, len(witnesses))])
     npar, nk = len(scales), len(keep)
     c2 = model.cor2(np.repeat(qs[keep], npar, axis=0), np.repeat(worst_v[keep], npar, axis=0),
                     np.tile(scales, (nk, 1)), np.tile(mass, nk), np.tile(offsets, (nk, 1)))
     score_p = screen_gain(c2).reshape(nk, npar)
-    worst_p = np.argmax(score_p, axis=1)
+    worst_p = worst_index(score_p, axis=1)
     score = score_p[np.arange(nk), worst_p]
 
     is_witness = np.array([not origin[i].startswith("top:") for i in keep])
-    order = list(np.flatnonzero(is_witness)) + [j for j in np.argsort(score)[::-1]
+    order = list(np.flatnonzero(is_witness)) + [j for j in worst_first(score)
                                                if not is_witness[j]]
     chosen = np.array(sorted(order[:count], key=lambda j: -score[j]))
     rows = keep[chosen]
@@ -360,7 +361,7 @@ def _velocity_by_block(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m
                                 np.repeat(up_m[rows], len(vk)),
                                 np.repeat(up_o[rows], len(vk), axis=0))
                 score = screen_gain(c2).reshape(len(rows), len(vk))
-                pick = np.argmax(score, axis=1)
+                pick = worst_index(score, axis=1)
                 top = score[np.arange(len(rows)), pick]
                 better = top > best[rows]
                 current[rows[better]] = cand.reshape(len(rows), len(vk), -1)[better,

@@ -1,5 +1,5 @@
-/* Small dense symmetric eigenproblems in bulk: see rctcert/kernels.py for the method,
-   its accuracy and the Python side. Compiled once per machine by rctcert.compiled. */
+/* Small dense symmetric eigenproblems in bulk: see rctcert/native/kernels.py for the method,
+   its accuracy and the Python side. Compiled once per machine by rctcert.native.build. */
 #include <math.h>
 #include <float.h>
 

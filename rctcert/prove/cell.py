@@ -28,12 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rctcert.bounds.vertices import sign_patterns
 from rctcert.prove import intervals as iv
 from rctcert.prove.corners import corners, lambda_min_corners, rotate
 from rctcert.prove.eig import lambda_max_upper, lambda_min_lower, lambda_min_point, perron_upper
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.model import MassModel, unpack_upper
-from rctcert.vertices import sign_patterns
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """M(q) as a body-frame composite-rigid-body recursion in CasADi SX, written for intervals.
 
-The mirror in :mod:`rctcert.symbolic` writes ``M = Σ Jᵀ (m, R I Rᵀ) J`` in the world frame:
+The mirror in :mod:`rctcert.dynamics.symbolic` writes ``M = Σ Jᵀ (m, R I Rᵀ) J`` in the world frame:
 fine in floating point, but interval evaluation loses ``cos² + sin² = 1`` and the
 ``R I Rᵀ`` cancellations and comes out 33–90× wider than the true range
 (shared/design/proof.md). Here M is the composite-rigid-body algorithm (Featherstone's
@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from rctcert.symbolic import _joints  # the mirror's reading of the pinocchio joints
+from rctcert.dynamics.symbolic import _joints  # the mirror's reading of the pinocchio joints
 
 Vec = list[ca.SX]  # three SX scalars
 Sym = dict[tuple[int, int], ca.SX]  # a symmetric 3x3 matrix by (row, col), row <= col

@@ -10,10 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds import CONSTANT_BY_NAME, CONSTANTS, Bound, BoundEngine, default_workers
+from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
+from rctcert.bounds.engine import BoundEngine, default_workers, w_terms
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
 from rctcert.refine.result import DERIVED, Refinement
+from rctcert.ties import worst_first
 
 
 # ------------------------------------------------------------------------------------------
@@ -28,7 +30,7 @@ def spread_starts(per_sample: np.ndarray, qs: np.ndarray, q_min: np.ndarray,
     ``min_distance`` times the box diagonal (in coordinates normalised to [0, 1] per
     joint) from all chosen ones. If fewer qualify, the list is shorter.
     """
-    order = np.argsort(-per_sample if kind == "sup" else per_sample, kind="stable")
+    order = worst_first(per_sample, largest=kind == "sup")
     unit = (qs - q_min) / (q_max - q_min)
     limit = min_distance * np.sqrt(qs.shape[1])
     chosen: list[int] = []
@@ -186,9 +188,7 @@ def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, 
     if name == "dC_max" and not engine.params_exact:
         return {"attained": float(chunk.values["_dC_attained"][row])}
     if name == "w_max":
-        keys = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
-        terms = chunk.values["_w_terms"][row]
-        return {"w_terms": {k: float(v) for k, v in zip(keys, terms, strict=True)}}
+        return {"w_terms": w_terms(chunk.values["_w_terms"][row])}
     return {}
 
 

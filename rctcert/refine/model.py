@@ -7,7 +7,7 @@ from typing import Any
 
 import casadi as ca
 
-from rctcert.bounds import BoundEngine
+from rctcert.bounds.engine import BoundEngine
 
 
 # ------------------------------------------------------------------------------------------
@@ -59,18 +59,9 @@ class _Model:
         self.d0 = [sum((d[j] for d in self.d_k[1:]), self.d_k[0][j]) for j in range(n)]
         self.g0 = sum(self.g_k[1:], self.g_k[0])
 
-        ctl = engine.p.spec.controller
+        ctl = engine.controller
         self.inertia, self.coriolis_model, self.gravity = ctl.inertia, ctl.coriolis, ctl.gravity
-        if ctl.inertia == "nominal":
-            self.mc: ca.SX = self.m0
-            self.dc: list[ca.SX] | None = self.d0
-        elif ctl.inertia == "diagonal":
-            self.mc = ca.diag(ca.diag(self.m0))
-            self.dc = [ca.diag(ca.diag(d)) for d in self.d0]
-        else:  # constant: M at the region's centre, as BoundEngine computes it
-            centre = b.bodies(engine.p.q_centre[None, :]).M.sum(axis=1)[0]
-            self.mc = ca.SX(ca.DM(centre))
-            self.dc = None
+        self.mc, self.dc = engine.controller.symbolic(self.m0, self.d0)
         x = engine.x
         self.m_up = (1 + x) * self.m0 + engine.m_hi * self.m_p
         self.m_lo = (1 - x) * self.m0

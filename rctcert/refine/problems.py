@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rctcert.bounds import CONSTANT_BY_NAME, BoundEngine
+from rctcert.bounds.constants import CONSTANT_BY_NAME
+from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.vertices import sign_patterns
 from rctcert.refine.model import _coriolis, _is_zero, _Model
 from rctcert.refine.nlp import _NLP, _Builder, _finish, _sense
 from rctcert.refine.result import NOT_REFINED
-from rctcert.vertices import sign_patterns
 
 
 # ------------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from rctcert.bounds import CONSTANT_BY_NAME
+from rctcert.bounds.constants import CONSTANT_BY_NAME
 
 IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """IPOPT return statuses that mean a local optimum was found."""
@@ -72,7 +72,7 @@ class Refinement:
         refined_at: Where ``refined`` is attained, in the format of ``Bound.at`` (``None``
             if nothing was solved); ``refined_at["q"]`` is the configuration by joint.
         refined_by: How ``refined`` was obtained, when not :data:`REFINED_BY`'s text (the
-            block-wise combination of :func:`rctcert.blocks.refine_blocks`).
+            block-wise combination of :func:`rctcert.bounds.blocks.refine_blocks`).
 
     """
 

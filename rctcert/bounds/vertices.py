@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rctcert.status import Method
+from rctcert.ties import worst_index
 
 
 def sign_patterns(k: int, *, symmetric: bool = False) -> np.ndarray:
@@ -140,18 +141,18 @@ def sup_norm_affine(
     if 2**k * per_config <= exact_limit:
         stacked = base[..., None, :, :] if matrix else base[..., None, :]
         norms = _norm(stacked + contract(terms, sign_patterns(k), axis=axis), matrix)
-        best = np.argmax(norms, axis=-1)
-        value = np.take_along_axis(norms, best[..., None], axis=-1)[..., 0]
+        best = worst_index(norms, axis=-1)
+        value = norms.max(axis=-1)
         if worst_over is None:
             return BoxSup(value, value, best, Method.VERTEX)
-        which = np.argmax(value, axis=worst_over)
-        value, best = _pick(value, which, worst_over), _pick(best, which, worst_over)
-        return BoxSup(value, value, best, Method.VERTEX, which)
+        top = worst_index(value, axis=worst_over)
+        value, best = value.max(axis=worst_over), _pick(best, top, worst_over)
+        return BoxSup(value, value, best, Method.VERTEX, top)
     value = _norm(base, matrix) + _norm(terms, matrix).sum(axis=-1)
     which = None
     if worst_over is not None:
-        which = np.argmax(value, axis=worst_over)
-        value = _pick(value, which, worst_over)
+        which = worst_index(value, axis=worst_over)
+        value = value.max(axis=worst_over)
         base, terms = _pick(base, which, worst_over), _pick(terms, which, worst_over)
     # The two uniform vertices (all δ at +r, all at -r) give a value actually attained.
     total = terms.sum(axis=axis)

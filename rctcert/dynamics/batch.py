@@ -14,72 +14,14 @@ CasADi's own virtual machine: identical results, slower.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
-
-NATIVE = Path(__file__).resolve().parent / "native"
-"""The C sources shipped with the package (``rctcert/native/``)."""
-
-
-def native_source(name: str) -> str:
-    """The text of ``rctcert/native/<name>`` (part of every compiled library's hash)."""
-    return (NATIVE / name).read_text(encoding="utf-8")
-
+from rctcert.native.build import native_source, shared_library
 
 _BATCH_LOOP = native_source("batch_loop.c.in")
 """The batch loop appended to CasADi's generated code (``rctcert/native/batch_loop.c.in``)."""
-
-
-def cache_dir() -> Path:
-    """Where compiled models are kept: ``$RCTCERT_CACHE`` or ``~/.cache/rctcert``."""
-    root = os.environ.get("RCTCERT_CACHE") or Path.home() / ".cache" / "rctcert"
-    return Path(root) / "compiled"
-
-
-def _compiler() -> str | None:
-    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
-        return None
-    return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-
-
-def shared_library(source: str, name: str) -> ctypes.CDLL | None:
-    """Compile C ``source`` into a shared library once per machine and load it.
-
-    The library is cached in :func:`cache_dir` under ``name`` and the hash of the source and
-    flags, and written atomically, so concurrent runs never load half a file.
-
-    Returns:
-        The loaded library, or None when no compiler is found or compilation fails (the
-        callers then fall back to Python/numpy paths with identical semantics).
-
-    """
-    cc = _compiler()
-    if cc is None:
-        return None
-    digest = hashlib.sha256((source + " ".join(_FLAGS)).encode()).hexdigest()[:24]
-    target = cache_dir() / f"{name}-{digest}.so"
-    if not target.exists():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            src = Path(tmp) / f"{name}.c"
-            src.write_text(source)
-            out = Path(tmp) / f"{name}.so"
-            cmd = [cc, *_FLAGS, str(src), "-o", str(out), "-lm"]
-            if subprocess.run(cmd, capture_output=True).returncode != 0:
-                return None
-            tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copy(out, tmp_target)
-            os.replace(tmp_target, target)
-    return ctypes.CDLL(str(target))
 
 
 class BatchFunction:

@@ -27,22 +27,14 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rctcert.budget import check_vertex_budget
-from rctcert.kernels import (
-    available,
-    sym_eig_extremes,
-    vertex_spectral_norms,
-    vertex_sym_abs_max,
-)
-from rctcert.problem import Problem
-from rctcert.status import Method
-from rctcert.symbolic import Basis, BodyTerms, christoffel
-from rctcert.vertices import (
+from rctcert.bounds.budget import check_vertex_budget
+from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef
+from rctcert.bounds.vertices import (
     box_vertices,
     contract,
     sign_patterns,
@@ -50,6 +42,17 @@ from rctcert.vertices import (
     sup_norm_affine,
     vector_norm,
 )
+from rctcert.dynamics.controller import Controller
+from rctcert.dynamics.symbolic import Basis, BodyTerms, christoffel
+from rctcert.native.kernels import (
+    available,
+    sym_eig_extremes,
+    vertex_spectral_norms,
+    vertex_sym_abs_max,
+)
+from rctcert.problem import Problem
+from rctcert.status import Method
+from rctcert.ties import worst_index
 
 EXACT_LIMIT = 1024
 """Matrix norms per configuration that vertex enumeration may cost before the sound bound
@@ -57,67 +60,6 @@ is used instead (parameter vertices times velocity vertices). Vector norms are ~
 cheaper than a spectral norm, so enumerations of vectors get :data:`VECTOR_FACTOR` times more."""
 VECTOR_FACTOR = 64
 
-
-
-@dataclass(frozen=True)
-class ConstantDef:
-    """What a bound constant is: its symbol, unit, direction and how the sets are handled."""
-
-    name: str
-    symbol: str
-    unit: str
-    kind: str  # "sup" or "inf"
-    meaning: str
-
-
-CONSTANTS: tuple[ConstantDef, ...] = (
-    ConstantDef("M_max", "‖M‖", "kg·m²", "sup", "largest eigenvalue of the real robot's M"),
-    ConstantDef("sigma", "σ", "kg·m²", "inf", "smallest eigenvalue of the real robot's M"),
-    ConstantDef("Minv_max", "‖M⁻¹‖", "1/(kg·m²)", "sup", "1/σ"),
-    ConstantDef("Mc_max", "‖M_c‖", "kg·m²", "sup", "largest eigenvalue of the controller's M_c"),
-    ConstantDef("sigma_c", "σ_c", "kg·m²", "inf", "smallest eigenvalue of M_c"),
-    ConstantDef("Mcinv_max", "‖M_c⁻¹‖", "1/(kg·m²)", "sup", "1/σ_c"),
-    ConstantDef("Cc_max", "‖C_c‖", "kg·m²/s", "sup", "controller's Coriolis matrix, over q̇"),
-    ConstantDef("dC_max", "‖ΔC‖", "kg·m²/s", "sup", "C − C_c over q̇ and the parameters"),
-    ConstantDef("w_max", "‖w‖", "rad/s²", "sup", "residual of eq. (11)"),
-    ConstantDef("Mcdot_max", "‖Ṁ_c‖", "kg·m²/s", "sup", "Σ_k q̇_k ∂M_c/∂q_k over q̇"),
-    ConstantDef("kappa_life", "κ_life", "1", "sup", "‖M_c⁻¹‖‖M‖ at the same q"),
-    ConstantDef("kappa_relax", "κ_relax", "1", "sup", "‖M_c^-½ M M_c^-½‖"),
-)
-CONSTANT_BY_NAME = {c.name: c for c in CONSTANTS}
-
-
-@dataclass(frozen=True)
-class Bound:
-    """One bound constant over the region.
-
-    Attributes:
-        name: Key in the certificate (``M_max``, ``sigma``, ...).
-        value: The value the thresholds use (sup: largest found; inf: smallest found).
-        method: How the sets other than q were handled: ``"exact"`` (nothing but q enters),
-            ``"vertex"`` (exact vertex enumeration), ``"sound"`` (a proven upper bound for a
-            sup, lower bound for an inf), or ``"sampled"`` (some set, the payload position
-            inside its offset cube, is only enumerated at points). Over q the value is
-            always sampled.
-        basis: One sentence saying what the method rests on.
-        at: Where the worst case was found: ``q`` (by joint), and the vertex where it applies.
-        per_sample: The per-configuration values, in sample order (not serialised).
-        attained: For ``sound`` bounds, the value reached at an actual vertex at the same q.
-
-    """
-
-    name: str
-    value: float
-    method: Method
-    basis: str
-    at: dict[str, Any]
-    per_sample: np.ndarray = field(repr=False)
-    attained: float | None = None
-
-    @property
-    def definition(self) -> ConstantDef:
-        """Symbol, unit and meaning."""
-        return CONSTANT_BY_NAME[self.name]
 
 
 @dataclass
@@ -169,10 +111,7 @@ class BoundEngine:
         self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
         self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
         available()  # build the small-eigenproblem kernels once, before workers fork
-        self._constant_mc: np.ndarray | None = None
-        if problem.spec.controller.inertia == "constant":
-            centre = basis.bodies(problem.q_centre[None, :])
-            self._constant_mc = centre.M.sum(axis=1)[0]
+        self.controller = Controller.of(problem)
 
     def eigenproblems_per_configuration(self) -> int:
         """Small symmetric eigenproblems (n×n) the engine solves per configuration.
@@ -187,31 +126,12 @@ class BoundEngine:
         # M_max and κ_relax per payload position, σ, M_c, C_c and Ṁ_c per velocity vertex.
         return 2 * p + 1 + 1 + 2 * v + delta_c
 
-    # -- the controller's model ---------------------------------------------------------
-    def _controller(self, nominal_m: np.ndarray, nominal_dm: np.ndarray, nominal_g: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """M_c, ∂M_c/∂q, the Christoffel symbols of C_c, and g_c for a batch."""
-        c = self.p.spec.controller
-        if c.inertia == "nominal":
-            mc, dmc = nominal_m, nominal_dm
-        elif c.inertia == "diagonal":
-            eye = np.eye(self.n)
-            mc = nominal_m * eye
-            dmc = nominal_dm * eye[:, :, None]
-        else:
-            assert self._constant_mc is not None
-            mc = np.broadcast_to(self._constant_mc, nominal_m.shape)
-            dmc = np.zeros_like(nominal_dm)
-        gamma_c = christoffel(nominal_dm) if c.coriolis == "nominal" else np.zeros_like(nominal_dm)
-        gc = nominal_g if c.gravity == "nominal" else np.zeros_like(nominal_g)
-        return mc, dmc, gamma_c, gc
-
     # -- one chunk ------------------------------------------------------------------------
     def evaluate(self, qs: np.ndarray) -> _Chunk:
         """Every constant's per-configuration value at ``qs`` (N, n)."""
         bt = self.basis.bodies(qs)
         m0, dm0, g0 = bt.M.sum(axis=1), bt.dM.sum(axis=1), bt.g.sum(axis=1)
-        mc, dmc, gamma_c, gc = self._controller(m0, dm0, g0)
+        mc, dmc, gamma_c, gc = self.controller.batch(m0, dm0, g0)
         vals: dict[str, np.ndarray] = {}
         wit: dict[str, dict[str, np.ndarray]] = {}
 
@@ -223,7 +143,7 @@ class BoundEngine:
         m_hi = [m_up + self.m_hi * pt.M[:, 0] for pt in payloads] or [m_up]
         lam_max = np.stack([sym_eig_extremes(m)[1] for m in m_hi])
         vals["M_max"] = lam_max.max(axis=0)
-        wit["M_max"] = {"payload_position": lam_max.argmax(axis=0)}
+        wit["M_max"] = {"payload_position": worst_index(lam_max, axis=0)}
 
         # sigma: all-lower vertex. The payload only adds inertia; at m_lo > 0 with an offset
         # cube its position enters non-convexly, so it is left out there (a sound lower bound).
@@ -245,20 +165,21 @@ class BoundEngine:
             relax.append(sym_eig_extremes(0.5 * (half + np.swapaxes(half, -1, -2)))[1])
         relax_arr = np.stack(relax)
         vals["kappa_relax"] = relax_arr.max(axis=0)
-        wit["kappa_relax"] = {"payload_position": relax_arr.argmax(axis=0)}
+        wit["kappa_relax"] = {"payload_position": worst_index(relax_arr, axis=0)}
 
         # Velocity-vertex constants: C_c, Ṁ_c.
         v = self.velocity_vertices
         cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
-        vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": cc.argmax(axis=1)}
+        vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
         mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
-        vals["Mcdot_max"], wit["Mcdot_max"] = mcdot.max(axis=1), {"qdot": mcdot.argmax(axis=1)}
+        vals["Mcdot_max"] = mcdot.max(axis=1)
+        wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
 
         # ΔC over velocity vertices and the parameter box.
         dc, dc_att, dc_which = self._delta_c(bt, gamma_c, payloads, v)
-        worst_pos = dc.argmax(axis=0)
+        worst_pos = worst_index(dc, axis=0)
         rows = np.arange(len(qs))
-        vals["dC_max"] = dc[worst_pos, rows]
+        vals["dC_max"] = dc.max(axis=0)
         wit["dC_max"] = {"payload_position": worst_pos, "qdot": dc_which[worst_pos, rows]}
         vals["_dC_attained"] = dc_att.max(axis=0)
 
@@ -308,18 +229,18 @@ class BoundEngine:
                 corners = gamma_b[:, None] + np.moveaxis(
                     np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
                 norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
-                worst = norms.argmax(axis=1)
-                out.append(norms[rows, worst])
+                worst = worst_index(norms, axis=1)
+                out.append(norms.max(axis=1))
                 att.append(norms[rows, worst])
             else:  # sound: ‖B(v)‖ + Σ_k r_k ‖C_k(v)‖ per velocity vertex
                 value = vertex_spectral_norms(gamma_b, v) + np.einsum("k,bkp->bp", r[:-1], norm_k)
                 if pt is not None and r[-1] > 0:
                     value = value + r[-1] * vertex_spectral_norms(gamma_p, v)
-                worst = value.argmax(axis=1)
+                worst = worst_index(value, axis=1)
                 # Attained: the two uniform parameter vertices, at the worst velocity vertex.
                 total = np.einsum("k,bk...->b...", r[:-1], gamma_k) + r[-1] * gamma_p
                 c_b, c_t = (np.einsum("bilj,bj->bil", g, v[worst]) for g in (gamma_b, total))
-                out.append(value[rows, worst])
+                out.append(value.max(axis=1))
                 att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
             which.append(worst)
         return np.stack(out), np.stack(att), np.stack(which)
@@ -396,7 +317,7 @@ class BoundEngine:
 
     def _bound(self, c: ConstantDef, per_sample: np.ndarray, wit: dict[str, np.ndarray],
                qs: np.ndarray) -> Bound:
-        idx = int(np.argmax(per_sample) if c.kind == "sup" else np.argmin(per_sample))
+        idx = int(worst_index(per_sample, largest=c.kind == "sup"))
         at: dict[str, Any] = {"sample": idx, "q": _by_joint(self.p.joint_names, qs[idx])}
         if "qdot" in wit:
             at["qdot"] = _by_joint(self.p.joint_names, self.velocity_vertices[wit["qdot"][idx]])
@@ -412,8 +333,9 @@ class BoundEngine:
         attained = None
         if c.name == "dC_max" and method == Method.SOUND:
             attained = float(self.dC_attained[idx])
-        value = float(per_sample[idx])
-        return Bound(c.name, value, method, basis, at, per_sample, attained)
+        value = float(per_sample.max() if c.kind == "sup" else per_sample.min())
+        terms = w_terms(self.w_terms[idx]) if c.name == "w_max" else None
+        return Bound(c.name, value, method, basis, at, per_sample, attained, terms)
 
     def _method(self, name: str) -> tuple[Method, str]:
         offset = len(self.payload_positions) > 1
@@ -479,3 +401,9 @@ def _chunks(total: int, size: int) -> Iterator[tuple[int, int]]:
 
 def _by_joint(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
     return {n: float(v) for n, v in zip(names, values, strict=True)}
+
+
+def w_terms(row: np.ndarray) -> dict[str, float]:
+    """The four parts of the ‖w‖ bound at one configuration, by :data:`W_KEYS` name (N·m)."""
+    return {k: float(v) for k, v in zip(W_KEYS, row, strict=True)}
+

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from rctcert.compiled import BatchFunction
+from rctcert.dynamics.batch import BatchFunction
 
 _SNAP = 1e-10  # placement entries this close to 0 or ±1 are snapped (URDF round-off)
 

@@ -26,8 +26,9 @@ singular values: the rounding of the Gram matrix itself, which numpy's Gram rout
 The smallest eigenvalue is accurate to ``eps·‖A‖`` absolutely, as LAPACK's is, so its
 relative accuracy degrades with the condition number.
 
-Like :mod:`rctcert.compiled`, the C source is compiled once and cached by its hash under
-:func:`rctcert.compiled.cache_dir`, with the same flags, and is single-threaded (the engine
+Like the batch loops of :mod:`rctcert.dynamics.batch`, the C source is compiled once and
+cached by its hash under :func:`rctcert.native.build.cache_dir`, with the same flags, and
+is single-threaded (the engine
 forks worker processes). Without a compiler (or with ``RCTCERT_NO_COMPILE=1``), for
 ``n > 16``, or when the C kernel meets a non-finite matrix (the whole call then goes to
 numpy, which raises or returns NaN as it does today), numpy computes the same quantities
@@ -43,7 +44,7 @@ from typing import Literal
 
 import numpy as np
 
-from rctcert.compiled import _compiler, native_source, shared_library
+from rctcert.native.build import compiler, native_source, shared_library
 
 N_MAX = 16
 """Largest matrix size the C kernels handle (numpy takes over above it)."""
@@ -99,7 +100,7 @@ def _select(backend: Backend, n: int) -> ctypes.CDLL | None:
         return None
     lib = _library() if n <= N_MAX else None
     if lib is None and backend == "c":
-        raise RuntimeError(f"compiled kernels unavailable (n = {n}, compiler = {_compiler()})")
+        raise RuntimeError(f"compiled kernels unavailable (n = {n}, compiler = {compiler()})")
     return lib
 
 

@@ -4,7 +4,7 @@ Per configuration the engine enumerates the vertices of the joint-velocity box, 
 up to sign. Beyond :data:`MAX_VELOCITY_JOINTS` moving joints the vertex arrays alone take
 gigabytes, so a larger robot is refused before loading, naming what to lock. A tree robot
 whose branches share no moving ancestor (M block-diagonal) is enumerated block by block
-(:mod:`rctcert.blocks`), so there the limit applies to each block (:func:`tree_blocks`).
+(:mod:`rctcert.bounds.blocks`), so there the limit applies to each block (:func:`tree_blocks`).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def check_vertex_budget(qdot_max: np.ndarray, source: str,
 
     With ``blocks`` (velocity indices of the dynamically independent blocks of a tree,
     :func:`tree_blocks`; more than one), the limit applies to each block, whose velocity
-    box is enumerated on its own (:mod:`rctcert.blocks`), and the message names the block.
+    box is enumerated on its own (:mod:`rctcert.bounds.blocks`), and the message names the block.
     """
     qdot_max = np.asarray(qdot_max)
     if blocks is not None and len(blocks) > 1:
@@ -74,7 +74,7 @@ def tree_blocks(joints: Any, movable: list[str]) -> list[list[int]]:
         movable: The unlocked movable joints, in model order.
 
     Returns:
-        Indices into ``movable`` per block, as :func:`rctcert.blocks.independent_blocks`
+        Indices into ``movable`` per block, as :func:`rctcert.bounds.blocks.independent_blocks`
         finds them in the loaded model: joints share a block when one moving joint is an
         ancestor of both.
 

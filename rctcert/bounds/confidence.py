@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds import CONSTANT_BY_NAME, Bound
+from rctcert.bounds.constants import CONSTANT_BY_NAME, Bound
 from rctcert.samples import sample_region
 
 DEFAULT_CONFIDENCE = 0.99

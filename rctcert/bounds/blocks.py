@@ -41,11 +41,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from rctcert.bounds import CONSTANTS, EXACT_LIMIT, Bound, BoundEngine, _Chunk
+from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound
+from rctcert.bounds.engine import EXACT_LIMIT, BoundEngine, _Chunk, w_terms
+from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem
 from rctcert.refine import DERIVED, NOT_REFINED, REFINED_BY, Refinement, refine
 from rctcert.status import Method
-from rctcert.symbolic import Basis
+from rctcert.ties import worst_index
 
 _WEAKNESS = {Method.EXACT: 0, Method.VERTEX: 1, Method.SOUND: 2, Method.SAMPLED: 3}
 
@@ -138,9 +140,8 @@ class BlockEngine:
 
         def pick(name: str, largest: bool) -> None:
             stack = np.stack([c.values[name] for c in parts])
-            arg = stack.argmax(axis=0) if largest else stack.argmin(axis=0)
-            vals[name] = np.take_along_axis(stack, arg[None], axis=0)[0]
-            which[name] = arg
+            vals[name] = stack.max(axis=0) if largest else stack.min(axis=0)
+            which[name] = worst_index(stack, largest=largest, axis=0)
 
         for name in ("M_max", "Mc_max", "kappa_relax", "Cc_max", "Mcdot_max", "dC_max",
                      "_dC_attained"):
@@ -203,13 +204,14 @@ class BlockEngine:
         merged = {k: np.concatenate([v[k] for v in values]) for k in values[0]}
         attained = merged["_dC_attained"]
         bounds = {c.name: self._bound(c.name, c.kind, merged[c.name], qs, extras, chunk,
-                                      attained)
+                                      attained, merged["_w_terms"])
                   for c in CONSTANTS}
         return bounds, merged, extras
 
     def _bound(self, name: str, kind: str, per_sample: np.ndarray, qs: np.ndarray,
-               extras: list[dict[str, Any]], chunk: int, dc_attained: np.ndarray) -> Bound:
-        idx = int(np.argmax(per_sample) if kind == "sup" else np.argmin(per_sample))
+               extras: list[dict[str, Any]], chunk: int, dc_attained: np.ndarray,
+               w_rows: np.ndarray) -> Bound:
+        idx = int(worst_index(per_sample, largest=kind == "sup"))
         part = extras[idx // chunk]
         block = int(part["which"][name][idx % chunk])
         names = self.p.joint_names
@@ -235,14 +237,17 @@ class BlockEngine:
         method, basis = self._method(name)
         attained = float(dc_attained[idx]) if name == "dC_max" and method == Method.SOUND \
             else None
-        return Bound(name, float(per_sample[idx]), method, basis, at, per_sample, attained)
+        terms = w_terms(w_rows[idx]) if name == "w_max" else None
+        value = float(per_sample.max() if kind == "sup" else per_sample.min())
+        return Bound(name, value, method, basis, at, per_sample, attained,
+                     terms)
 
     def _method(self, name: str) -> tuple[Method, str]:
         methods = [e._method(name) for e in self.engines]
         method, basis = max(methods, key=lambda mb: _WEAKNESS.get(mb[0], 3))
         return method, (basis + f" Computed per dynamically independent block "
                         f"({len(self.blocks)} blocks, M block-diagonal) and combined "
-                        "exactly (rctcert.blocks).")
+                        "exactly (rctcert.bounds.blocks).")
 
 
 MAX_COMBINED = ("M_max", "Mc_max", "Cc_max", "dC_max", "Mcdot_max", "kappa_relax")
@@ -367,9 +372,6 @@ def refine_blocks(engine: BlockEngine, bounds: dict[str, Bound], qs: np.ndarray,
     return {c.name: out[c.name] for c in CONSTANTS}
 
 
-W_KEYS = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
-
-
 def _w_combined(engine: BlockEngine, b: Bound, out: dict[str, Refinement],
                 per: list[dict[str, Refinement]], qs: np.ndarray,
                 compose: Callable[[list[str]], np.ndarray], nb: int) -> Refinement:
@@ -418,7 +420,7 @@ def _block_of(engine: BlockEngine, b: Bound) -> int:
 
 def _whole_terms(problem: Problem) -> tuple[float, float]:
     """The whole robot's friction-and-disturbance norm and ‖q̇_d‖ (as BoundEngine's)."""
-    from rctcert.vertices import vector_norm
+    from rctcert.bounds.vertices import vector_norm
 
     u = problem.spec.uncertainty
     friction = float(vector_norm(problem.viscous * problem.qdot_max)

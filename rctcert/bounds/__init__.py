@@ -1,0 +1,10 @@
+"""The bound constants over the region: the stage between the samples and the theorems.
+
+* :mod:`~rctcert.bounds.constants`: what the twelve constants are; :class:`Bound`, one result.
+* :mod:`~rctcert.bounds.vertices`: the exact vertex and sound norm arguments per configuration.
+* :mod:`~rctcert.bounds.budget`: how many velocity vertices a configuration may cost.
+* :mod:`~rctcert.bounds.engine`: every constant at batches of configurations, in parallel.
+* :mod:`~rctcert.bounds.blocks`: the same per independent joint block of a tree robot.
+* :mod:`~rctcert.bounds.confidence`: what the sampled worst case says about the region
+  (scenario ε, extreme-value and sequential statements).
+"""

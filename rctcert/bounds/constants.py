@@ -1,0 +1,84 @@
+"""What the bound constants are, and what one bound over the region carries.
+
+The twelve constants of the theorems (``‖M‖``, σ, ``‖M⁻¹‖``, ``‖M_c‖``, σ_c, ``‖M_c⁻¹‖``,
+``‖C_c‖``, ``‖ΔC‖``, ``‖w‖``, ``‖Ṁ_c‖``, κ_life, κ_relax) with symbol, unit, direction
+(sup or inf) and meaning; and :class:`Bound`, the result data of one constant: its value,
+how the sets other than q were handled, and where it was attained. The engines that
+compute them are :mod:`rctcert.bounds.engine` and :mod:`rctcert.bounds.blocks`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rctcert.status import Method
+
+
+@dataclass(frozen=True)
+class ConstantDef:
+    """What a bound constant is: its symbol, unit, direction and how the sets are handled."""
+
+    name: str
+    symbol: str
+    unit: str
+    kind: str  # "sup" or "inf"
+    meaning: str
+
+
+CONSTANTS: tuple[ConstantDef, ...] = (
+    ConstantDef("M_max", "‖M‖", "kg·m²", "sup", "largest eigenvalue of the real robot's M"),
+    ConstantDef("sigma", "σ", "kg·m²", "inf", "smallest eigenvalue of the real robot's M"),
+    ConstantDef("Minv_max", "‖M⁻¹‖", "1/(kg·m²)", "sup", "1/σ"),
+    ConstantDef("Mc_max", "‖M_c‖", "kg·m²", "sup", "largest eigenvalue of the controller's M_c"),
+    ConstantDef("sigma_c", "σ_c", "kg·m²", "inf", "smallest eigenvalue of M_c"),
+    ConstantDef("Mcinv_max", "‖M_c⁻¹‖", "1/(kg·m²)", "sup", "1/σ_c"),
+    ConstantDef("Cc_max", "‖C_c‖", "kg·m²/s", "sup", "controller's Coriolis matrix, over q̇"),
+    ConstantDef("dC_max", "‖ΔC‖", "kg·m²/s", "sup", "C − C_c over q̇ and the parameters"),
+    ConstantDef("w_max", "‖w‖", "rad/s²", "sup", "residual of eq. (11)"),
+    ConstantDef("Mcdot_max", "‖Ṁ_c‖", "kg·m²/s", "sup", "Σ_k q̇_k ∂M_c/∂q_k over q̇"),
+    ConstantDef("kappa_life", "κ_life", "1", "sup", "‖M_c⁻¹‖‖M‖ at the same q"),
+    ConstantDef("kappa_relax", "κ_relax", "1", "sup", "‖M_c^-½ M M_c^-½‖"),
+)
+CONSTANT_BY_NAME = {c.name: c for c in CONSTANTS}
+
+W_KEYS = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
+"""The four parts of the ‖w‖ bound, before the factor ‖M⁻¹‖ (N·m), in :attr:`Bound.terms`."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One bound constant over the region.
+
+    Attributes:
+        name: Key in the certificate (``M_max``, ``sigma``, ...).
+        value: The value the thresholds use (sup: largest found; inf: smallest found).
+        method: How the sets other than q were handled: ``"exact"`` (nothing but q enters),
+            ``"vertex"`` (exact vertex enumeration), ``"sound"`` (a proven upper bound for a
+            sup, lower bound for an inf), or ``"sampled"`` (some set, the payload position
+            inside its offset cube, is only enumerated at points). Over q the value is
+            always sampled.
+        basis: One sentence saying what the method rests on.
+        at: Where the worst case was found: ``q`` (by joint), and the vertex where it applies.
+        per_sample: The per-configuration values, in sample order (not serialised).
+        attained: For ``sound`` bounds, the value reached at an actual vertex at the same q.
+        terms: The parts of the bound at its worst configuration, by name: for ``w_max``
+            the four terms of :data:`W_KEYS` (N·m); None for the other constants.
+
+    """
+
+    name: str
+    value: float
+    method: Method
+    basis: str
+    at: dict[str, Any]
+    per_sample: np.ndarray = field(repr=False)
+    attained: float | None = None
+    terms: dict[str, float] | None = None
+
+    @property
+    def definition(self) -> ConstantDef:
+        """Symbol, unit and meaning."""
+        return CONSTANT_BY_NAME[self.name]

@@ -1,0 +1,294 @@
+"""The certificate document, built from the typed results of every stage.
+
+:func:`document` lays out the JSON the rest of rctcert reads (the report, JUnit, verify,
+tune): verdict and summary, ``basis`` (:mod:`rctcert.certificate.statements`), the robot
+and the spec it was run on, the sampling, every bound with how it was obtained, the
+thresholds and their comparison, the gains with α per theorem, the reaching-time table and
+the audit of the paper's printed formulas. :func:`checks_entry` adds the independent checks.
+Nothing here computes a number the certificate relies on; it only records them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from rctcert import __version__
+from rctcert.bounds.confidence import Assessment
+from rctcert.bounds.constants import Bound
+from rctcert.certificate import statements
+from rctcert.certificate.document import SCHEMA, timestamp, versions
+from rctcert.options import CheckOptions
+from rctcert.problem import Problem
+from rctcert.refine import Refinement
+from rctcert.status import Verdict
+from rctcert.theorems import THEOREM_KEYS, Robustness, Threshold, reaching_time_printed
+
+TRACE_POINTS = 200
+"""Points kept per trace in the certificate (the full run is written by ``simulate``)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Stages:
+    """What the pipeline computed, as the certificate records it.
+
+    Attributes:
+        problem: The resolved spec and robot.
+        body_names: The inertial bodies of the model (each scaled by the uncertainty).
+        bounds: The sampled bound constants by name.
+        assessments: Their scenario and convergence statements.
+        refinements: The NLP refinements by bound name (empty when not run).
+        allowances: Rounding allowances taken off σ and σ_c, kg·m².
+        thresholds: The thresholds by name, 1/s.
+        robustness: α, ultimate bound and reaching time per theorem (threshold key).
+        gate: The gating threshold's key.
+        verdict: The verdict on ``spec.controller.kv``.
+        margin: k_v over the gating threshold (None without a gain).
+        samples: Sampled configurations (Sobol or iid, as ``spec.sampling.method``).
+        iid_samples: The independent uniform ones among the evaluated.
+        evaluated: Configurations evaluated in all.
+        exact_limit: The vertex budget per configuration.
+        looks: Stops the sequential sampling could have made (1 without it).
+        blocks: Joint names per independent block, or None for one block.
+        options: The run options.
+        command: The command line to record.
+
+    """
+
+    problem: Problem
+    body_names: tuple[str, ...]
+    bounds: Mapping[str, Bound]
+    assessments: Mapping[str, Assessment]
+    refinements: Mapping[str, Refinement]
+    allowances: Mapping[str, float]
+    thresholds: Mapping[str, Threshold]
+    robustness: Mapping[str, Robustness]
+    gate: str
+    verdict: Verdict
+    margin: float | None
+    samples: int
+    iid_samples: int
+    evaluated: int
+    exact_limit: int
+    looks: int
+    blocks: list[list[str]] | None
+    options: CheckOptions
+    command: str | None
+
+
+def document(s: Stages) -> dict[str, Any]:
+    """The certificate's fields (without ``checks``; sealed later by :mod:`.seal`)."""
+    problem, ths = s.problem, s.thresholds
+    spec, robot, c = problem.spec, problem.robot, problem.spec.controller
+    g = s.robustness[s.gate]
+    basis_entry = statements.basis(s.bounds, s.samples, s.iid_samples, spec.sampling.method,
+                                   s.exact_limit, s.looks)
+    basis_entry["assumptions"] = statements.assumptions(problem)
+    basis_entry["floating_point"] = statements.floating_point(s.allowances)
+    if s.blocks is not None:
+        basis_entry["blocks"] = statements.blocks(s.blocks)
+    data: dict[str, Any] = {
+        "schema": SCHEMA,
+        "created": timestamp(),
+        "verdict": s.verdict,
+        "gating_theorem": s.gate,
+        "margin": s.margin,
+        "summary": statements.summary(s.verdict, s.gate, ths, c.kv, s.margin, basis_entry),
+        "basis": basis_entry,
+        "warnings": [*robot.warnings, *problem.warnings],
+        "robot": {
+            "name": robot.name,
+            "urdf": robot.urdf.path,
+            "urdf_sha256": robot.urdf.sha256,
+            "dof": robot.dof,
+            "joints": list(robot.joint_names),
+            "locked": list(robot.locked),
+            "payload_frame": robot.payload_frame,
+            "inertial_bodies": list(s.body_names),
+        },
+        "spec": {"path": spec.source, "sha256": spec.sha256,
+                 "includes": [{"path": p, "sha256": h} for p, h in spec.includes],
+                 "resolved": problem.resolved()},
+        "sampling": {
+            "samples": s.samples,
+            "iid_samples": s.iid_samples,
+            "evaluated": s.evaluated,
+            "seed": spec.sampling.seed,
+            "method": ("scrambled Sobol, plus as many iid uniform points for the scenario "
+                       "bound" if spec.sampling.method == "sobol" else "iid uniform"),
+            "until_converged": s.options.until_converged,
+            "over": "joint positions q in the region box; every other set is handled per "
+                    "configuration (see bounds.*.method)",
+        },
+        "bounds": {name: _bound_entry(b, s.assessments[name], s.refinements.get(name),
+                                      s.allowances.get(name, 0.0))
+                   for name, b in s.bounds.items()},
+        "w_terms": _w_terms(s.bounds["w_max"], s.refinements.get("w_max")),
+        "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
+        "comparison": _comparison(ths),
+        "gains": {
+            "kv": c.kv,
+            "mu": c.mu,
+            "kp": None if c.kv is None else c.mu * c.kv,
+            "alpha": g.alpha,
+            "ultimate_bound": g.ultimate_bound,
+            "lyapunov": g.lyapunov.function,
+            "by_theorem": {k: r.entry() for k, r in s.robustness.items()},
+        },
+        "reaching_time": _reaching(g, c.mu),
+        "audit": _audit(ths, s.robustness["k_life"], c.mu),
+        "versions": versions(),
+        "command": s.command,
+    }
+    data["versions"]["rctcert"] = __version__
+    o = s.options
+    data["run"] = {"sdp": o.sdp, "riccati": o.riccati, "scenarios": o.scenarios,
+                   "empirical": o.empirical, "refine": o.refine,
+                   "until_converged": o.until_converged}
+    return data
+
+
+def checks_entry(rep: Any, stored: Mapping[str, Any]) -> dict[str, Any]:
+    """The certificate's ``checks``, and its ``thresholds`` joined by k_sdp (and k_empirical).
+
+    Args:
+        rep: The checks' report (:class:`rctcert.checks.run.ChecksReport`).
+        stored: The thresholds already in the document.
+
+    """
+    checks = rep.to_dict()
+    if rep.traces and "simulation" in checks:
+        checks["simulation"]["traces"] = [_trace_entry(tr) for tr in rep.traces]
+    return {"checks": checks, "thresholds": {**stored, **rep.thresholds}}
+
+
+def _trace_entry(trace: Any) -> dict[str, Any]:
+    """A run's scalar traces, thinned to :data:`TRACE_POINTS` points, for the report."""
+    step = max(1, len(trace.t) // TRACE_POINTS)
+    pick = slice(None, None, step)
+    return {
+        "seed": trace.scenario.get("seed"),
+        "T_b": trace.checks.get("T_b"),
+        "passed": trace.passed,
+        "t": trace.t[pick].tolist(),
+        "s_norm": trace.s_norm[pick].tolist(),
+        "s_measure": trace.s_measure[pick].tolist(),
+        "L_ratio": trace.L_ratio[pick].tolist(),
+        "cor2_eig": trace.cor2_eig[pick].tolist(),
+    }
+
+
+def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
+                 allowance: float = 0.0) -> dict[str, Any]:
+    """One bound in the certificate: the value used, how it was obtained, what it rests on.
+
+    ``allowance`` is the rounding allowance taken off an eigenvalue lower bound
+    (:data:`LOWER_EIGEN_BOUNDS`); ``value`` is then the worse of sampled and refined, less it.
+    """
+    d = b.definition
+    improved = r is not None and r.improved
+    entry: dict[str, Any] = {
+        "value": (b.value if r is None else r.value) - allowance,
+        "symbol": d.symbol,
+        "unit": d.unit,
+        "kind": d.kind,
+        "at": r.at if improved and r is not None else b.at,
+        "method": b.method,
+        "over_q": ("sampled" if not improved else "sampled, then refined by NLP"
+                   if r is None or r.refined_at is not None else
+                   "sampled, then refined by NLP per block and bounded above by combining "
+                   "separate worst cases (refined_by)"),
+        "basis": b.basis,
+        "sampled": b.value,
+        "refined": None,
+    }
+    if allowance:
+        entry["fp_allowance"] = allowance
+    if b.attained is not None:
+        entry["attained"] = b.attained
+    if r is not None:
+        entry.update(r.entry())  # sampled, refined, refined_at, refined_by, status, details
+    entry.update(a.entry())
+    return entry
+
+
+def _threshold_entry(t: Threshold) -> dict[str, Any]:
+    entry = {
+        "value": t.value,
+        "title": t.title,
+        "formula": t.formula,
+        "terms": dict(t.terms),
+        "dominant": t.dominant,
+        "printed": t.printed,
+        "unit": "1/s",
+    }
+    if t.alpha is not None:
+        entry["alpha"] = t.alpha
+        entry["lyapunov"] = t.lyapunov
+    return entry
+
+
+def _w_terms(w: Bound, r: Refinement | None) -> dict[str, float]:
+    """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
+    parts = r.details.get("w_terms") if r is not None and r.improved else None
+    chosen = parts if isinstance(parts, dict) else w.terms
+    assert chosen is not None, "the w_max bound carries its terms"
+    return {k: float(v) for k, v in chosen.items()}
+
+
+def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
+    vals = {k: ths[k].value for k in THEOREM_KEYS.values()}
+    lowest = min(vals, key=lambda k: vals[k])
+    return {
+        "lowest": lowest,
+        "values": vals,
+        "ratio_to_lowest": {k: v / vals[lowest] for k, v in vals.items()},
+        "note": (f"{lowest} gives the lowest threshold for this robot; "
+                 + ", ".join(f"{k} is {v / vals[lowest]:.3g}x" for k, v in vals.items()
+                             if k != lowest) + "."),
+    }
+
+
+def _reaching(g: Robustness, mu: float) -> dict[str, Any]:
+    ubar = g.ultimate_bound
+    rows = [{"s0_norm": k * ubar, "T_b": g.reaching_time(mu, k * ubar)}
+            for k in (2.0, 10.0, 100.0)]
+    p = g.lyapunov.metric
+    return {
+        "theorem": g.theorem,
+        "formula": (f"T_b = max(0, ln(α√‖{p}‖ ‖s(0)‖)/μ)  (s, theory.md; ‖s(0)‖ in rad/s; "
+                    f"{g.lyapunov.function}, the gating theorem's)"),
+        "table": rows,
+    }
+
+
+def _audit(ths: Mapping[str, Threshold], life: Robustness, mu: float) -> list[dict[str, Any]]:
+    s0 = 10.0 * life.ultimate_bound
+    return [
+        {
+            "quantity": "k_life",
+            "consistent": ths["k_life"].value,
+            "printed": ths["k_life_printed"].value,
+            "note": "eq. (24) adds ‖ΔC‖ (kg·m²/s) to terms in 1/s; the consistent term is "
+                    "‖ΔC‖‖M^-½‖/√σ (theory.md, Lemma 1).",
+        },
+        {
+            "quantity": "k_1",
+            "consistent": ths["k_1"].value,
+            "printed": ths["k_1_printed"].value,
+            "note": "eq. (31), same term as eq. (24).",
+        },
+        {
+            "quantity": f"T_b at ‖s(0)‖ = {s0:.3g} rad/s",
+            "consistent": life.reaching_time(mu, s0),
+            "printed": reaching_time_printed(life.alpha, mu, life.norm, s0),
+            "note": "eq. (70) ‖M^½s(0)‖/(μα²) is not a time; the consistent form follows from "
+                    "V̇ ≤ −2μV outside the ball (theory.md, Lemma 2; living choice, "
+                    "V = ½ sᵀ M s, its α and s̄).",
+        },
+    ]
+
+
+
+__all__ = ["TRACE_POINTS", "Stages", "checks_entry", "document"]

@@ -1,0 +1,77 @@
+"""Compile C once per machine, cache it by the hash of its source, and load it with ctypes.
+
+Both compiled routes use this: the batch loops around CasADi's generated code
+(:mod:`rctcert.dynamics.batch`) and the eigenvalue kernels (:mod:`rctcert.native.kernels`).
+The C sources themselves live beside this module as package data (``kernels.c``,
+``batch_loop.c.in``), so they are highlighted, compiled with ``-Wall -Werror`` in the tests,
+and hashed into the certificate cache's code digest.
+
+Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), :func:`shared_library` returns
+None and each caller runs its Python/numpy path with identical semantics.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from rctcert.files import cache_root
+
+FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
+"""Compiler flags of every shared library (part of its cache hash)."""
+
+NATIVE = Path(__file__).resolve().parent
+"""The C sources shipped with the package (``rctcert/native/``)."""
+
+
+def native_source(name: str) -> str:
+    """The text of ``rctcert/native/<name>`` (part of every compiled library's hash)."""
+    return (NATIVE / name).read_text(encoding="utf-8")
+
+
+def cache_dir() -> Path:
+    """Where compiled models are kept: ``$RCTCERT_CACHE`` or ``~/.cache/rctcert``."""
+    return cache_root() / "compiled"
+
+
+def compiler() -> str | None:
+    """The C compiler (``$CC``, gcc or cc); None if none is found or ``RCTCERT_NO_COMPILE=1``."""
+    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
+        return None
+    return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+
+
+def shared_library(source: str, name: str) -> ctypes.CDLL | None:
+    """Compile C ``source`` into a shared library once per machine and load it.
+
+    The library is cached in :func:`cache_dir` under ``name`` and the hash of the source and
+    flags, and written atomically, so concurrent runs never load half a file.
+
+    Returns:
+        The loaded library, or None when no compiler is found or compilation fails (the
+        callers then fall back to Python/numpy paths with identical semantics).
+
+    """
+    cc = compiler()
+    if cc is None:
+        return None
+    digest = hashlib.sha256((source + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    target = cache_dir() / f"{name}-{digest}.so"
+    if not target.exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            src = Path(tmp) / f"{name}.c"
+            src.write_text(source)
+            out = Path(tmp) / f"{name}.so"
+            cmd = [cc, *FLAGS, str(src), "-o", str(out), "-lm"]
+            if subprocess.run(cmd, capture_output=True).returncode != 0:
+                return None
+            tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
+            shutil.copy(out, tmp_target)
+            os.replace(tmp_target, target)
+    return ctypes.CDLL(str(target))
