@@ -17,15 +17,21 @@ All errors are :class:`rctcert.errors.InputError` with ``source`` set to the spe
 
 The package, in the order a spec goes through it:
 
+* :mod:`~rctcert.spec.load`: the entry points, a spec file or command-line values to a
+  :class:`Spec`;
+* :mod:`~rctcert.spec.read`: TOML files, and the gains files a spec ``include``s;
+* :mod:`~rctcert.spec.parse`: the TOML mapping checked against the schema, defaults and
+  flags applied, into the frozen :class:`Spec`;
+* :mod:`~rctcert.spec.schema`: every key once: check, default, unit, example;
+* :mod:`~rctcert.spec.validators`: the checks of one value (type, range, the fix);
+* :mod:`~rctcert.spec.messages`: how errors are worded (where, values shown as TOML);
 * :mod:`~rctcert.spec.model`: the frozen objects (:class:`Spec` and its tables);
-* :mod:`~rctcert.spec.schema`: every key once: type, unit, example, validator;
-* :mod:`~rctcert.spec.load`: TOML, ``include`` files and flags, checked against the schema;
 * :mod:`~rctcert.spec.joints`: per-joint values resolved against the robot;
 * :mod:`~rctcert.spec.template`: the commented starter spec of ``rctcert init``.
 """
 
 from rctcert.spec.joints import resolve_joint_values
-from rctcert.spec.load import INCLUDABLE, default_spec, load_spec, parse_spec
+from rctcert.spec.load import default_spec, load_spec
 from rctcert.spec.model import (
     COUPLING_MODELS,
     DEFAULT_METHOD,
@@ -46,6 +52,8 @@ from rctcert.spec.model import (
     Trajectory,
     Uncertainty,
 )
+from rctcert.spec.parse import parse_spec
+from rctcert.spec.read import INCLUDABLE
 from rctcert.spec.schema import ALL_KEYS
 from rctcert.spec.template import init_spec_gaps, init_spec_text
 

@@ -7,12 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from rctcert.errors import InputError
+from rctcert.spec.messages import bracketed
 from rctcert.spec.model import PerJoint
-from rctcert.spec.schema import _KEYS_BY_WHERE, _where
-
-# --------------------------------------------------------------------------------------
-# Per-joint values
-# --------------------------------------------------------------------------------------
+from rctcert.spec.schema import KEYS_BY_WHERE
 
 _URDF_WHAT = {
     "region.q_min": "lower position limit",
@@ -53,7 +50,7 @@ def resolve_joint_values(
         ValueError: If ``default`` has the wrong length (a programming error).
 
     """
-    where = _where(key)
+    where = bracketed(key)
     path = key if not key.startswith("[") else key[1:].replace("]", "", 1)
     n = len(joint_names)
     names = ", ".join(joint_names)
@@ -74,7 +71,7 @@ def resolve_joint_values(
             who = ("joint " if len(missing) == 1 else "joints ") + ", ".join(
                 f"'{m}'" for m in missing)
             has = "has" if len(missing) == 1 else "have"
-            unit = _KEYS_BY_WHERE[where].unit if where in _KEYS_BY_WHERE else ""
+            unit = KEYS_BY_WHERE[where].unit if where in KEYS_BY_WHERE else ""
             if what:
                 head = f"{who} {has} no {what} in the URDF"
             else:
@@ -102,3 +99,4 @@ def resolve_joint_values(
             )
         return np.array(value, dtype=np.float64), "spec"
     return np.full(n, float(value), dtype=np.float64), "spec"
+
