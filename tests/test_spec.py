@@ -4,6 +4,7 @@ import dataclasses
 import hashlib
 import json
 import pickle
+import re
 import tomllib
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from rctcert.spec import (
     load_spec,
     parse_spec,
     resolve_joint_values,
+    schema,
 )
 
 FULL = """\
@@ -930,6 +932,65 @@ def test_init_mentions_every_key_and_joint() -> None:
         assert unit in text
     spec = parse_spec(tomllib.loads(text), source="<init>", base_dir=Path("."))
     assert spec.uncertainty.payload_frame == "tool0"
+
+
+def _template_keys(text: str) -> list[str]:
+    """Key paths the template writes, set or commented out, in order."""
+    table, out = "", []
+    for line in text.splitlines():
+        if line.startswith("["):
+            table = line[1:line.index("]")]
+            continue
+        m = re.match(r"(?:# )?([a-z_]+) = ", line)
+        if m:
+            out.append(f"{table}.{m.group(1)}" if table else m.group(1))
+    return out
+
+
+def test_init_writes_every_schema_key_once_in_order_and_loads() -> None:
+    text = init_spec_text("planar_2link", PLANAR)
+    assert _template_keys(text) == list(ALL_KEYS)
+    spec = parse_spec(tomllib.loads(text), source="<init>", base_dir=Path("."))
+    written = {k for k, src in spec.sources.items() if src == "spec"}
+    commented = {"trajectory.qdot_max", "uncertainty.payload_frame", "controller.kv",
+                 "controller.alpha"}
+    assert written == set(ALL_KEYS) - commented
+    for path in ALL_KEYS:  # the comment is the schema's doc line
+        table, _, key = path.rpartition(".")
+        meta = schema.SCHEMA[table][key] if table else schema.TOP_KEYS[key]
+        assert any(line.split("  # ", 1)[-1].startswith(meta.doc) for line in
+                   text.splitlines() if re.match(rf"(# )?{key} = ", line)), path
+
+
+def test_init_starters_of_commented_keys_are_valid() -> None:
+    text = init_spec_text("planar_2link", PLANAR)
+    commented = [line for line in text.splitlines() if re.match(r"# [a-z_]+ = ", line)]
+    assert len(commented) == 4
+    for line in commented:
+        edited = text.replace(line, line[2:], 1)
+        if line.startswith("# alpha = "):  # alpha replaces ultimate_bound
+            edited = re.sub(r"\nultimate_bound = .*", "", edited)
+        key = line[2:].split(" = ")[0]
+        spec = parse_spec(tomllib.loads(edited), source="<init>", base_dir=Path("."))
+        assert [p for p, src in spec.sources.items() if p.endswith("." + key)
+                and src == "spec"], line
+
+
+def test_init_follows_a_key_added_to_the_schema(monkeypatch: pytest.MonkeyPatch) -> None:
+    new = dataclasses.replace(schema.SCHEMA["sampling"]["seed"], default=7,
+                              doc="integer >= 0: a key added to the schema")
+    monkeypatch.setitem(schema.SCHEMA["sampling"], "extra_seed", new)
+    text = init_spec_text("planar_2link", PLANAR)
+    assert "extra_seed = 7  # integer >= 0: a key added to the schema" in text
+    assert _template_keys(text)[-1] == "sampling.extra_seed"
+
+
+def test_schema_keys_are_the_frozen_fields() -> None:
+    for table, cls in (("region", Region), ("trajectory", Trajectory),
+                       ("uncertainty", Uncertainty), ("controller", Controller),
+                       ("sampling", Sampling)):
+        assert [f.name for f in dataclasses.fields(cls)] == list(schema.SCHEMA[table])
+    assert set(schema.TOP_KEYS) <= {f.name for f in dataclasses.fields(Spec)}
 
 
 def test_init_lock_joints_and_odd_names(tmp_path: Path) -> None:

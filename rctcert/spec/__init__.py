@@ -22,12 +22,13 @@ The package, in the order a spec goes through it:
 * :mod:`~rctcert.spec.read`: TOML files, and the gains files a spec ``include``s;
 * :mod:`~rctcert.spec.parse`: the TOML mapping checked against the schema, defaults and
   flags applied, into the frozen :class:`Spec`;
-* :mod:`~rctcert.spec.schema`: every key once: check, default, unit, example;
+* :mod:`~rctcert.spec.schema`: every key once: check, default, unit, example, doc;
 * :mod:`~rctcert.spec.validators`: the checks of one value (type, range, the fix);
 * :mod:`~rctcert.spec.messages`: how errors are worded (where, values shown as TOML);
 * :mod:`~rctcert.spec.model`: the frozen objects (:class:`Spec` and its tables);
 * :mod:`~rctcert.spec.joints`: per-joint values resolved against the robot;
-* :mod:`~rctcert.spec.template`: the commented starter spec of ``rctcert init``.
+* :mod:`~rctcert.spec.template`: the commented starter spec of ``rctcert init``, written
+  from the schema.
 """
 
 from rctcert.spec.joints import resolve_joint_values
