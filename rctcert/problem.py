@@ -14,9 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.errors import InputError
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot, periodic_joints
-from rctcert.spec import Spec, resolve_joint_values
+from rctcert.spec import Spec, check_region, resolve_joint_values
 
 TRAJECTORY_SPEED_SHARE = 0.8
 """Default ``trajectory.qdot_max`` as a share of ``region.qdot_max``. The real velocity is
@@ -133,28 +132,17 @@ def resolve(spec: Spec) -> Problem:
 
     q_min = per_joint("region.q_min", spec.region.q_min, limits["lower"])
     q_max = per_joint("region.q_max", spec.region.q_max, limits["upper"])
-    bad = np.flatnonzero(~(q_min < q_max))
-    if len(bad):
-        j = bad[0]
-        raise InputError(
-            f"the region of joint {names[j]!r} is empty: q_min = {q_min[j]} is not below "
-            f"q_max = {q_max[j]}. Give q_min < q_max for every joint.",
-            source=src, where="[region].q_min / q_max",
-        )
+    check_region(q_min, q_max, source=src, joint_names=names)  # one side may be the URDF's
+    # Signs and finiteness are checked once, by the spec's schema and the URDF reader.
     qdot_max = per_joint("region.qdot_max", spec.region.qdot_max, limits["velocity"])
-    _positive(qdot_max, names, "[region].qdot_max", src, strict=False)
     if spec.trajectory.qdot_max is None:
         qd_dot_max = TRAJECTORY_SPEED_SHARE * qdot_max
         sources["trajectory.qdot_max"] = "default"
     else:
         qd_dot_max = per_joint("trajectory.qdot_max", spec.trajectory.qdot_max, None)
-    _positive(qd_dot_max, names, "[trajectory].qdot_max", src, strict=False)
     qd_ddot_max = per_joint("trajectory.qddot_max", spec.trajectory.qddot_max, None)
-    _positive(qd_ddot_max, names, "[trajectory].qddot_max", src, strict=False)
     viscous = per_joint("uncertainty.viscous_friction", spec.uncertainty.viscous_friction, None)
     coulomb = per_joint("uncertainty.coulomb_friction", spec.uncertainty.coulomb_friction, None)
-    _positive(viscous, names, "[uncertainty].viscous_friction", src, strict=False)
-    _positive(coulomb, names, "[uncertainty].coulomb_friction", src, strict=False)
 
     from rctcert.budget import check_vertex_budget, tree_blocks, use_blocks  # before loading
 
@@ -211,12 +199,3 @@ def trajectory_as_fast_as_region(names: list[str], qdot_max: np.ndarray,
             f"the region (H4). Leave headroom, e.g. the default {TRAJECTORY_SPEED_SHARE:g} × "
             "[region].qdot_max."]
 
-
-def _positive(values: np.ndarray, names: list[str], key: str, source: str, *, strict: bool) -> None:
-    bad = np.flatnonzero(~(values > 0) if strict else ~(values >= 0))
-    if len(bad):
-        j = bad[0]
-        raise InputError(
-            f"{key} for joint {names[j]!r} is {values[j]}; it must be "
-            f"{'positive' if strict else 'zero or positive'}.", source=source, where=key,
-        )

@@ -321,6 +321,8 @@ BAD_SPECS = {
                            ("[region].qdot_max", "entry 2")),
     "q-min-above-q-max": (HEAD + "[region]\nq_min = 1.0\nq_max = -1.0\n" + TRAJ,
                           ("[region].q_min", "q_max")),
+    "q-min-above-urdf-upper": (HEAD + "[region]\nq_min = 2.8\n" + TRAJ,
+                               ("[region].q_min", "joint 'elbow'", "q_max = 2.5")),
     "missing-qddot-max": (HEAD + "[trajectory]\nqdot_max = 1.0\n",
                           ("[trajectory].qddot_max", "required")),
     "missing-trajectory-table": (HEAD + SAMP, ("[trajectory].qddot_max", "required")),

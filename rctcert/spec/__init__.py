@@ -26,12 +26,13 @@ The package, in the order a spec goes through it:
 * :mod:`~rctcert.spec.validators`: the checks of one value (type, range, the fix);
 * :mod:`~rctcert.spec.messages`: how errors are worded (where, values shown as TOML);
 * :mod:`~rctcert.spec.model`: the frozen objects (:class:`Spec` and its tables);
-* :mod:`~rctcert.spec.joints`: per-joint values resolved against the robot;
+* :mod:`~rctcert.spec.joints`: per-joint values resolved against the robot, and the
+  region rule ``q_min < q_max``;
 * :mod:`~rctcert.spec.template`: the commented starter spec of ``rctcert init``, written
   from the schema.
 """
 
-from rctcert.spec.joints import resolve_joint_values
+from rctcert.spec.joints import check_region, resolve_joint_values
 from rctcert.spec.load import default_spec, load_spec
 from rctcert.spec.model import (
     COUPLING_MODELS,
@@ -79,6 +80,7 @@ __all__ = [
     "Spec",
     "Trajectory",
     "Uncertainty",
+    "check_region",
     "default_spec",
     "init_spec_gaps",
     "init_spec_text",

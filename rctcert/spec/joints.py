@@ -1,13 +1,18 @@
-"""Per-joint values resolved against the robot: broadcast, checked, URDF defaults."""
+"""Per-joint values resolved against the robot: broadcast, checked, URDF defaults.
+
+Also the one rule that relates two per-joint values, ``q_min < q_max`` for every joint
+(:func:`check_region`): checked at load when the spec gives both, and again once the URDF
+has filled in what the spec left out.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
 from rctcert.errors import InputError
-from rctcert.spec.messages import bracketed
+from rctcert.spec.messages import bracketed, show
 from rctcert.spec.model import PerJoint
 from rctcert.spec.schema import KEYS_BY_WHERE
 
@@ -100,3 +105,38 @@ def resolve_joint_values(
         return np.array(value, dtype=np.float64), "spec"
     return np.full(n, float(value), dtype=np.float64), "spec"
 
+
+def check_region(
+    q_min: Iterable[float],
+    q_max: Iterable[float],
+    *,
+    source: str,
+    joint_names: Sequence[str] | None = None,
+    numbered: bool = True,
+) -> None:
+    """Raise unless ``q_min < q_max`` for every joint: the region is a non-empty box.
+
+    Args:
+        q_min: Lower position bound per joint, rad (m for prismatic joints).
+        q_max: Upper position bound per joint, same units and length.
+        source: The spec file, for the error.
+        joint_names: The joints, to name the first bad one; ``None`` names its entry
+            instead (at load, before the robot is known).
+        numbered: Without ``joint_names``: name the entry (false for a single value that
+            applies to every joint).
+
+    Raises:
+        InputError: At ``[region].q_min``, for the first joint whose range is empty.
+
+    """
+    for i, (a, b) in enumerate(zip(q_min, q_max, strict=True)):
+        if not a < b:
+            entry = (f" for joint {joint_names[i]!r}" if joint_names is not None
+                     else f" at entry {i + 1}" if numbered else "")
+            raise InputError(
+                f"[region].q_min must be below [region].q_max for every joint, but{entry} "
+                f"q_min = {show(float(a))} is not below q_max = {show(float(b))}; swap or "
+                "correct the bounds so that each joint's range [q_min, q_max] is non-empty.",
+                source=source,
+                where="[region].q_min",
+            )

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from rctcert.errors import InputError
+from rctcert.spec.joints import check_region
 from rctcert.spec.messages import Ctx, bracketed, kind, show
 from rctcert.spec.model import (
     DEFAULT_ULTIMATE_BOUND,
@@ -223,17 +224,9 @@ def _check_region(values: Mapping[str, Any], given: set[str], ctx: Ctx) -> None:
     if lo_t is not None and hi_t is not None and len(lo_t) != len(hi_t):
         return  # the length check against the joints reports this later
     n = len(lo_t) if lo_t is not None else len(hi_t) if hi_t is not None else 1
-    lows = lo_t if lo_t is not None else (lo,) * n
-    highs = hi_t if hi_t is not None else (hi,) * n
-    for i, (a, b) in enumerate(zip(lows, highs, strict=True)):
-        if not a < b:
-            entry = f" at entry {i + 1}" if n > 1 or lo_t is not None else ""
-            raise ctx.error(
-                "[region].q_min",
-                f"[region].q_min must be below [region].q_max for every joint, but{entry} "
-                f"q_min = {show(a)} is not below q_max = {show(b)}; swap or correct the "
-                "bounds so that each joint's range [q_min, q_max] is non-empty.",
-            )
+    check_region(lo_t if lo_t is not None else (lo,) * n,
+                 hi_t if hi_t is not None else (hi,) * n,
+                 source=ctx.source, numbered=n > 1 or lo_t is not None)
 
 
 def _apply_overrides(
