@@ -84,18 +84,23 @@ def number(rng: Range, hint: str = "", alternative: str = "") -> Check:
 
     """
     def validate(value: object, where: str, ctx: Ctx, key: Described) -> object:
-        unit, example = key.unit, key.example
-        x = finite_number(value, where, ctx, unit, example)
-        if not rng.ok(x):
-            raise ctx.error(
-                where,
-                f"{where} must be {rng.describe()} ({unit}), got {show(value)}"
-                f"{'; ' + hint if hint else ''}; set it to e.g. {example}"
-                f"{', or ' + alternative if alternative else ''}.",
-            )
-        return x
+        return _scalar(value, where, ctx, key, rng, hint, alternative=alternative)
 
     return validate
+
+
+def _scalar(value: object, where: str, ctx: Ctx, key: Described, rng: Range, hint: str, *,
+            alternative: str = "", what: str = "a number") -> float:
+    """One finite number in ``rng``, for :func:`number` and a scalar :func:`per_joint`."""
+    x = finite_number(value, where, ctx, key.unit, key.example, what)
+    if not rng.ok(x):
+        raise ctx.error(
+            where,
+            f"{where} must be {rng.describe()} ({key.unit}), got {show(value)}"
+            f"{'; ' + hint if hint else ''}; set it to e.g. {key.example}"
+            f"{', or ' + alternative if alternative else ''}.",
+        )
+    return x
 
 
 def per_joint(rng: Range, hint: str = "") -> Check:
@@ -144,14 +149,7 @@ def per_joint(rng: Range, hint: str = "") -> Check:
                     )
                 out.append(x)
             return tuple(out)
-        x = finite_number(value, where, ctx, key.unit, key.example, what)
-        if not rng.ok(x):
-            raise ctx.error(
-                where,
-                f"{where} must be {rng.describe()} ({key.unit}), got {show(value)}"
-                f"{'; ' + hint if hint else ''}; set it to e.g. {key.example}.",
-            )
-        return x
+        return _scalar(value, where, ctx, key, rng, hint, what=what)
 
     return validate
 
