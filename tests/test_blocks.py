@@ -195,7 +195,7 @@ def test_kappa_life_combination_beats_every_block_pair(tree, refined) -> None:
 
 def test_tree_blocks_from_the_urdf_match_the_model(tree) -> None:
     from rctcert.budget import tree_blocks
-    from rctcert.robot.urdf import read_urdf
+    from rctcert.robot.urdf.read import read_urdf
 
     problem, _, _, _ = tree
     info = read_urdf(problem.robot.urdf.path)

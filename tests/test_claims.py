@@ -205,7 +205,7 @@ def test_trajectory_as_fast_as_the_region_is_warned(payload: Result) -> None:
 
 def test_region_beyond_urdf_limits_is_warned(cli: Any, tmp_path: Path) -> None:
     from rctcert.robot.catalog import BUNDLED
-    from rctcert.robot.urdf import read_urdf
+    from rctcert.robot.urdf.read import read_urdf
 
     joints = {j.name: j for j in read_urdf(BUNDLED["planar_2link"].urdf_path()).movable()}
     upper, velocity = joints["elbow"].upper, joints["elbow"].velocity

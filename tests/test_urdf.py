@@ -11,7 +11,9 @@ import pytest
 from rctcert.errors import InputError
 from rctcert.robot.catalog import BUNDLED, bundled
 from rctcert.robot.sandbox import probe_load
-from rctcert.robot.urdf import MAX_LINKS, MAX_MOVABLE_JOINTS, normalized_urdf, read_urdf
+from rctcert.robot.urdf.normalize import normalized_urdf
+from rctcert.robot.urdf.read import read_urdf
+from rctcert.robot.urdf.validate import MAX_LINKS, MAX_MOVABLE_JOINTS
 
 INERTIA = 'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"'
 LIMIT = '<limit lower="-1.5" upper="1.5" velocity="2.0" effort="10"/>'

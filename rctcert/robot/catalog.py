@@ -3,8 +3,8 @@
 Most come from the ``example-robot-data`` package (a dependency), which on PyPI ships
 only data files under ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``;
 ``planar_2link`` ships with rctcert itself. Every entry passes
-:func:`rctcert.robot.urdf.read_urdf` and :func:`rctcert.robot.sandbox.probe_load` (the tests check
-the first; continuous joints need a range from the spec before the second).
+:func:`rctcert.robot.urdf.read.read_urdf` and :func:`rctcert.robot.sandbox.probe_load` (the
+tests check the first; continuous joints need a range from the spec before the second).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The robot: a validated URDF, loaded by pinocchio as a fixed-base model.
 
 Loading goes in four steps, because pinocchio can crash, hang or accept nonsense on a bad
-file: :func:`rctcert.robot.urdf.read_urdf` validates the XML first; the joint ranges of the
+file: :func:`rctcert.robot.urdf.read.read_urdf` validates the XML first; the joint ranges of the
 certified region are written into a normalised URDF (continuous joints become revolute, so
 that every joint has one coordinate); :func:`rctcert.robot.sandbox.probe_load` loads it in a
 child process that may crash without taking us down; only then is it loaded here, the
@@ -23,7 +23,9 @@ import pinocchio as pin
 from rctcert.errors import InputError
 from rctcert.robot import catalog
 from rctcert.robot.sandbox import probe_load
-from rctcert.robot.urdf import JointInfo, UrdfInfo, normalized_urdf, read_urdf
+from rctcert.robot.urdf.info import JointInfo, UrdfInfo
+from rctcert.robot.urdf.normalize import normalized_urdf
+from rctcert.robot.urdf.read import read_urdf
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +109,7 @@ def open_robot(robot: str, *, base_dir: Path, lock_joints: Sequence[str], source
         source: The spec file (for messages).
         default_lock: Apply the catalogue's default lock list when ``lock_joints`` is empty.
         strict_inertia: Refuse inertias that break the triangle inequality (see
-            :func:`rctcert.robot.urdf.read_urdf`).
+            :func:`rctcert.robot.urdf.read.read_urdf`).
 
     """
     default_frame: str | None = None
@@ -303,7 +305,7 @@ def robot_notes(info: UrdfInfo, kept: Sequence[JointInfo]
         ``(warnings, assumptions)``, each a tuple of sentences. The assumptions always
         include the fixed base; the warnings add placeholder inertias (every moving link
         with the same mass and inertia), a robot that looks mobile (wheels) or legged, and
-        what :attr:`rctcert.robot.urdf.UrdfInfo.warnings` holds.
+        what :attr:`rctcert.robot.urdf.info.UrdfInfo.warnings` holds.
 
     """
     warnings = list(info.warnings)

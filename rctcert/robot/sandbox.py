@@ -71,7 +71,8 @@ def probe_load(
     torque g(q), and checks both are finite and that M(q) is positive definite.
 
     Args:
-        urdf_text: The URDF text, normally from :func:`rctcert.robot.urdf.normalized_urdf`.
+        urdf_text: The URDF text, normally from
+            :func:`rctcert.robot.urdf.normalize.normalized_urdf`.
         source: The file the text came from, for messages.
         timeout_s: Wall-clock limit of the child in seconds.
         memory_mb: Address-space limit (RLIMIT_AS) of the child in MiB.
