@@ -12,6 +12,10 @@ file:
 * :mod:`~rctcert.robot.load` loads it here, removes the locked joints and checks the
   result again (:class:`Robot`).
 
+Beside them, :mod:`~rctcert.robot.queries` answers questions about a validated file's
+joints (limits, periodic joints, a joint that moves no mass, the joints off a chain) and
+:mod:`~rctcert.robot.notes` words the warnings and assumptions a certificate carries.
+
 The names below are imported on first use: ``rctcert.robot.catalog`` (used by the spec and
 the cache) must not pull in pinocchio.
 """
@@ -22,23 +26,16 @@ from typing import TYPE_CHECKING
 
 from rctcert.lazy import exports
 
-_LOAD_NAMES = ("Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot",
-               "open_robot", "periodic_joints", "tip_locks")
+_LOAD_NAMES = ("Robot", "RobotSource", "load_robot", "open_robot")
+_QUERY_NAMES = ("inertia_gap", "joint_limits", "periodic_joints", "tip_locks")
 
 if TYPE_CHECKING:  # pragma: no cover
-    from rctcert.robot.load import (
-        Robot,
-        RobotSource,
-        inertia_gap,
-        joint_limits,
-        load_robot,
-        open_robot,
-        periodic_joints,
-        tip_locks,
-    )
+    from rctcert.robot.load import Robot, RobotSource, load_robot, open_robot
+    from rctcert.robot.queries import inertia_gap, joint_limits, periodic_joints, tip_locks
 
 
-__getattr__ = exports(__name__, dict.fromkeys(_LOAD_NAMES, "rctcert.robot.load"))
+__getattr__ = exports(__name__, {**dict.fromkeys(_LOAD_NAMES, "rctcert.robot.load"),
+                                 **dict.fromkeys(_QUERY_NAMES, "rctcert.robot.queries")})
 
 
 __all__ = ["Robot", "RobotSource", "inertia_gap", "joint_limits", "load_robot", "open_robot",

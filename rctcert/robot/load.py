@@ -1,19 +1,18 @@
-"""The robot: a validated URDF, loaded by pinocchio as a fixed-base model.
+"""Load a robot: from a name or path to a pinocchio model of the certified region, checked.
 
-Loading goes in four steps, because pinocchio can crash, hang or accept nonsense on a bad
-file: :func:`rctcert.robot.urdf.read.read_urdf` validates the XML first; the joint ranges of the
-certified region are written into a normalised URDF (continuous joints become revolute, so
-that every joint has one coordinate); :func:`rctcert.robot.sandbox.probe_load` loads it in a
-child process that may crash without taking us down; only then is it loaded here, the
-locked joints removed (a reduced model), and the result checked again.
+:func:`open_robot` finds and validates the URDF (:func:`rctcert.robot.urdf.read.read_urdf`)
+and the joints to lock, without pinocchio; :func:`load_robot` writes the region's joint
+ranges into a normalised URDF (continuous joints become revolute, so that every joint has
+one coordinate, and locked joints fixed), has :func:`rctcert.robot.sandbox.probe_load` load
+it in a child process that may crash without taking us down, only then loads it here, and
+checks the result again (:class:`Robot`).
 """
 
 from __future__ import annotations
 
-import difflib
 import os
 import sys
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,8 @@ import pinocchio as pin
 
 from rctcert.errors import InputError
 from rctcert.robot import catalog
+from rctcert.robot.notes import robot_notes
+from rctcert.robot.queries import inertia_gap
 from rctcert.robot.sandbox import probe_load
 from rctcert.robot.urdf.info import JointInfo, UrdfInfo
 from rctcert.robot.urdf.normalize import normalized_urdf
@@ -43,7 +44,8 @@ class Robot:
         payload_joint: pinocchio index of the joint that frame moves with.
         payload_placement: Placement of the payload frame in that joint's frame.
         warnings: Sentences about the file that deserve attention but do not stop the
-            certificate (see :func:`robot_notes`); written to ``certificate.warnings``.
+            certificate (see :func:`~rctcert.robot.notes.robot_notes`); written to
+            ``certificate.warnings``.
         assumptions: Sentences the certificate rests on because of how the robot is
             modelled (the fixed base, mimic joints as independent joints, the default range
             of continuous joints); written to ``basis.assumptions``.
@@ -83,8 +85,8 @@ class RobotSource:
         movable: Non-fixed joints of the URDF in model order, locked ones removed.
         locked: Joint names to lock.
         default_payload_frame: The catalogue's payload frame for a bundled robot.
-        warnings: See :func:`robot_notes`.
-        assumptions: See :func:`robot_notes`.
+        warnings: See :func:`~rctcert.robot.notes.robot_notes`.
+        assumptions: See :func:`~rctcert.robot.notes.robot_notes`.
 
     """
 
@@ -242,30 +244,6 @@ def _check_loaded(robot: Robot, q_min: np.ndarray, q_max: np.ndarray,
             )
 
 
-def periodic_joints(joints: Sequence[JointInfo]) -> list[int]:
-    """Indices of the revolute joints without a usable URDF range.
-
-    That is a continuous joint, Bullet's "unlimited" lower > upper, or the
-    lower = upper = 0 placeholder. M, C and g are 2π-periodic in such an angle, so
-    [-π, π] covers every configuration: it is their default range.
-    """
-    return [i for i, j in enumerate(joints)
-            if j.type in ("continuous", "revolute") and j.lower is None]
-
-
-def joint_limits(joints: Sequence[JointInfo]) -> Mapping[str, np.ndarray]:
-    """URDF lower, upper and velocity limits of ``joints`` (NaN where the URDF has none)."""
-
-    def arr(values: Sequence[float | None]) -> np.ndarray:
-        return np.array([np.nan if v is None else v for v in values], dtype=float)
-
-    return {
-        "lower": arr([j.lower for j in joints]),
-        "upper": arr([j.upper for j in joints]),
-        "velocity": arr([j.velocity for j in joints]),
-    }
-
-
 def _build_quietly(text: str) -> pin.Model:
     """``pin.buildModelFromXML`` with urdfdom's own stderr lines discarded.
 
@@ -286,178 +264,3 @@ def _build_quietly(text: str) -> pin.Model:
     finally:
         os.dup2(saved, 2)
         os.close(saved)
-
-
-_WHEEL_WORDS = ("wheel", "caster", "castor")
-_LIMBS_FOR_LEGGED = 3
-"""Branches of two or more joints leaving the fixed part that make a tree look legged."""
-
-
-def robot_notes(info: UrdfInfo, kept: Sequence[JointInfo]
-                ) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Warnings and assumptions a certificate of this robot must carry.
-
-    Args:
-        info: The validated URDF (its own warnings come first).
-        kept: The unlocked movable joints.
-
-    Returns:
-        ``(warnings, assumptions)``, each a tuple of sentences. The assumptions always
-        include the fixed base; the warnings add placeholder inertias (every moving link
-        with the same mass and inertia), a robot that looks mobile (wheels) or legged, and
-        what :attr:`rctcert.robot.urdf.info.UrdfInfo.warnings` holds.
-
-    """
-    warnings = list(info.warnings)
-    kept_names = {j.name for j in kept}
-    root = info.root_link
-    assumptions = [
-        f"The base is fixed to the world: the URDF's root link '{root}' is held in place, so "
-        "a mobile, legged or floating robot is certified as if its base could not move."
-    ]
-    mimics = [j for j in kept if j.mimic is not None]
-    if mimics:
-        shown = ", ".join(f"'{j.name}' follows '{j.mimic[0]}'" for j in mimics
-                          if j.mimic is not None)
-        warnings.append(
-            f"The URDF has mimic joints ({shown}); rctcert models every mimic joint as an "
-            "independent joint with its own range and velocity, so the certificate is for a "
-            "robot whose every joint is driven, not for the coupled mechanism: lock a mimic "
-            "joint (lock_joints) if it should not count as driven.")
-        assumptions.append(
-            "Mimic joints are modelled as independent, driven joints: "
-            + ", ".join(f"'{j.name}' (q = {j.mimic[1]:g} q_{j.mimic[0]} + {j.mimic[2]:g} in the "
-                        "URDF)" for j in mimics if j.mimic is not None)
-            + " has its own range and velocity, and the coupling is not used.")
-
-    static = set(info.static_links())
-    moving = [i for i in info.inertials if i.link not in static and i.mass > 0]
-    if len(moving) >= 2 and len({(i.mass, i.inertia) for i in moving}) == 1:
-        first = moving[0]
-        shown = " ".join(f"{k}={v:g}" for k, v in zip(
-            ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), first.inertia, strict=True))
-        warnings.append(
-            f"All {len(moving)} moving links have the same mass ({first.mass:g} kg) and "
-            f"inertia ({shown} kg m^2): such values are placeholders, not a robot's (real "
-            "links differ), and the certificate is only as good as them: use the vendor's "
-            "inertial data.")
-
-    children: dict[str, list[JointInfo]] = {}
-    for joint in info.joints:
-        children.setdefault(joint.parent, []).append(joint)
-    movable_below: dict[str, int] = {}
-
-    def count_below(link: str) -> int:
-        # iterative post-order count of movable joints below a link
-        order: list[str] = []
-        stack = [link]
-        while stack:
-            node = stack.pop()
-            order.append(node)
-            stack.extend(j.child for j in children.get(node, ()))
-        for node in reversed(order):
-            movable_below[node] = sum(
-                movable_below[j.child] + (j.type != "fixed") for j in children.get(node, ()))
-        return movable_below[link]
-
-    count_below(root)
-    wheels = [
-        j.name for j in info.joints
-        if j.type == "continuous" and j.name in kept_names and (
-            any(w in j.child.lower() for w in _WHEEL_WORDS)
-            or (j.child in info.round_links and movable_below[j.child] == 0))
-    ]
-    if wheels:
-        warnings.append(
-            f"{'Joint' if len(wheels) == 1 else 'Joints'} {_quoted(wheels)} look like wheels "
-            "(continuous joints of links named or shaped as wheels): the robot is probably "
-            f"mobile, but it is certified as fixed-base, with '{root}' welded to the world. "
-            "Lock the wheels (lock_joints, or `rctcert init FILE --lock JOINT`) to certify "
-            "the rest on a standing base.")
-    limbs = [j.name for link in static for j in children.get(link, ())
-             if j.type != "fixed" and j.name in kept_names
-             and 1 + movable_below[j.child] >= 2]
-    if len(limbs) >= _LIMBS_FOR_LEGGED:
-        warnings.append(
-            f"The robot looks legged or free-floating: {len(limbs)} branches of several "
-            f"joints start at its base ({_quoted(limbs)}), but it is certified as "
-            f"fixed-base, with '{root}' welded to the world. Certify one limb at a time: "
-            "lock the other joints (lock_joints, or `rctcert init FILE --tip LINK` for the "
-            "chain to LINK).")
-    return tuple(warnings), tuple(assumptions)
-
-
-def inertia_gap(info: UrdfInfo, kept: Sequence[JointInfo]) -> str | None:
-    """Why M(q) must be singular for lack of inertial data, or ``None``.
-
-    Args:
-        info: The validated URDF.
-        kept: The unlocked movable joints.
-
-    Returns:
-        A message naming the links without mass and the fix, when no link has mass (a
-        kinematic-only file) or some unlocked joint moves no link with mass.
-
-    """
-    massive = {i.link for i in info.inertials if i.mass > 0}
-    lacking = [name for name in info.links if name not in massive]
-    if not massive:
-        shown = _quoted(lacking[:12]) + (" ..." if len(lacking) > 12 else "")
-        return (
-            f"the URDF has no inertial data: none of its {len(info.links)} links has an "
-            f"<inertial> with a positive mass ({shown}), so it describes the kinematics "
-            "only and M(q) is zero. Use a URDF with inertias, e.g. the vendor's or a "
-            "simulator's description of the robot (Gazebo, pybullet, MuJoCo), and give "
-            "that file to rctcert")
-    children: dict[str, list[str]] = {}
-    for joint in info.joints:
-        children.setdefault(joint.parent, []).append(joint.child)
-    by_child = {j.name: j.child for j in info.joints}
-    for joint in kept:
-        below: list[str] = []
-        stack = [by_child[joint.name]]
-        while stack:
-            link = stack.pop()
-            below.append(link)
-            stack.extend(children.get(link, ()))
-        if not massive.intersection(below):
-            return (
-                f"the mass matrix M(q) is not positive definite: joint '{joint.name}' moves "
-                f"no mass (the links it moves, {_quoted(below)}, have no <inertial> with a "
-                "positive mass). Give those links an <inertial> with positive mass and "
-                f"inertia (the vendor's values), or lock '{joint.name}' (lock_joints)")
-    return None
-
-
-def tip_locks(info: UrdfInfo, tip: str) -> tuple[str, ...]:
-    """The movable joints off the chain from the root link to ``tip``: what to lock.
-
-    Args:
-        info: The validated URDF.
-        tip: A link name.
-
-    Returns:
-        Movable joints not between the root link and ``tip``, in model order.
-
-    Raises:
-        InputError: ``tip`` is not a link of the file.
-
-    """
-    if tip not in info.links:
-        close = difflib.get_close_matches(tip, info.links, n=3)
-        hint = f" Did you mean {_quoted(close)}?" if close else ""
-        raise InputError(
-            f"--tip {tip!r} is not a link of the URDF.{hint} Its links are "
-            f"{_quoted(info.links[:40])}{' ...' if len(info.links) > 40 else ''}.",
-            source=info.path, where="--tip")
-    parent = {j.child: j for j in info.joints}
-    chain: set[str] = set()
-    link = tip
-    while link in parent:
-        chain.add(parent[link].name)
-        link = parent[link].parent
-    return tuple(j.name for j in info.movable() if j.name not in chain)
-
-
-def _quoted(names: Collection[str]) -> str:
-    return ", ".join(f"'{n}'" for n in names) or "(none)"

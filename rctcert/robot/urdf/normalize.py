@@ -26,7 +26,7 @@ def normalized_urdf(info: UrdfInfo, ranges: Mapping[str, tuple[float, float]],
     which fail when a link and a joint share a name (so100's "gripper").
 
     ``<mimic>`` elements are dropped: every mimic joint is an independent joint of the model,
-    as the certificate states (see :func:`rctcert.robot.load.robot_notes`).
+    as the certificate states (see :func:`rctcert.robot.notes.robot_notes`).
 
     Every continuous joint becomes a revolute joint whose ``<limit>`` holds the range
     from ``ranges`` (and the velocity and effort limits from the file, 0 when absent), so
