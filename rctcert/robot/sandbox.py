@@ -167,7 +167,7 @@ def _failure(reply: dict[str, object], source: str, memory_mb: int,
         return InputError(
             f"pinocchio refused the file while {stage}: {str(reply.get('error')).rstrip('.')}. "
             "Check the file "
-            f"with rctcert.robot.urdf.read_urdf and fix the element named.{more}{tail}",
+            f"with rctcert.robot.urdf.read.read_urdf and fix the element named.{more}{tail}",
             source=source,
         )
     if kind == "nq_nv":
@@ -178,8 +178,8 @@ def _failure(reply: dict[str, object], source: str, memory_mb: int,
         return InputError(
             f"pinocchio models the joints {shown} with more position coordinates than "
             f"velocities (nq={reply.get('nq')}, nv={reply.get('nv')}); rctcert needs "
-            "nq == nv: load the text from rctcert.robot.urdf.normalized_urdf, which turns "
-            "continuous joints into revolute ones, and give their range in "
+            "nq == nv: load the text from rctcert.robot.urdf.normalize.normalized_urdf, "
+            "which turns continuous joints into revolute ones, and give their range in "
             "[region].q_min / q_max",
             source=source,
         )
@@ -220,11 +220,11 @@ def _signal_message(signum: int, stage: str, memory_mb: int) -> str:
     elif name == "SIGABRT":
         hint = (f"pinocchio aborted, often an out-of-memory inside C++ (limit {memory_mb} "
                 "MiB) or an internal assertion: give a smaller model and check the file "
-                "with rctcert.robot.urdf.read_urdf")
+                "with rctcert.robot.urdf.read.read_urdf")
     else:
         hint = ("pinocchio crashes like this on structures it cannot handle, such as very "
                 "long chains (thousands of links) or kinematic cycles: check the file with "
-                "rctcert.robot.urdf.read_urdf and give the URDF of the arm alone")
+                "rctcert.robot.urdf.read.read_urdf and give the URDF of the arm alone")
     return f"pinocchio crashed ({name}) while {stage}; {hint}."
 
 
