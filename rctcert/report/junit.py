@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from typing import Any
 from xml.etree import ElementTree as ET
 
+from rctcert.report.numbers import as_float
 from rctcert.status import CheckStatus, check_status
 
 CHECKS = {
@@ -46,24 +47,15 @@ def status_class(status: Any) -> str:
         return "error"
 
 
-def _num(v: Any) -> float | None:
-    if isinstance(v, bool) or v is None:
-        return None
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return None
-
-
 def _g(v: Any) -> str:
-    x = _num(v)
+    x = as_float(v)
     return "?" if x is None else f"{x:.6g}"
 
 
 def _summary(check: Mapping[str, Any]) -> str:
     """The numbers of a check, ``key = value`` (six digits), then its reason and problems."""
     parts = [f"{k} = {_g(v)}" for k, v in check.items()
-             if k not in ("status", "seconds") and _num(v) is not None]
+             if k not in ("status", "seconds") and as_float(v) is not None]
     text = ", ".join(parts)
     if check.get("reason"):
         text += f"; {check['reason']}"
@@ -87,11 +79,11 @@ def render_junit(cert: Mapping[str, Any], *, strict: bool = False) -> str:
         strict: Report non-gating thresholds that k_v does not exceed as failures.
 
     """
-    kv = _num(cert.get("gains", {}).get("kv"))
+    kv = as_float(cert.get("gains", {}).get("kv"))
     gate = cert.get("gating_theorem")
     cases: list[tuple[str, str, str, str, str]] = []  # (classname, name, outcome, msg, text)
     for name, t in cert.get("thresholds", {}).items():
-        value = _num(t.get("value"))
+        value = as_float(t.get("value"))
         label = f"{name} ({t.get('title', '')})" if t.get("title") else name
         detail = f"formula: {t.get('formula', '')}\ndominant term: {t.get('dominant', '')}"
         if t.get("printed"):
