@@ -2,6 +2,7 @@
 
 No plotting library is required: each panel is a polyline per series in its own box, with
 its axis range, optional horizontal reference lines (a bound) and vertical markers (T_b).
+Series take the report's colours (:data:`rctcert.report.svg.PALETTE`).
 """
 
 from __future__ import annotations
@@ -14,9 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from rctcert.checks.simulate import Trace
+from rctcert.report.svg import PALETTE
 
-COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
-           "#17becf")
 WIDTH, PANEL_HEIGHT, LEFT, RIGHT, TOP, GAP = 760, 170, 70, 20, 30, 40
 
 
@@ -88,7 +88,7 @@ def _panel_svg(p: Panel, y0: float, x_range: tuple[float, float]) -> list[str]:
         px, py = sx(x), sy(y)
         ok = np.isfinite(px) & np.isfinite(py)
         pts = " ".join(f"{a:.1f},{b:.1f}" for a, b in zip(px[ok], py[ok], strict=True))
-        colour = COLOURS[k % len(COLOURS)]
+        colour = PALETTE[k % len(PALETTE)]
         out.append(f'<polyline fill="none" stroke="{colour}" stroke-width="1.3" '
                    f'points="{pts}"><title>{escape(label)}</title></polyline>')
         out.append(f'<text x="{LEFT + 6 + 70 * k}" y="{y0 + h + 14}" font-size="10" '
