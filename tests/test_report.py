@@ -21,7 +21,7 @@ from xml.etree import ElementTree as ET
 import pytest
 
 from rctcert.certificate import SCHEMA, Certificate
-from rctcert.report import render_html, render_junit, svg, write_report
+from rctcert.report import numbers, render_html, render_junit, svg, write_report
 from rctcert.report.shipped import regenerate, shipped_specs, stale
 
 SECTIONS = ["verdict", "inputs", "bounds", "thresholds", "audit", "mu", "tradeoff",
@@ -210,9 +210,9 @@ def test_verdict_banner_states_gain_threshold_and_margin(cert: dict[str, Any], p
     gate = cert["gating_theorem"]
     assert 'class="banner pass"' in banner and "PASS" in banner
     assert gate in banner
-    assert svg.fmt_number(cert["thresholds"][gate]["value"], 5) in banner
-    assert svg.fmt_number(cert["gains"]["kv"], 5) in banner
-    assert svg.fmt_number(cert["margin"], 4) in banner
+    assert numbers.fmt_number(cert["thresholds"][gate]["value"], 5) in banner
+    assert numbers.fmt_number(cert["gains"]["kv"], 5) in banner
+    assert numbers.fmt_number(cert["margin"], 4) in banner
 
 
 def test_failing_and_no_gain_banners(cert: dict[str, Any]) -> None:
@@ -245,9 +245,9 @@ def test_every_bound_is_shown_with_where_it_was_attained(cert: dict[str, Any],
     bounds = page.split('<section id="bounds">', 1)[1].split("</section>", 1)[0]
     for name, b in cert["bounds"].items():
         assert name in bounds
-        assert svg.fmt_number(b["value"], 6) in bounds, name
+        assert numbers.fmt_number(b["value"], 6) in bounds, name
         for q in b["at"]["q"].values():
-            assert svg.fmt_number(q, 4) in bounds, (name, q)
+            assert numbers.fmt_number(q, 4) in bounds, (name, q)
     assert "No confidence estimates in this certificate" not in bounds
     for b in cert["bounds"].values():  # the scenario statement a reviewer can quote
         assert html_escape(b["statement"], quote=False) in bounds
@@ -269,8 +269,8 @@ def test_every_threshold_has_its_terms_and_a_bar(cert: dict[str, Any], page: str
 def test_audit_shows_printed_beside_consistent(cert: dict[str, Any], page: str) -> None:
     audit = page.split('<section id="audit">', 1)[1].split("</section>", 1)[0]
     for row in cert["audit"]:
-        assert svg.fmt_number(row["consistent"], 6) in audit
-        assert svg.fmt_number(row["printed"], 6) in audit
+        assert numbers.fmt_number(row["consistent"], 6) in audit
+        assert numbers.fmt_number(row["printed"], 6) in audit
 
 
 def test_mu_plot_has_the_three_theorems_and_the_configured_point(page: str) -> None:
@@ -342,7 +342,7 @@ def test_a_sparse_certificate_still_renders(cert: dict[str, Any]) -> None:
     (9.9996e5, "10⁶"), (-1e-7, "-10⁻⁷"),
 ])
 def test_fmt_number(value: float, text: str) -> None:
-    assert svg.fmt_number(value) == text
+    assert numbers.fmt_number(value) == text
 
 
 def test_log_axes_drop_what_they_cannot_draw() -> None:

@@ -15,12 +15,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from xml.sax.saxutils import escape, quoteattr
 
+from rctcert.report.axes import Axis
+from rctcert.report.numbers import fmt_number
+
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#8C6D31",
            "#000000")
 """Okabe–Ito colours (distinguishable with the common colour-vision deficiencies)."""
-
-_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-
 
 @dataclass(frozen=True)
 class Series:
@@ -64,82 +64,6 @@ class Rule:
     axis: str = "y"
     color: str = "#555555"
     dash: str = "4 3"
-
-
-def fmt_number(v: float, digits: int = 3) -> str:
-    """Compact text for a tick or a label: ``1.2e+06`` → ``1.2×10⁶``; plain when short."""
-    if not math.isfinite(v):
-        return str(v)
-    if v == 0:
-        return "0"
-    exp = math.floor(math.log10(abs(v)))
-    if -3 <= exp <= 4:
-        text = f"{v:.{digits}g}"
-        return f"{v:.0f}" if "e" in text else text
-    mant, _, power = f"{v:.{digits - 1}e}".partition("e")
-    mant = mant.rstrip("0").rstrip(".") if "." in mant else mant
-    sup = str(int(power)).translate(_SUPERSCRIPT)
-    return f"{mant[:-1]}10{sup}" if mant.lstrip("-") == "1" else f"{mant}×10{sup}"
-
-
-class _Axis:
-    """Maps data to pixels along one axis, linear or log10."""
-
-    def __init__(self, lo: float, hi: float, log: bool, p0: float, p1: float) -> None:
-        self.log = log
-        if log:
-            lo, hi = math.log10(lo), math.log10(hi)
-        if hi - lo < 1e-12 * max(1.0, abs(lo), abs(hi)):
-            pad = 0.5 if log else max(abs(lo) * 0.05, 1e-12)
-            lo, hi = lo - pad, hi + pad
-        self.lo, self.hi, self.p0, self.p1 = lo, hi, p0, p1
-
-    def __call__(self, v: float) -> float:
-        t = math.log10(v) if self.log else v
-        return self.p0 + (t - self.lo) / (self.hi - self.lo) * (self.p1 - self.p0)
-
-    def ticks(self) -> list[tuple[float, bool]]:
-        """(value, major) pairs inside the axis range."""
-        if self.log:
-            first, last = math.floor(self.lo), math.ceil(self.hi)
-            decades = last - first
-            out: list[tuple[float, bool]] = []
-            for e in range(first, last + 1):
-                if decades > 8 and e % 2:
-                    continue
-                for m in ((1,) if decades > 3 else (1, 2, 5)):
-                    t = math.log10(m * 10.0**e)
-                    if self.lo - 1e-9 <= t <= self.hi + 1e-9:
-                        out.append((m * 10.0**e, m == 1))
-            if len(out) >= 3:
-                return out
-            return [(v, True) for v in _nice_ticks(10.0**self.lo, 10.0**self.hi) if v > 0]
-        return [(v, True) for v in _nice_ticks(self.lo, self.hi)]
-
-    def labels(self) -> list[tuple[float, bool, str]]:
-        """(value, major, text) for each tick, with as many digits as the spacing needs."""
-        ticks = self.ticks()
-        values = [v for v, _ in ticks]
-        digits = 3
-        if len(values) > 1:
-            step = min(abs(b - a) for a, b in zip(values, values[1:], strict=False)) or 1.0
-            top = max(abs(v) for v in values)
-            digits = max(2, math.ceil(math.log10(top / step)) + 1) if top > 0 else 3
-        return [(v, major, fmt_number(v, min(digits, 7))) for v, major in ticks]
-
-
-def _nice_ticks(lo: float, hi: float, target: int = 5) -> list[float]:
-    span = hi - lo
-    raw = span / target
-    mag = 10 ** math.floor(math.log10(raw))
-    step = next(m * mag for m in (1, 2, 2.5, 5, 10) if m * mag >= raw)
-    start = math.ceil(lo / step - 1e-9) * step
-    out = []
-    v = start
-    while v <= hi + 1e-9 * span:
-        out.append(0.0 if abs(v) < 1e-12 * span else v)
-        v += step
-    return out
 
 
 def _finite(x: float, log: bool) -> bool:
@@ -208,14 +132,14 @@ def line_plot(series: Sequence[Series], *, title: str = "", xlabel: str = "",
             (pts_x if r.axis == "x" else pts_y).append(r.value)
     if not pts_x or not pts_y:
         return _empty(width, 80, title or "no data", "nothing to plot (no finite values)")
-    ax = _Axis(min(pts_x), max(pts_x), xlog, left, width - right)
-    ay = _Axis(min(pts_y), max(pts_y), ylog, height - bottom, top)
+    ax = Axis(min(pts_x), max(pts_x), xlog, left, width - right)
+    ay = Axis(min(pts_y), max(pts_y), ylog, height - bottom, top)
     # a little headroom so that a curve does not run along the frame
     pad = 0.05 * (ay.hi - ay.lo)
     lo_y, hi_y = ay.lo - pad, ay.hi + pad
     if ylog:
         lo_y, hi_y = 10.0**lo_y, 10.0**hi_y
-    ay = _Axis(lo_y, hi_y, ylog, height - bottom, top)
+    ay = Axis(lo_y, hi_y, ylog, height - bottom, top)
     label = aria or title or "plot"
     out = [f'<svg viewBox="0 0 {width} {height}" width="100%" role="img" '
            f'aria-label={quoteattr(label)} class="plot" preserveAspectRatio="xMidYMid meet">',
@@ -358,4 +282,4 @@ def stacked_bar(parts: Sequence[tuple[str, float]], *, title: str = "", width: i
     return "".join(out)
 
 
-__all__ = ["PALETTE", "Marker", "Rule", "Series", "fmt_number", "line_plot", "stacked_bar"]
+__all__ = ["PALETTE", "Marker", "Rule", "Series", "line_plot", "stacked_bar"]
