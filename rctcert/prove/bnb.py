@@ -22,14 +22,15 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.cell import CellBounder
+from rctcert.prove.cell import CellBounder, CellBounds
+from rctcert.prove.family import Family
 from rctcert.prove.model import MassModel
 
 LAMBDA_MAX = "lambda_max"
@@ -38,8 +39,16 @@ LAMBDA_MIN = "lambda_min"
 """inf over the box of the smallest eigenvalue of M (σ, kg·m²)."""
 PROVEN, BUDGET = "proven", "budget"
 """Closed set of statuses: the gap target was reached, or the budget ran out first."""
-POLISH_EVERY = 1.0
-"""Seconds between local searches (L-BFGS-B) from the best centre, to raise the attained value."""
+POLISH_EVERY = 4
+"""Batches between local searches (L-BFGS-B) from the best centre, to raise the attained
+value. Counted in batches, not seconds, so that the search does not depend on timing."""
+CHUNK = 256
+"""Cells per evaluation job. A batch is cut into chunks of this size whatever evaluates
+them, so every cell is evaluated in the same company and the proof is the same bit for
+bit on one process, many, or a cluster."""
+
+Mapper = Callable[[Sequence[tuple[np.ndarray, np.ndarray]], bool, bool], list[CellBounds]]
+"""Evaluates chunks ``(centre, radius)`` of cells with ``(lower, upper)``, results in order."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +90,7 @@ class Proof:
     leaves: tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def search_box(model: MassModel, q_min: np.ndarray, q_max: np.ndarray
+def search_box(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
     """The box the search covers, in the active joints, with periods reduced.
 
@@ -98,13 +107,36 @@ def search_box(model: MassModel, q_min: np.ndarray, q_max: np.ndarray
     return lo, hi
 
 
-def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,
+def as_family(model: MassModel | Family, bounder: CellBounder | None = None) -> Family:
+    """``model`` itself if it is a :class:`Family`, else the family of that one model."""
+    if isinstance(model, Family):
+        return model
+    return Family([model], bounders=None if bounder is None else [bounder])
+
+
+def concat_bounds(parts: Sequence[CellBounds]) -> CellBounds:
+    """The chunks' bounds as one batch, in order."""
+    if len(parts) == 1:
+        return parts[0]
+    return CellBounds(*(np.concatenate([getattr(p, f) for p in parts])
+                        for f in ("lam_min", "lam_max", "centre_min", "centre_max", "rho",
+                                  "split")))
+
+
+def chunked(c: np.ndarray, r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Cut a batch of cells into :data:`CHUNK`-sized pieces, in order."""
+    return [(c[k:k + CHUNK], r[k:k + CHUNK]) for k in range(0, len(c), CHUNK)]
+
+
+def prove(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,
           gap: float = 0.05, seconds: float | None = None, max_cells: int | None = None,
-          batch: int = 512, bounder: CellBounder | None = None) -> Proof:
+          batch: int = 512, bounder: CellBounder | None = None,
+          mapper: Mapper | None = None) -> Proof:
     """Bound sup λ_max(M) or inf λ_min(M) over the box ``q_min ≤ q ≤ q_max``.
 
     Args:
-        model: The CRBA model of the robot (nominal, or a parameter vertex of it).
+        model: The CRBA model of the robot (nominal, or a parameter vertex of it), or a
+            :class:`Family` of matrix functions (the bound is then for their worst).
         q_min: Lower corner of the box, all n joints (rad or m).
         q_max: Upper corner.
         quantity: :data:`LAMBDA_MAX` or :data:`LAMBDA_MIN`.
@@ -114,14 +146,22 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
         batch: Leaves split per step (2·batch cells evaluated at once).
         bounder: A :class:`CellBounder` of ``model`` to reuse (its set-up builds the
             Hessian graph).
+        mapper: Evaluates the chunks of a batch (e.g. on worker processes); default: here,
+            in order. It must return what the family would, chunk by chunk.
 
     """
     if quantity not in (LAMBDA_MAX, LAMBDA_MIN):
         raise ValueError(f"quantity must be {LAMBDA_MAX!r} or {LAMBDA_MIN!r}, not {quantity!r}")
     start = time.perf_counter()
-    bounder = bounder or CellBounder(model)
+    family = as_family(model, bounder)
+
+    def sequential(chunks: Sequence[tuple[np.ndarray, np.ndarray]], lower: bool,
+                   upper: bool) -> list[CellBounds]:
+        return [family(c, r, lower=lower, upper=upper) for c, r in chunks]
+
+    run = mapper or sequential
     sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # search an upper bound of f = sign·λ
-    lo, hi = search_box(model, q_min, q_max)
+    lo, hi = search_box(family, q_min, q_max)
     d = len(lo)
     cap = 1024
     lows, highs, score = np.empty((cap, d)), np.empty((cap, d)), np.empty(cap)
@@ -137,7 +177,7 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
         nonlocal size, best, best_q, cells, lows, highs, score, alive, share
         c = 0.5 * c_lo + 0.5 * c_hi
         r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))  # c ± r contains [c_lo, c_hi]
-        b = bounder(c, r, lower=sign < 0, upper=sign > 0)
+        b = concat_bounds(run(chunked(c, r), sign < 0, sign > 0))
         s = b.lam_max if sign > 0 else -b.lam_min
         f = b.centre_max if sign > 0 else -b.centre_min
         k = int(np.argmax(f))
@@ -160,15 +200,14 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
 
     evaluate(lo[None], hi[None])
     status = BUDGET
-    m_fn = model.function()
-    polished_at = -np.inf
+    steps = 0
     while True:
         elapsed = time.perf_counter() - start
-        if elapsed - polished_at >= POLISH_EVERY:
-            polished_at = elapsed
-            value, point = _polish(m_fn, model, sign, best_q, lo, hi)
+        if steps % POLISH_EVERY == 0:
+            value, point = _polish(family, sign, best_q, lo, hi)
             if value > best:
                 best, best_q = value, point
+        steps += 1
         upper = -heap[0][0]
         history.append((elapsed, sign * upper, sign * best, cells))
         if upper - best <= gap * abs(best):
@@ -187,25 +226,25 @@ def prove(model: MassModel, q_min: np.ndarray, q_max: np.ndarray, quantity: str,
         evaluate(np.vstack([p_lo, right_lo]), np.vstack([left_hi, p_hi]))
 
     upper = -heap[0][0]
-    at = _into_region(model, best_q, q_min, q_max)
-    best = _value(m_fn, sign, at)  # the same point, up to the rounding of whole turns
+    at = _into_region(family, best_q, q_min, q_max)
+    best = _value(family, sign, at)  # the same point, up to the rounding of whole turns
     live = np.flatnonzero(alive[:size])
     return Proof(
         quantity=quantity, status=status, bound=sign * upper, attained=sign * best, at=at,
         gap=(upper - best) / abs(best) if best != 0 else np.inf, cells=cells,
-        seconds=time.perf_counter() - start, joints=tuple(model.active), domain=(lo, hi),
+        seconds=time.perf_counter() - start, joints=tuple(family.active), domain=(lo, hi),
         history=tuple(history),
         leaves=(lows[live].copy(), highs[live].copy(), sign * score[live]),
     )
 
 
-def _value(m_fn: ca.Function, sign: float, q: np.ndarray) -> float:
-    """sign·λ_max or −λ_min of M(q), in floating point."""
-    ev = np.linalg.eigvalsh(np.asarray(m_fn(q).full()))
-    return sign * float(ev[-1] if sign > 0 else ev[0])
+def _value(family: Family, sign: float, q: np.ndarray) -> float:
+    """sign·λ_max or −λ_min of M(q) (the worst member), in floating point."""
+    lam_min, lam_max = family.eigenvalues(q)
+    return sign * (lam_max if sign > 0 else lam_min)
 
 
-def _into_region(model: MassModel, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
+def _into_region(model: Family, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
                  ) -> np.ndarray:
     """The full configuration of an active-joint point, moved into [q_min, q_max]."""
     q = np.array(q_min, dtype=float)
@@ -220,7 +259,7 @@ def _into_region(model: MassModel, point: np.ndarray, q_min: np.ndarray, q_max: 
     return q
 
 
-def _polish(m_fn: ca.Function, model: MassModel, sign: float, start: np.ndarray,
+def _polish(model: Family, sign: float, start: np.ndarray,
             lo: np.ndarray, hi: np.ndarray) -> tuple[float, np.ndarray]:
     """A local maximum of sign·λ(M(q)) near ``start``, in floating point, inside the box."""
     act = list(model.active)
@@ -228,7 +267,7 @@ def _polish(m_fn: ca.Function, model: MassModel, sign: float, start: np.ndarray,
 
     def negative(x: np.ndarray) -> float:
         q[act] = np.clip(x, lo, hi)
-        return -_value(m_fn, sign, q)
+        return -_value(model, sign, q)
 
     res = minimize(negative, start, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
                    options={"maxfun": 40 * (len(act) + 1)})

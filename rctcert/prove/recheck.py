@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.bnb import LAMBDA_MAX, Proof, search_box
+from rctcert.prove.bnb import LAMBDA_MAX, Proof, as_family, chunked, concat_bounds, search_box
 from rctcert.prove.cell import CellBounder
+from rctcert.prove.family import Family
 from rctcert.prove.model import MassModel
 
 MAX_PROBLEMS = 10
@@ -83,12 +84,13 @@ def _tiling_problem(lo: np.ndarray, hi: np.ndarray, leaf_lo: np.ndarray,
     return None
 
 
-def recheck(model: MassModel, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
+def recheck(model: MassModel | Family, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
             batch: int = 4096, bounder: CellBounder | None = None) -> Recheck:
     """Verify ``proof`` for ``model`` over the region ``q_min ≤ q ≤ q_max`` (rad or m).
 
     Args:
-        model: The CRBA model the proof is claimed for (rebuilt by the checker).
+        model: The CRBA model (or :class:`Family`) the proof is claimed for, rebuilt by
+            the checker.
         proof: The proof to check; only its quantity, bound, joints, domain and leaves
             are read.
         q_min: Lower corner of the region, all n joints.
@@ -97,12 +99,13 @@ def recheck(model: MassModel, proof: Proof, q_min: np.ndarray, q_max: np.ndarray
         bounder: A :class:`CellBounder` of ``model`` to reuse.
 
     """
+    family = as_family(model, bounder)
     problems: list[str] = []
     leaf_lo, leaf_hi, _ = proof.leaves
-    if tuple(model.active) != tuple(proof.joints):
+    if tuple(family.active) != tuple(proof.joints):
         problems.append(f"the proof is over joints {list(proof.joints)} but M depends on "
-                        f"joints {list(model.active)}")
-    lo, hi = search_box(model, q_min, q_max)
+                        f"joints {list(family.active)}")
+    lo, hi = search_box(family, q_min, q_max)
     if len(lo) != len(proof.domain[0]) or not (
             np.array_equal(lo, proof.domain[0]) and np.array_equal(hi, proof.domain[1])):
         problems.append(f"the proof's box {proof.domain[0].tolist()} .. "
@@ -113,14 +116,14 @@ def recheck(model: MassModel, proof: Proof, q_min: np.ndarray, q_max: np.ndarray
     tiling = _tiling_problem(lo, hi, leaf_lo, leaf_hi)
     if tiling is not None:
         problems.append(f"the leaves do not tile the box: {tiling}")
-    bounder = bounder or CellBounder(model)
     sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
     worst = -np.inf
     for start in range(0, len(leaf_lo), batch):
         c_lo, c_hi = leaf_lo[start:start + batch], leaf_hi[start:start + batch]
         c = 0.5 * c_lo + 0.5 * c_hi
         r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))
-        b = bounder(c, r, lower=sign < 0, upper=sign > 0)
+        b = concat_bounds([family(cc, rr, lower=sign < 0, upper=sign > 0)
+                           for cc, rr in chunked(c, r)])
         s = b.lam_max if sign > 0 else -b.lam_min
         worst = max(worst, float(s.max()))
         for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
