@@ -80,6 +80,8 @@ def lambda_min_point(a: np.ndarray) -> np.ndarray:
     out = np.full(size, -np.inf)
     if size == 0:
         return out.reshape(lead)
+    finite = np.isfinite(flat).all(axis=(-1, -2))  # an unbounded enclosure certifies nothing
+    flat = np.where(finite[:, None, None], flat, 0.0)
     guess = np.linalg.eigvalsh(flat)[:, 0]
     scale = np.abs(flat).max(axis=(-1, -2))
     gamma = (n + 1) * U / (1 - (n + 1) * U)
@@ -96,6 +98,7 @@ def lambda_min_point(a: np.ndarray) -> np.ndarray:
         eta = iv.up(coef * trace)
         shift_err = np.spacing(np.abs(diag)).max(axis=-1)  # |fl(a_ii − x') − (a_ii − x')|
         bound = iv.down(iv.down(iv.down(shift - eta) - shift_err) - TINY)
+        ok &= finite[todo]
         out[todo[ok]] = bound[ok]
         todo = todo[~ok]
         if todo.size == 0:

@@ -17,6 +17,7 @@ Units are those of the matrices (kg·m² for M; 1 for a ratio).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -47,7 +48,7 @@ class MatrixSpec:
     @classmethod
     def of(cls, name: str, q: ca.SX, expr: ca.SX, revolute: Sequence[bool]) -> MatrixSpec:
         """The spec of the SX expression ``expr`` of the symbol ``q``."""
-        fn = ca.Function(name.replace(" ", "_").replace(",", ""), [q], [expr])
+        fn = ca.Function("rct_" + "_".join(re.findall(r"[A-Za-z0-9]+", name)), [q], [expr])
         return cls(name, fn, tuple(bool(r) for r in revolute))
 
     def model(self) -> MassModel:
@@ -106,10 +107,10 @@ class Family:
         size, d = centre.shape
         parts = [b(centre[:, cols], radius[:, cols], lower=lower, upper=upper)
                  for b, cols in zip(self.bounders, self._cols, strict=True)]
-        if len(parts) == 1 and d == len(self._cols[0]):
-            return parts[0]
-        lam_min = np.stack([p.lam_min for p in parts])
-        lam_max = np.stack([p.lam_max for p in parts])
+        # NaN (an enclosure that overflowed, a square root of an interval reaching below 0)
+        # certifies nothing: it counts as the worst bound.
+        lam_min = np.stack([np.where(np.isnan(p.lam_min), -np.inf, p.lam_min) for p in parts])
+        lam_max = np.stack([np.where(np.isnan(p.lam_max), np.inf, p.lam_max) for p in parts])
         worst = np.argmax(lam_max, axis=0) if upper and not lower else np.argmin(lam_min, axis=0)
         rows = np.arange(size)
         split = np.zeros((size, d))

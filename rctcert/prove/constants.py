@@ -1,0 +1,234 @@
+"""Proven bounds of the M-family constants of a Problem: one entry point, shared searches.
+
+:func:`prove_constants` runs the branch and bound (:mod:`rctcert.prove.bnb`) once per
+distinct search and derives every constant from the searches with outward rounding
+(:mod:`rctcert.prove.targets` says which matrix each search is over):
+
+* ``nominal ↑`` sup λ_max(M_nom): ``Mc_max`` (nominal controller) and, times f⁺ ≥ 1 + x,
+  ``M_max`` without a payload; ``nominal ↓`` inf λ_min(M_nom): ``sigma_c`` and, times
+  f⁻ ≤ 1 − x, ``sigma`` when the payload is dropped;
+* ``upper ↑`` over the payload corners (with a payload), ``lower ↓`` (m_lo > 0 at one
+  position), ``controller ↑/↓`` (diagonal controller: diag M_nom), ``relax ↑``
+  (κ_relax per cell, diagonal controller: L⁻¹ M L⁻ᵀ with L = diag(M_nom)^½);
+* derived: ``Minv_max = 1/sigma``, ``Mcinv_max = 1/sigma_c`` (rounded up),
+  ``kappa_life = M_max / sigma_c`` (a ratio of proven bounds, loose where the two are at
+  different q), ``kappa_relax`` = f⁺ exactly for the nominal controller without payload,
+  else per cell (diagonal controller) or the product ``M_max · Mcinv_max`` (loose);
+  a constant controller's M_c is a point matrix: certified eigenvalues, no search.
+
+The budget (seconds and/or cells) is shared: each search gets the remainder divided by
+the searches still to run, so what one leaves flows to the next; searches for a sup come
+first, the inf ones (σ, the hard ones) last. Status ``proven``: every search a constant
+rests on reached the gap target (a derived constant's own gap may be larger, it says so).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from rctcert.problem import Problem
+from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, PROVEN, prove
+from rctcert.prove.eig import lambda_min_point
+from rctcert.prove.family import Family
+from rctcert.prove.parallel import Evaluator
+from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
+from rctcert.prove.targets import Models, scale_down, scale_up
+
+ProgressFn = Callable[[str, float, float, int], None]
+"""Called as ``progress(search, bound, attained, cells)`` after a search finishes."""
+
+
+def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
+                    cells: int | None = None, workers: int | None = None,
+                    scheduler: Any = None, progress: ProgressFn | None = None) -> ProofSet:
+    """Sound bounds of the M-family constants over the region and the uncertainty set.
+
+    Args:
+        problem: The resolved spec and robot.
+        gap: Target relative gap between proven bound and attained value, per search.
+        seconds: Wall-time budget for all searches together (s); None for none.
+        cells: Cell budget for all searches together; None for none.
+        workers: Local worker processes (default: the usable cores).
+        scheduler: A Dask scheduler address or ``distributed.Client`` (then no local
+            workers); None for local.
+        progress: Optional callback after each search.
+
+    """
+    start = time.perf_counter()
+    models = Models(problem)
+    searches = plan(models)
+    families = {k: Family.of(s.specs) for k, s in searches.items()}
+    done: dict[str, Search] = {}
+    with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
+        order = sorted(searches, key=lambda k: searches[k].quantity == LAMBDA_MIN)
+        for i, key in enumerate(order):
+            left = len(order) - i
+            used = time.perf_counter() - start
+            share_s = None if seconds is None else max(0.0, (seconds - used) / left)
+            spent = sum(s.proof.cells for s in done.values())
+            share_c = None if cells is None else max(1, (cells - spent) // left)
+            s = searches[key]
+            proof = prove(families[key], problem.q_min, problem.q_max, s.quantity, gap=gap,
+                          seconds=share_s, max_cells=share_c, mapper=ev.mapper(key))
+            done[key] = Search(key, s.quantity, s.specs, s.digest, proof)
+            if progress is not None:
+                progress(key, proof.bound, proof.attained, proof.cells)
+    return ProofSet(constants=derive(problem, models, done, gap), searches=done,
+                    meta=_meta(problem, models, gap, ev.where))
+
+
+def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str, Any]:
+    u = problem.spec.uncertainty
+    return {
+        "urdf_sha256": problem.robot.urdf.sha256, "joints": list(problem.joint_names),
+        "q_min": problem.q_min.tolist(), "q_max": problem.q_max.tolist(),
+        "mass_scale": float(u.mass_scale), "payload_mass": [models.m_lo, models.m_hi],
+        "payload_offset": float(u.payload_offset), "payload_frame": problem.robot.payload_frame,
+        "payload_positions": models.positions.tolist(), "m_plus": models.m_plus,
+        "m_minus": models.m_minus, "controller_inertia": problem.spec.controller.inertia,
+        "gap_target": gap, "evaluated_on": where,
+    }
+
+
+def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray | None,
+           problem: Problem, rests: list[Search], basis: str, factor: float = 1.0
+           ) -> ConstantProof:
+    ok = all(s.proof.status == PROVEN for s in rests)
+    g = abs(bound - attained) / abs(attained) if attained not in (0.0,) else np.inf
+    history = tuple((t, factor * b, factor * a, c) for s in rests[:1]
+                    for t, b, a, c in s.proof.history)
+    return ConstantProof(
+        name=name, kind=kind, status=ProofStatus.PROVEN if ok else ProofStatus.BUDGET,
+        bound=float(bound), attained=float(attained),
+        at={} if at is None else dict(zip(problem.joint_names, map(float, at), strict=True)),
+        gap=float(g), cells=sum(s.proof.cells for s in rests),
+        seconds=sum(s.proof.seconds for s in rests), history=history, basis=basis,
+        searches=tuple(s.key for s in rests))
+
+
+def _inv(c: ConstantProof, name: str) -> ConstantProof:
+    """1/σ rounded up; unbounded (inf) when the proven σ is not positive."""
+    bound = scale_up(1.0, 1.0 / c.bound) if c.bound > 0 else np.inf
+    return ConstantProof(
+        name=name, kind="sup", status=c.status if c.bound > 0 else ProofStatus.BUDGET,
+        bound=bound, attained=1.0 / c.attained, at=c.at,
+        gap=abs(bound * c.attained - 1.0), cells=c.cells, seconds=c.seconds,
+        history=tuple((t, 1 / b if b > 0 else np.inf, 1 / a, n) for t, b, a, n in c.history),
+        basis=f"1/{c.name} of the proven {c.name}, rounded up.", searches=c.searches)
+
+
+def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
+           ) -> dict[str, ConstantProof]:
+    """Every constant from the finished searches (see the module docstring)."""
+    f_up, f_down = models.f_up, models.f_down
+    out: dict[str, ConstantProof] = {}
+    up_key = "upper_max" if "upper_max" in done else "nominal_max"
+    s = done[up_key]
+    out["M_max"] = _const(
+        "M_max", "sup", scale_up(f_up, s.proof.bound), f_up * s.proof.attained, s.proof.at,
+        problem, [s], "B&B over q-cells of sup λmax(M_nom" + (" + m⁺M_p(c)) over the payload "
+        "cube's corners" if up_key == "upper_max" else ")") + ", times 1 + x (all-upper "
+        "vertex: M is Loewner-increasing in the scales and the payload mass).", f_up)
+    low_key = "lower_min" if "lower_min" in done else "nominal_min"
+    s = done[low_key]
+    out["sigma"] = _const(
+        "sigma", "inf", _scale_down(f_down, s.proof.bound), f_down * s.proof.attained,
+        s.proof.at, problem, [s], "B&B over q-cells of inf λmin(M_nom" + (" + m⁻M_p)" if
+        low_key == "lower_min" else ")") + ", times 1 − x (all-lower vertex; the payload "
+        + ("at its lower mass)." if low_key == "lower_min" else "dropped: it only adds "
+           "inertia)."), f_down)
+    out["Minv_max"] = _inv(out["sigma"], "Minv_max")
+    inertia = problem.spec.controller.inertia
+    if inertia == "constant":
+        mc = models.constant()
+        lo, hi = float(lambda_min_point(mc)), float(-lambda_min_point(-mc))
+        ev = np.linalg.eigvalsh(mc)
+        basis = "Constant M_c: certified eigenvalues of the point matrix (Cholesky bound)."
+        out["Mc_max"] = _point("Mc_max", "sup", hi, float(ev[-1]), basis)
+        out["sigma_c"] = _point("sigma_c", "inf", lo, float(ev[0]), basis)
+    else:
+        word = "M_nom" if inertia == "nominal" else "diag M_nom"
+        for name, key, kind in (("Mc_max", "controller_max", "sup"),
+                                ("sigma_c", "controller_min", "inf")):
+            s = done[key if key in done else key.replace("controller", "nominal")]
+            what = "sup λmax" if kind == "sup" else "inf λmin"
+            out[name] = _const(name, kind, s.proof.bound, s.proof.attained, s.proof.at,
+                               problem, [s], f"B&B over q-cells of {what}({word}).")
+    out["Mcinv_max"] = _inv(out["sigma_c"], "Mcinv_max")
+    out["kappa_life"] = _ratio(problem, models, done, out)
+    out["kappa_relax"] = _relax(problem, models, done, out)
+    return out
+
+
+def _scale_down(f: float, v: float) -> float:
+    """A lower bound of (1 − x)·λ for λ ≥ v, f ≤ 1 − x: f·v rounded down, or v if v ≤ 0."""
+    return scale_down(f, v) if v > 0 else v
+
+
+def _point(name: str, kind: str, bound: float, value: float, basis: str) -> ConstantProof:
+    return ConstantProof(name=name, kind=kind, status=ProofStatus.PROVEN, bound=bound,
+                         attained=value, at={}, gap=abs(bound - value) / abs(value), cells=0,
+                         seconds=0.0, history=(), basis=basis, searches=())
+
+
+def _eig_at(models: Models, q: np.ndarray) -> tuple[float, float, float]:
+    """At q (floating point): λmax of the all-upper M, λmin of M_c, λmax(M_c⁻¹ M_up)."""
+    fn = ca.Function("rct_at", [models.q], [*models.upper()])
+    ups = [np.asarray(m.full()) for m in (fn(q) if len(models.upper()) > 1 else [fn(q)])]
+    mc_expr = models.controller()
+    mc = (models.constant() if mc_expr is None
+          else np.asarray(ca.Function("rct_mc", [models.q], [mc_expr])(q).full()))
+    lam = max(float(np.linalg.eigvalsh(u)[-1]) for u in ups) * (1 + models.x)
+    low = np.linalg.cholesky(mc)
+    rel = max(float(np.linalg.eigvalsh(np.linalg.solve(low, np.linalg.solve(low, u).T))[-1])
+              for u in ups) * (1 + models.x)
+    return lam, float(np.linalg.eigvalsh(mc)[0]), rel
+
+
+def _points(problem: Problem, out: dict[str, ConstantProof], names: tuple[str, ...]
+            ) -> list[np.ndarray]:
+    pts = [out[n].at for n in names if out[n].at]
+    return [np.array([p[j] for j in problem.joint_names]) for p in pts] or [problem.q_centre]
+
+
+def _ratio(problem: Problem, models: Models, done: dict[str, Search],
+           out: dict[str, ConstantProof]) -> ConstantProof:
+    m, sc = out["M_max"], out["sigma_c"]
+    bound = scale_up(1.0, m.bound / sc.bound) if sc.bound > 0 else np.inf
+    rests = [done[k] for k in (*m.searches, *sc.searches)]
+    cands = [(lam / low, q) for q in _points(problem, out, ("M_max", "sigma_c"))
+             for lam, low, _ in [_eig_at(models, q)]]
+    attained, at = max(cands, key=lambda t: t[0])
+    return _const("kappa_life", "sup", bound, attained, at, problem, rests,
+                  "Ratio of two proven bounds, M_max / sigma_c rounded up (sound; loose where "
+                  "the sup of ‖M‖ and the inf of σ_c lie at different q); attained: "
+                  "‖M‖/σ_c at one of their attaining configurations.")
+
+
+def _relax(problem: Problem, models: Models, done: dict[str, Search],
+           out: dict[str, ConstantProof]) -> ConstantProof:
+    inertia = problem.spec.controller.inertia
+    if inertia == "nominal" and models.m_plus == 0:
+        return _point("kappa_relax", "sup", models.f_up, 1.0 + models.x,
+                      "Nominal controller, no payload: M = Σ s_k M_k ⪯ (1 + x) M_c exactly, "
+                      "with equality at the all-upper vertex (no search).")
+    if "relax_max" in done:
+        s = done["relax_max"]
+        return _const("kappa_relax", "sup", scale_up(models.f_up, s.proof.bound),
+                      models.f_up * s.proof.attained, s.proof.at, problem, [s],
+                      "B&B over q-cells of sup λmax(L⁻¹ M L⁻ᵀ), L Lᵀ = M_c(q) in SX (similar to "
+                      "M_c^-½ M M_c^-½), per payload corner, times 1 + x.", models.f_up)
+    m, mi = out["M_max"], out["Mcinv_max"]
+    rests = [done[k] for k in (*m.searches, *mi.searches)]
+    cands = [(rel, q) for q in _points(problem, out, ("M_max", "sigma_c"))
+             for _, _, rel in [_eig_at(models, q)]]
+    attained, at = max(cands, key=lambda t: t[0])
+    return _const("kappa_relax", "sup", scale_up(1.0, m.bound * mi.bound), attained, at,
+                  problem, rests, "Product of proven bounds M_max · Mcinv_max (sound, loose: "
+                  "λmax(M_c^-½ M M_c^-½) ≤ ‖M‖ ‖M_c⁻¹‖); attained: its value at M_max's or "
+                  "sigma_c's configuration.")

@@ -1,0 +1,226 @@
+"""What a proof of the constants is: the searches' leaves, the constants, a ``proof.npz``.
+
+A :class:`ProofSet` keeps every search's final partition (leaf boxes and per-leaf bounds,
+in the search's active joints), the digest of the matrix functions it was proven for,
+the spec values used, and the derived :class:`ConstantProof` s. :meth:`ProofSet.write`
+stores it as plain numpy arrays plus one JSON string (``np.load(allow_pickle=False)``
+reads it), with a SHA-256 of the content (every array's name, dtype, shape and bytes, in
+name order) stored beside it and checked by :meth:`ProofSet.read`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
+from rctcert.prove.family import MatrixSpec
+from rctcert.prove.targets import Models, digest, relative
+
+RELAX_MAX_DOF = 3
+"""Largest dof for which κ_relax of a nominal controller with a payload is searched per
+cell (L⁻¹ M L⁻ᵀ with a symbolic Cholesky factor); beyond, its Hessian graph (52k
+instructions on ur5, 20 ms per cell) and the wide enclosures of L⁻¹ over large cells made
+no progress in 30 s, and the product bound is used."""
+HISTORY_POINTS = 60
+"""History points a certificate entry keeps (evenly thinned, last one kept)."""
+
+
+class ProofStatus(StrEnum):
+    """Closed set: the gap target was reached by every search a constant rests on, or not."""
+
+    PROVEN = "proven"
+    BUDGET = "budget"
+
+
+@dataclass(frozen=True)
+class ConstantProof:
+    """A proven bound of one constant.
+
+    Attributes:
+        name: The constant (``M_max``, ``sigma``, ...).
+        kind: ``"sup"`` (the bound is an upper bound) or ``"inf"`` (a lower bound).
+        status: :class:`ProofStatus`.
+        bound: The proven bound, on the safe side (kg·m², 1/(kg·m²) or 1).
+        attained: A value reached at a real point (floating point), the other side.
+        at: That configuration by joint name (rad or m); empty when none applies.
+        gap: ``|bound − attained| / |attained|``.
+        cells: Cells evaluated by the searches it rests on.
+        seconds: Their wall time (s).
+        history: ``(seconds, bound, attained, cells)`` of its main search.
+        basis: One sentence saying what proves it.
+        searches: Keys of the searches it rests on.
+
+    """
+
+    name: str
+    kind: str
+    status: ProofStatus
+    bound: float
+    attained: float
+    at: Mapping[str, float]
+    gap: float
+    cells: int
+    seconds: float
+    history: tuple[tuple[float, float, float, int], ...]
+    basis: str
+    searches: tuple[str, ...] = ()
+
+    def entry(self) -> dict[str, Any]:
+        """JSON-ready ``bounds.<name>.proof`` of the certificate."""
+        step = max(1, -(-len(self.history) // HISTORY_POINTS))
+        hist = list(self.history[::step])
+        if self.history and hist[-1] != self.history[-1]:
+            hist.append(self.history[-1])
+        return {"status": str(self.status), "kind": self.kind, "bound": _num(self.bound),
+                "attained": _num(self.attained), "gap": _num(self.gap), "cells": self.cells,
+                "seconds": round(self.seconds, 3), "at": dict(self.at), "basis": self.basis,
+                "searches": list(self.searches),
+                "history": [[round(t, 3), _num(b), _num(a), c] for t, b, a, c in hist]}
+
+
+def _num(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class Search:
+    """One branch and bound: its quantity over the worst of its members, and its proof."""
+
+    key: str
+    quantity: str
+    specs: tuple[MatrixSpec, ...]
+    digest: str
+    proof: Proof | None = None
+
+
+def plan(models: Models) -> dict[str, Search]:
+    """The searches a Problem needs (see :mod:`rctcert.prove.constants`), not yet run."""
+    out: dict[str, Search] = {}
+
+    def add(key: str, quantity: str, names_exprs: list[tuple[str, Any]]) -> None:
+        specs = tuple(models.spec(n, e) for n, e in names_exprs)
+        out[key] = Search(key, quantity, specs, digest(list(specs)))
+
+    nominal = [("M nominal", models.nominal)]
+    inertia = models.problem.spec.controller.inertia
+    if models.m_plus > 0:
+        add("upper_max", LAMBDA_MAX, [(f"M nominal + m+ M_p, corner {k}", e)
+                                      for k, e in enumerate(models.upper())])
+    if models.m_plus == 0 or inertia == "nominal":
+        add("nominal_max", LAMBDA_MAX, nominal)
+    if models.m_minus > 0:
+        add("lower_min", LAMBDA_MIN, [("M nominal + m- M_p", models.lower())])
+    if models.m_minus == 0 or inertia == "nominal":
+        add("nominal_min", LAMBDA_MIN, nominal)
+    mc = models.controller()
+    if inertia == "diagonal" and mc is not None:
+        add("controller_max", LAMBDA_MAX, [("M_c diagonal", mc)])
+        add("controller_min", LAMBDA_MIN, [("M_c diagonal", mc)])
+    if mc is not None and (inertia == "diagonal" or (
+            models.m_plus > 0 and models.problem.robot.dof <= RELAX_MAX_DOF)):
+        add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
+                                       relative(mc, e)) for k, e in enumerate(models.upper())])
+    return out
+
+
+@dataclass(frozen=True)
+class ProofSet:
+    """Every constant's proof, the searches behind them, and what they were proven for."""
+
+    constants: Mapping[str, ConstantProof]
+    searches: Mapping[str, Search]
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def entries(self) -> dict[str, dict[str, Any]]:
+        """``{constant: entry()}`` for the certificate."""
+        return {k: c.entry() for k, c in self.constants.items()}
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The artefact's content (without its hash)."""
+        arrays: dict[str, np.ndarray] = {}
+        searches = {}
+        for key, s in self.searches.items():
+            p = s.proof
+            assert p is not None
+            lo, hi, b = p.leaves
+            arrays |= {f"{key}.lo": lo, f"{key}.hi": hi, f"{key}.leaf_bound": b,
+                       f"{key}.domain_lo": p.domain[0], f"{key}.domain_hi": p.domain[1],
+                       f"{key}.joints": np.array(p.joints, dtype=np.int64),
+                       f"{key}.at": p.at, f"{key}.history": np.array(p.history, float)}
+            searches[key] = {"quantity": s.quantity, "digest": s.digest,
+                             "members": [m.name for m in s.specs], "status": p.status,
+                             "bound": p.bound, "attained": p.attained, "gap": p.gap,
+                             "cells": p.cells, "seconds": p.seconds}
+        doc = {"meta": dict(self.meta), "searches": searches,
+               "constants": {k: c.entry() for k, c in self.constants.items()}}
+        arrays["meta.json"] = np.array(json.dumps(doc, sort_keys=True))
+        return arrays
+
+    def write(self, path: str | Path) -> str:
+        """Write ``proof.npz``; returns the content SHA-256 (hex) also stored inside."""
+        arrays = self.arrays()
+        sha = content_sha256(arrays)
+        np.savez_compressed(Path(path), **arrays, sha256=np.array(sha))
+        return sha
+
+    @classmethod
+    def read(cls, path: str | Path, *, sha256: str | None = None) -> ProofSet:
+        """Read an artefact written by :meth:`write`.
+
+        Raises:
+            ValueError: The content does not match its stored SHA-256 (or ``sha256``).
+
+        """
+        with np.load(Path(path), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        stored = str(arrays.pop("sha256"))
+        actual = content_sha256(arrays)
+        for label, want in (("stored", stored), ("expected", sha256)):
+            if want is not None and want != actual:
+                raise ValueError(f"{path}: content SHA-256 {actual} differs from the {label} "
+                                 f"{want}: the artefact was altered")
+        doc = json.loads(str(arrays["meta.json"]))
+        searches = {}
+        for key, info in doc["searches"].items():
+            proof = Proof(
+                quantity=info["quantity"], status=info["status"], bound=info["bound"],
+                attained=info["attained"], at=arrays[f"{key}.at"], gap=info["gap"],
+                cells=info["cells"], seconds=info["seconds"],
+                joints=tuple(int(j) for j in arrays[f"{key}.joints"]),
+                domain=(arrays[f"{key}.domain_lo"], arrays[f"{key}.domain_hi"]),
+                history=tuple(tuple(r) for r in arrays[f"{key}.history"].tolist()),
+                leaves=(arrays[f"{key}.lo"], arrays[f"{key}.hi"], arrays[f"{key}.leaf_bound"]))
+            searches[key] = Search(key, info["quantity"], (), info["digest"], proof)
+        constants = {k: ConstantProof(
+            name=k, kind=e["kind"], status=ProofStatus(e["status"]),
+            bound=_float(e["bound"], e["kind"] == "sup"), attained=_float(e["attained"], True),
+            at=e["at"], gap=_float(e["gap"], True), cells=e["cells"], seconds=e["seconds"],
+            history=tuple((t, _float(b, True), _float(a, True), c) for t, b, a, c in e["history"]),
+            basis=e["basis"], searches=tuple(e["searches"])) for k, e in doc["constants"].items()}
+        return cls(constants=constants, searches=searches, meta=doc["meta"])
+
+
+def _float(x: float | None, up: bool) -> float:
+    return float(x) if x is not None else (np.inf if up else -np.inf)
+
+
+def content_sha256(arrays: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 over every array's name, dtype, shape and bytes, in name order."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+__all__ = ["LAMBDA_MAX", "LAMBDA_MIN", "ConstantProof", "ProofSet", "ProofStatus", "Search",
+           "content_sha256", "plan"]
