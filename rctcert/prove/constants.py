@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from rctcert.problem import Problem
-from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, PROVEN, prove
+from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, prove
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.family import Family
 from rctcert.prove.parallel import Evaluator
@@ -70,7 +70,7 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
             left = len(order) - i
             used = time.perf_counter() - start
             share_s = None if seconds is None else max(0.0, (seconds - used) / left)
-            spent = sum(s.proof.cells for s in done.values())
+            spent = sum(s.result.cells for s in done.values())
             share_c = None if cells is None else max(1, (cells - spent) // left)
             s = searches[key]
             proof = prove(families[key], problem.q_min, problem.q_max, s.quantity, gap=gap,
@@ -98,16 +98,16 @@ def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str,
 def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray | None,
            problem: Problem, rests: list[Search], basis: str, factor: float = 1.0
            ) -> ConstantProof:
-    ok = all(s.proof.status == PROVEN for s in rests)
+    ok = all(s.result.status == PROVEN for s in rests)
     g = abs(bound - attained) / abs(attained) if attained not in (0.0,) else np.inf
     history = tuple((t, factor * b, factor * a, c) for s in rests[:1]
-                    for t, b, a, c in s.proof.history)
+                    for t, b, a, c in s.result.history)
     return ConstantProof(
         name=name, kind=kind, status=ProofStatus.PROVEN if ok else ProofStatus.BUDGET,
         bound=float(bound), attained=float(attained),
         at={} if at is None else dict(zip(problem.joint_names, map(float, at), strict=True)),
-        gap=float(g), cells=sum(s.proof.cells for s in rests),
-        seconds=sum(s.proof.seconds for s in rests), history=history, basis=basis,
+        gap=float(g), cells=sum(s.result.cells for s in rests),
+        seconds=sum(s.result.seconds for s in rests), history=history, basis=basis,
         searches=tuple(s.key for s in rests))
 
 
@@ -130,15 +130,15 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     up_key = "upper_max" if "upper_max" in done else "nominal_max"
     s = done[up_key]
     out["M_max"] = _const(
-        "M_max", "sup", scale_up(f_up, s.proof.bound), f_up * s.proof.attained, s.proof.at,
+        "M_max", "sup", scale_up(f_up, s.result.bound), f_up * s.result.attained, s.result.at,
         problem, [s], "B&B over q-cells of sup λmax(M_nom" + (" + m⁺M_p(c)) over the payload "
         "cube's corners" if up_key == "upper_max" else ")") + ", times 1 + x (all-upper "
         "vertex: M is Loewner-increasing in the scales and the payload mass).", f_up)
     low_key = "lower_min" if "lower_min" in done else "nominal_min"
     s = done[low_key]
     out["sigma"] = _const(
-        "sigma", "inf", _scale_down(f_down, s.proof.bound), f_down * s.proof.attained,
-        s.proof.at, problem, [s], "B&B over q-cells of inf λmin(M_nom" + (" + m⁻M_p)" if
+        "sigma", "inf", _scale_down(f_down, s.result.bound), f_down * s.result.attained,
+        s.result.at, problem, [s], "B&B over q-cells of inf λmin(M_nom" + (" + m⁻M_p)" if
         low_key == "lower_min" else ")") + ", times 1 − x (all-lower vertex; the payload "
         + ("at its lower mass)." if low_key == "lower_min" else "dropped: it only adds "
            "inertia)."), f_down)
@@ -157,7 +157,7 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
                                 ("sigma_c", "controller_min", "inf")):
             s = done[key if key in done else key.replace("controller", "nominal")]
             what = "sup λmax" if kind == "sup" else "inf λmin"
-            out[name] = _const(name, kind, s.proof.bound, s.proof.attained, s.proof.at,
+            out[name] = _const(name, kind, s.result.bound, s.result.attained, s.result.at,
                                problem, [s], f"B&B over q-cells of {what}({word}).")
     out["Mcinv_max"] = _inv(out["sigma_c"], "Mcinv_max")
     out["kappa_life"] = _ratio(problem, models, done, out)
@@ -219,8 +219,8 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
                       "with equality at the all-upper vertex (no search).")
     if "relax_max" in done:
         s = done["relax_max"]
-        return _const("kappa_relax", "sup", scale_up(models.f_up, s.proof.bound),
-                      models.f_up * s.proof.attained, s.proof.at, problem, [s],
+        return _const("kappa_relax", "sup", scale_up(models.f_up, s.result.bound),
+                      models.f_up * s.result.attained, s.result.at, problem, [s],
                       "B&B over q-cells of sup λmax(L⁻¹ M L⁻ᵀ), L Lᵀ = M_c(q) in SX (similar to "
                       "M_c^-½ M M_c^-½), per payload corner, times 1 + x.", models.f_up)
     m, mi = out["M_max"], out["Mcinv_max"]

@@ -105,8 +105,9 @@ class Family:
         """Bounds of the worst member over the cells ``centre ± radius`` (N, d), d = |active|."""
         centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
         size, d = centre.shape
-        parts = [b(centre[:, cols], radius[:, cols], lower=lower, upper=upper)
-                 for b, cols in zip(self.bounders, self._cols, strict=True)]
+        with np.errstate(invalid="ignore", over="ignore"):  # unbounded enclosures: see below
+            parts = [b(centre[:, cols], radius[:, cols], lower=lower, upper=upper)
+                     for b, cols in zip(self.bounders, self._cols, strict=True)]
         # NaN (an enclosure that overflowed, a square root of an interval reaching below 0)
         # certifies nothing: it counts as the worst bound.
         lam_min = np.stack([np.where(np.isnan(p.lam_min), -np.inf, p.lam_min) for p in parts])

@@ -100,6 +100,13 @@ class Search:
     digest: str
     proof: Proof | None = None
 
+    @property
+    def result(self) -> Proof:
+        """The proof of a search that has run."""
+        if self.proof is None:
+            raise ValueError(f"search {self.key} has not run")
+        return self.proof
+
 
 def plan(models: Models) -> dict[str, Search]:
     """The searches a Problem needs (see :mod:`rctcert.prove.constants`), not yet run."""
@@ -168,7 +175,7 @@ class ProofSet:
         """Write ``proof.npz``; returns the content SHA-256 (hex) also stored inside."""
         arrays = self.arrays()
         sha = content_sha256(arrays)
-        np.savez_compressed(Path(path), **arrays, sha256=np.array(sha))
+        np.savez_compressed(Path(path), **arrays, sha256=np.array(sha))  # type: ignore[arg-type]
         return sha
 
     @classmethod

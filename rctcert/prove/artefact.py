@@ -1,0 +1,123 @@
+"""Re-check a :class:`~rctcert.prove.proofset.ProofSet` against a Problem, from its leaves.
+
+Trusts nothing in the artefact but its leaves and recorded numbers, and checks:
+
+1. what it was proven for: the URDF's SHA-256, the spec values (region, mass scale,
+   payload, controller inertia), the searches the Problem needs, and each search's digest
+   of its matrix functions, rebuilt here from the Problem;
+2. per search, with a fresh :class:`~rctcert.prove.family.Family`
+   (:func:`rctcert.prove.recheck.recheck`): the joints and the box, that the leaves tile
+   the box exactly (bisection tiling: no gap, no overlap, no leaf outside), that every
+   fresh per-leaf bound is on the safe side of the recorded search bound; and that each
+   recorded per-leaf bound is the fresh one (within 1e-9 relative, never on the unsafe
+   side);
+3. the constants: each recorded bound is on the safe side of the one derived afresh
+   from the recorded search bounds.
+
+Returns the differences as sentences; an empty list means verified (up to outward-rounded
+floating point, for the rebuilt SX graphs).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rctcert.problem import Problem
+from rctcert.prove.bnb import LAMBDA_MAX
+from rctcert.prove.constants import _meta, derive
+from rctcert.prove.family import Family
+from rctcert.prove.proofset import ProofSet, Search, plan
+from rctcert.prove.recheck import MAX_PROBLEMS
+from rctcert.prove.recheck import recheck as recheck_proof
+from rctcert.prove.targets import Models
+
+LEAF_RTOL = 1e-9
+"""Relative agreement required between a recorded and a recomputed per-leaf bound."""
+SPEC_KEYS = ("urdf_sha256", "joints", "q_min", "q_max", "mass_scale", "payload_mass",
+             "payload_offset", "payload_frame", "payload_positions", "m_plus", "m_minus",
+             "controller_inertia")
+
+
+def recheck(artefact: ProofSet, problem: Problem) -> list[str]:
+    """Differences between ``artefact`` and a fresh evaluation of its leaves for ``problem``."""
+    out: list[str] = []
+    models = Models(problem)
+    fresh_meta = _meta(problem, models, float(artefact.meta.get("gap_target", 0.05)), "")
+    for k in SPEC_KEYS:
+        if _norm(artefact.meta.get(k)) != _norm(fresh_meta[k]):
+            out.append(f"meta {k}: the proof was made for {artefact.meta.get(k)!r}, the "
+                       f"problem has {fresh_meta[k]!r}")
+    needed = plan(models)
+    if set(needed) != set(artefact.searches):
+        out.append(f"searches: the proof has {sorted(artefact.searches)}, the problem needs "
+                   f"{sorted(needed)}")
+    for key, want in needed.items():
+        got = artefact.searches.get(key)
+        if got is None or got.proof is None:
+            continue
+        if got.digest != want.digest:
+            out.append(f"search {key}: model digest {got.digest[:16]}… is not the problem's "
+                       f"{want.digest[:16]}…")
+            continue
+        out += _search(key, want, got, problem)
+    if out:
+        return out
+    derived = derive(problem, models, dict(artefact.searches), 0.0)
+    for name, c in derived.items():
+        rec = artefact.constants.get(name)
+        if rec is None:
+            out.append(f"constant {name}: missing from the proof")
+            continue
+        unsafe = rec.bound < c.bound if c.kind == "sup" else rec.bound > c.bound
+        if unsafe or not np.isfinite(rec.bound) and np.isfinite(c.bound):
+            out.append(f"constant {name}: recorded bound {rec.bound:.10g} is beyond "
+                       f"{c.bound:.10g}, what its searches prove")
+    return out
+
+
+def _search(key: str, want: Search, got: Search, problem: Problem) -> list[str]:
+    proof = got.proof
+    assert proof is not None
+    out: list[str] = []
+    if got.quantity != want.quantity or proof.quantity != want.quantity:
+        return [f"search {key}: quantity {proof.quantity!r} is not {want.quantity!r}"]
+    family = Family.of(want.specs)
+    r = recheck_proof(family, proof, problem.q_min, problem.q_max)
+    out += [f"search {key}: {p}" for p in r.problems]
+    if r.problems or not len(proof.leaves[0]):
+        return out
+    # The recorded per-leaf bounds against fresh ones (recheck_proof evaluated them too,
+    # but reports only the worst; evaluate again, leaf by leaf, in the search's chunks).
+    from rctcert.prove import intervals as iv
+    from rctcert.prove.bnb import chunked, concat_bounds
+
+    lo, hi, recorded = proof.leaves
+    c = 0.5 * lo + 0.5 * hi
+    rad = np.maximum(iv.up(hi - c), iv.up(c - lo))
+    sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
+    b = concat_bounds([family(cc, rr, lower=sign < 0, upper=sign > 0)
+                       for cc, rr in chunked(c, rad)])
+    fresh = b.lam_max if sign > 0 else b.lam_min
+    scale = np.maximum(np.abs(fresh), np.abs(recorded))
+    unsafe = sign * (recorded - fresh) < 0
+    off = unsafe | (np.abs(recorded - fresh) > LEAF_RTOL * scale)
+    for k in np.flatnonzero(off)[:MAX_PROBLEMS]:
+        out.append(f"search {key}: leaf {k} recorded bound {recorded[k]:.12g} differs from "
+                   f"its recomputed bound {fresh[k]:.12g}")
+    top = float(recorded.max() if sign > 0 else recorded.min())
+    if sign * (top - proof.bound) > 0:
+        out.append(f"search {key}: the leaves' worst recorded bound {top:.12g} is beyond the "
+                   f"recorded bound {proof.bound:.12g}")
+    return out
+
+
+def _norm(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return _norm(v.tolist())
+    if isinstance(v, list | tuple):
+        return [_norm(x) for x in v]
+    if isinstance(v, float):
+        return float(v)
+    return v

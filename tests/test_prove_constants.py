@@ -1,0 +1,186 @@
+"""Proven M-family constants of a Problem: closed-form truth, containment, artefact, workers."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import closed_form as cf
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rctcert.problem import resolve
+from rctcert.prove.artefact import recheck
+from rctcert.prove.bnb import LAMBDA_MAX
+from rctcert.prove.constants import prove_constants
+from rctcert.prove.proofset import ProofSet, ProofStatus
+from rctcert.prove.targets import with_payload
+from rctcert.spec import load_spec
+
+GAP = 0.05
+FLOAT_TOL = 1e-12
+
+
+@functools.cache
+def problem(name: str):
+    return resolve(load_spec(f"specs/{name}.toml"))
+
+
+@functools.cache
+def planar_proof(workers: int = 1):
+    return prove_constants(problem("planar_2link"), gap=GAP, workers=workers)
+
+
+def planar_truth() -> dict[str, tuple[float, float]]:
+    """(sampled extreme, kind) of each constant, from the closed form on a dense q2 grid."""
+    p = problem("planar_2link")
+    x = p.spec.uncertainty.mass_scale
+    m_hi = p.spec.uncertainty.payload_mass[1]
+    lo, hi = p.q_min[1], p.q_max[1]
+    q2 = np.concatenate([np.linspace(lo, hi, 20001),
+                         [k * np.pi for k in range(-3, 4) if lo <= k * np.pi <= hi]])
+    q = np.stack([np.zeros_like(q2), q2], axis=1)
+    up = cf.robot(q, (1 + x, 1 + x), m_hi).M
+    low = cf.robot(q, (1 - x, 1 - x)).M
+    nom = cf.robot(q).M
+    ev_up, ev_low, ev_nom = (np.linalg.eigvalsh(m) for m in (up, low, nom))
+    chol = np.linalg.cholesky(nom)
+    rel = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, up), -1, -2))
+    return {"M_max": ev_up[:, -1].max(), "sigma": ev_low[:, 0].min(),
+            "Minv_max": 1 / ev_low[:, 0].min(), "Mc_max": ev_nom[:, -1].max(),
+            "sigma_c": ev_nom[:, 0].min(), "Mcinv_max": 1 / ev_nom[:, 0].min(),
+            "kappa_life": (ev_up[:, -1] / ev_nom[:, 0]).max(),
+            "kappa_relax": np.linalg.eigvalsh(0.5 * (rel + np.swapaxes(rel, -1, -2)))[:, -1].max()}
+
+
+def test_planar_constants_against_closed_form() -> None:
+    ps = planar_proof()
+    truth = planar_truth()
+    assert set(ps.constants) == set(truth)
+    for name, t in truth.items():
+        c = ps.constants[name]
+        assert c.status == ProofStatus.PROVEN, name
+        if c.kind == "sup":
+            assert c.bound >= t, name  # safe side of the truth (a dense sample of it)
+            assert c.attained <= t * (1 + 1e-9), name
+        else:
+            assert c.bound <= t, name
+            assert c.attained >= t * (1 - 1e-9), name
+        if name != "kappa_life":  # a ratio of two bounds: sound, not within the target
+            assert abs(c.bound - t) <= 1.01 * GAP * abs(t), (name, c.bound, t)
+        e = c.entry()
+        assert {"status", "bound", "attained", "gap", "cells", "seconds", "basis"} <= set(e)
+
+
+def test_random_points_inside_leaves_never_beyond_the_leaf_bound() -> None:
+    """10⁴ points per search, M from pinocchio (not the SX graph), for the models searched."""
+    ps = planar_proof()
+    p = problem("planar_2link")
+    rng = np.random.default_rng(1)
+    m_plus = ps.meta["m_plus"]
+    for key, s in ps.searches.items():
+        if key == "relax_max":
+            continue
+        model = with_payload(p, m_plus, np.zeros(3)) if key == "upper_max" else p.robot.model
+        data = model.createData()
+        lo, hi, bound = s.proof.leaves
+        pick = rng.integers(0, len(lo), 10_000)
+        pts = lo[pick] + rng.uniform(size=(10_000, lo.shape[1])) * (hi[pick] - lo[pick])
+        q = np.zeros((10_000, p.robot.dof))
+        q[:, list(s.proof.joints)] = pts
+        for qi, b in zip(q, bound[pick], strict=True):
+            ev = np.linalg.eigvalsh(pin.crba(model, data, qi), UPLO="U")
+            if s.quantity == LAMBDA_MAX:
+                assert ev[-1] <= b * (1 + FLOAT_TOL)
+            else:
+                assert ev[0] >= b * (1 - FLOAT_TOL)
+
+
+def test_budget_exhausted_ur5_is_still_sound() -> None:
+    p = problem("ur5")
+    ps = prove_constants(p, gap=1e-4, cells=3000, workers=1)
+    x = p.spec.uncertainty.mass_scale
+    up = with_payload(p, p.spec.uncertainty.payload_mass[1] / (1 + x), np.zeros(3))
+    rng = np.random.default_rng(2)
+    qs = rng.uniform(p.q_min, p.q_max, size=(2000, p.robot.dof))
+    d_up, d_nom = up.createData(), p.robot.model.createData()
+    ev_up = np.array([np.linalg.eigvalsh(pin.crba(up, d_up, q), UPLO="U") for q in qs])
+    ev_nom = np.array([np.linalg.eigvalsh(pin.crba(p.robot.model, d_nom, q), UPLO="U")
+                       for q in qs])
+    c = ps.constants
+    for name in ("M_max", "sigma", "sigma_c", "Mc_max"):
+        assert c[name].status == ProofStatus.BUDGET
+    assert c["M_max"].bound >= (1 + x) * ev_up[:, -1].max()
+    assert c["Mc_max"].bound >= ev_nom[:, -1].max()
+    assert c["sigma_c"].bound <= ev_nom[:, 0].min()
+    assert c["sigma"].bound <= (1 - x) * ev_nom[:, 0].min()
+    assert c["kappa_relax"].bound >= c["kappa_relax"].attained
+    assert sum(s.proof.cells for s in ps.searches.values()) <= 3000 + 2 * 1024
+
+
+def same(a: ProofSet, b: ProofSet) -> None:
+    assert a.searches.keys() == b.searches.keys()
+    for k in a.searches:
+        pa, pb = a.searches[k].proof, b.searches[k].proof
+        assert pa.bound == pb.bound and pa.cells == pb.cells, k
+        for x, y in zip(pa.leaves, pb.leaves, strict=True):
+            assert np.array_equal(x, y), k
+    for k in a.constants:
+        assert a.constants[k].bound == b.constants[k].bound, k
+
+
+def test_worker_count_does_not_change_the_proof() -> None:
+    p = problem("double_pendulum")
+    one = prove_constants(p, gap=0.01, cells=6000, workers=1)
+    two = prove_constants(p, gap=0.01, cells=6000, workers=2)
+    same(one, two)
+
+
+def test_dask_local_cluster_gives_the_local_proof() -> None:
+    distributed = pytest.importorskip("distributed")
+    p = problem("planar_2link")
+    with distributed.LocalCluster(n_workers=2, processes=False, dashboard_address=None) as lc, \
+            distributed.Client(lc) as client:
+        remote = prove_constants(p, gap=GAP, scheduler=client)
+    same(planar_proof(), remote)
+
+
+def test_artefact_round_trip_and_tampering(tmp_path) -> None:
+    p = problem("planar_2link")
+    ps = planar_proof()
+    path = tmp_path / "proof.npz"
+    sha = ps.write(path)
+    back = ProofSet.read(path, sha256=sha)
+    assert recheck(back, p) == []
+    with pytest.raises(ValueError, match="SHA-256"):
+        ProofSet.read(path, sha256="0" * 64)
+
+    key = "nominal_min"
+    s = back.searches[key]
+    lo, hi, b = s.proof.leaves
+
+    def with_leaves(lo2, hi2, b2, **proof_over):
+        proof = dataclasses.replace(s.proof, leaves=(lo2, hi2, b2), **proof_over)
+        return dataclasses.replace(back, searches={**back.searches,
+                                                   key: dataclasses.replace(s, proof=proof)})
+
+    tampered = b.copy()
+    tampered[3] += 0.01  # a leaf bound raised above what the leaf proves (inf search)
+    msgs = recheck(with_leaves(lo, hi, tampered), p)
+    assert any("leaf 3" in m and key in m for m in msgs), msgs
+    msgs = recheck(with_leaves(lo[1:], hi[1:], b[1:]), p)
+    assert any("tile" in m and key in m for m in msgs), msgs
+    msgs = recheck(with_leaves(lo, hi, b, bound=s.proof.bound + 0.01), p)
+    assert any("beyond the proven" in m and key in m for m in msgs), msgs
+    c = back.constants["sigma"]
+    altered = dataclasses.replace(back, constants={
+        **back.constants, "sigma": dataclasses.replace(c, bound=c.bound * 1.01)})
+    msgs = recheck(altered, p)
+    assert any("constant sigma" in m for m in msgs), msgs
+    # a different problem (another mass scale) is not what was proven
+    spec = tmp_path / "other.toml"
+    spec.write_text(open("specs/planar_2link.toml").read().replace("mass_scale = 0.1",
+                                                                   "mass_scale = 0.2"))
+    other = resolve(load_spec(spec))
+    assert any("mass_scale" in m for m in recheck(back, other))
