@@ -8,6 +8,12 @@
 * :mod:`~rctcert.prove.cell`: per-cell bounds of λ_min(M) and λ_max(M) (Taylor model).
 * :mod:`~rctcert.prove.bnb`: anytime best-first branch and bound over q-cells.
 * :mod:`~rctcert.prove.recheck`: a proof re-checked from its leaves alone.
+* :mod:`~rctcert.prove.family`: one search over the worst of several matrix functions.
+* :mod:`~rctcert.prove.parallel`: chunks of cells on local processes or a Dask cluster.
+* :mod:`~rctcert.prove.targets`: the matrices of a Problem (uncertainty, controller).
+* :mod:`~rctcert.prove.proofset`: the searches' leaves and the constants; ``proof.npz``.
+* :mod:`~rctcert.prove.constants`: :func:`prove_constants`, the entry point.
+* :mod:`~rctcert.prove.artefact`: a ``proof.npz`` re-checked against a Problem.
 
 Bounds are for the model's SX graph, up to outward-rounded floating point. Nothing here
 is wired into the command line or the certificate yet.
