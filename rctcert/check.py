@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,13 +28,16 @@ from rctcert.certificate import Certificate
 from rctcert.certificate.build import Stages, checks_entry, document
 from rctcert.checks.inputs import CheckInputs, refined_witnesses
 from rctcert.dynamics.symbolic import Basis
-from rctcert.options import CheckOptions
+from rctcert.options import CheckOptions, Resources
 from rctcert.problem import Problem, resolve
 from rctcert.refine import Refinement, refine
-from rctcert.rounding import eigenvalue_allowance, exceeds
+from rctcert.rounding import PROOF_TOLERANCE, eigenvalue_allowance, exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.status import Verdict
 from rctcert.theorems import Robustness, Threshold, gating, robustness, thresholds
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rctcert.prove.proofset import ProofSet
 
 Progress = Callable[[str, int, int], None]
 """Called as ``progress(stage, done, total)`` during long stages."""
@@ -60,6 +63,7 @@ class Result:
         basis: The model evaluator the bounds were computed with (reused by the checks).
         robustness: α, ultimate bound and reaching time per theorem (threshold key).
         gate: The gating threshold's key.
+        proofs: The proof over q of the M-family constants (``--prove``), else None.
 
     """
 
@@ -73,6 +77,7 @@ class Result:
     basis: Basis | None = field(default=None, repr=False)
     robustness: Mapping[str, Robustness] = field(default_factory=dict)
     gate: str = "k_relax"
+    proofs: ProofSet | None = field(default=None, repr=False)
 
     @property
     def gating_robustness(self) -> Robustness:
@@ -81,7 +86,8 @@ class Result:
 
 
 def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EXACT_LIMIT,
-          command: str | None = None, options: CheckOptions | None = None) -> Result:
+          command: str | None = None, options: CheckOptions | None = None,
+          resources: Resources | None = None) -> Result:
     """Certify (or compute the thresholds of) the gains described by ``spec``.
 
     Args:
@@ -91,6 +97,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
             triangle bound is used.
         command: The command line to record in the certificate.
         options: The heavier checks to run (default :class:`CheckOptions`).
+        resources: Workers or a Dask scheduler for the proof (never changes the result).
 
     Raises:
         InputError: The spec or the URDF is invalid (a failed certificate is not an error).
@@ -143,6 +150,13 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     allowances = {name: float(eigenvalue_allowance(robot.dof, computed[norm]))
                   for name, norm in LOWER_EIGEN_BOUNDS.items()}
     values = {name: v - allowances.get(name, 0.0) for name, v in computed.items()}
+    proofs = None
+    if opts.prove:
+        t0 = time.perf_counter()
+        proofs = _prove(problem, computed, resources or Resources(), progress)
+        values.update({name: p.bound for name, p in proofs.constants.items()})
+        allowances = {k: a for k, a in allowances.items() if k not in proofs.constants}
+        timings["prove"] = time.perf_counter() - t0
     c = spec.controller
     rob = robustness(values, alpha=c.alpha, ultimate_bound=None if c.alpha is not None else (
         c.ultimate_bound if c.ultimate_bound is not None else DEFAULT_ULTIMATE_BOUND))
@@ -162,13 +176,44 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         exact_limit=engine.exact_limit, looks=looks,
         blocks=([[robot.joint_names[i] for i in idx] for idx in engine.blocks]
                 if isinstance(engine, BlockEngine) else None),
-        options=opts, command=command)
+        options=opts, command=command, proofs=proofs)
     data = document(stages)
     inputs = CheckInputs(problem, qs, bounds, ths, g,
                          refined_witnesses(refinements, problem.joint_names), basis)
     if opts.sdp or opts.riccati or opts.scenarios:
         data.update(_run_checks(inputs, opts, data["thresholds"], timings, seed=s.seed))
-    return Result(problem, qs, bounds, ths, Certificate(data), inputs, timings, basis, rob, gate)
+    return Result(problem, qs, bounds, ths, Certificate(data), inputs, timings, basis, rob, gate,
+                  proofs)
+
+
+def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources,
+           progress: Progress | None) -> ProofSet:
+    """The M-family constants proven over the region (``--prove``), checked against samples.
+
+    A proven bound below a value attained at a sampled or refined configuration (above it,
+    for σ) would be a refuted proof: it stops the run instead of certifying anything. The
+    tolerance covers the two models' rounding (the proof's CRBA and the mirror agree to
+    ~1e-15 relative; rotation entries snapped within 1e-10, rctcert.prove.model).
+    """
+    from rctcert.prove.constants import prove_constants  # the interval engine loads only here
+
+    pr = problem.spec.proof
+    report = None
+    if progress is not None:
+        def report(search: str, bound: float, attained: float, cells: int) -> None:
+            progress(f"prove {search}", cells, cells)
+    proofs = prove_constants(problem, gap=pr.gap, seconds=pr.seconds, cells=pr.cells,
+                             workers=resources.workers, scheduler=resources.scheduler,
+                             progress=report)
+    for name, p in proofs.constants.items():
+        seen = computed[name]
+        sup = p.kind == "sup"
+        if (seen - p.bound if sup else p.bound - seen) > PROOF_TOLERANCE * abs(seen):
+            raise RuntimeError(
+                f"refuted proof: {name} was proven {'≤' if sup else '≥'} {p.bound!r} over the "
+                f"region, but {seen!r} is attained at a sampled or refined configuration. "
+                "This is a bug in rctcert; please report it with the spec.")
+    return proofs
 
 
 def _run_checks(inputs: CheckInputs, opts: CheckOptions, stored: Mapping[str, Any],

@@ -22,6 +22,9 @@ class CheckOptions:
         until_converged: Double the sample count until every constant's last doubling
             moved it by at most 1 %, or ``max_samples`` is reached.
         max_samples: Cap of the Sobol count (the iid set has as many again).
+        prove: Prove the M-family constants over the whole q-box by branch and bound
+            (``[proof]`` of the spec sets the gap and the budget); the thresholds and the
+            verdict then use the proven bounds.
 
     """
 
@@ -32,3 +35,22 @@ class CheckOptions:
     refine: bool = True
     until_converged: bool = False
     max_samples: int = 65536
+    prove: bool = False
+
+
+@dataclass(frozen=True)
+class Resources:
+    """Where the work runs: it changes the time a run takes, never a number it proves.
+
+    (The certificate records where the proof's cells ran, ``proof.evaluated_on``.)
+
+    Attributes:
+        workers: Local worker processes for the proof's cells (default: the usable cores).
+        scheduler: Address of a Dask distributed scheduler (``tcp://host:8786``) that
+            evaluates the proof's cells instead of local processes; needs
+            ``pip install rctcert[cluster]``.
+
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None

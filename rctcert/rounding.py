@@ -31,6 +31,12 @@ THRESHOLD_RTOL = 64 * EPS
 """Relative rounding allowance of a threshold (see the module docstring)."""
 
 
+PROOF_TOLERANCE = 1e-8
+"""Relative tolerance of the check that no sampled or refined value beats a bound proven
+over q: the proof's CRBA and the sampled mirror evaluate the same model to ~1e-15
+relative, except where rotation entries were snapped within 1e-10 (rctcert.prove.model)."""
+
+
 def eigenvalue_allowance(n: int, norm: float | np.ndarray) -> float | np.ndarray:
     """``n² ε ‖A‖₂``: how far a computed eigenvalue of a symmetric n×n A may sit from the true one.
 

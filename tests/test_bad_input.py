@@ -355,7 +355,7 @@ BAD_SPECS = {
     "markup-in-key": (HEAD + '"[/bold]" = 1\n' + TRAJ, ("[/bold]",)),
 }
 
-UNKNOWN_KEY_TABLES = ("region", "trajectory", "uncertainty", "controller", "sampling")
+UNKNOWN_KEY_TABLES = ("region", "trajectory", "uncertainty", "controller", "sampling", "proof")
 
 
 @pytest.mark.parametrize("case", list(BAD_SPECS))

@@ -16,6 +16,7 @@ from rctcert.spec import (
     ALL_KEYS,
     OVERRIDABLE,
     Controller,
+    Proof,
     Region,
     Sampling,
     Spec,
@@ -66,6 +67,11 @@ theorem = "best"
 samples = 4096
 seed = 0
 method = "sobol"
+
+[proof]
+gap = 0.1
+seconds = 60.0
+cells = 100000
 """
 
 MINIMAL = """\
@@ -150,6 +156,7 @@ def test_full_example_round_trips(tmp_path: Path) -> None:
         theorem="best",
     )
     assert spec.sampling == Sampling(samples=4096, seed=0, method="sobol")
+    assert spec.proof == Proof(gap=0.1, seconds=60.0, cells=100000)
     # every key path is recorded; everything but alpha (absent) came from the file
     assert set(spec.sources) == set(ALL_KEYS)
     for key, src in spec.sources.items():
@@ -172,7 +179,7 @@ def test_to_dict_is_json_and_stable(tmp_path: Path) -> None:
     assert json.loads(text) == d
     assert list(d) == [
         "source", "sha256", "base_dir", "robot", "lock_joints", "strict_inertia", "description",
-        "region", "trajectory", "uncertainty", "controller", "sampling", "sources",
+        "region", "trajectory", "uncertainty", "controller", "sampling", "proof", "sources",
     ]
     assert d["region"]["q_min"] == [-3.0, -2.0, -1.0, -3.0, -3.0, -3.0]
     assert d["uncertainty"]["payload_mass"] == [0.0, 2.0]
@@ -713,7 +720,7 @@ def test_every_overridable_key(tmp_path: Path) -> None:
     values = {
         "controller.kv": 10.0, "controller.mu": 3.0, "sampling.samples": 16,
         "sampling.seed": 3, "controller.theorem": "original",
-        "controller.ultimate_bound": 0.5,
+        "controller.ultimate_bound": 0.5, "proof.gap": 0.2, "proof.seconds": 30.0,
     }
     assert set(values) | {"controller.alpha", "robot", "strict_inertia"} == set(OVERRIDABLE)
     spec = load_text(tmp_path, MINIMAL, overrides=values)
@@ -953,7 +960,7 @@ def test_init_writes_every_schema_key_once_in_order_and_loads() -> None:
     spec = parse_spec(tomllib.loads(text), source="<init>", base_dir=Path("."))
     written = {k for k, src in spec.sources.items() if src == "spec"}
     commented = {"trajectory.qdot_max", "uncertainty.payload_frame", "controller.kv",
-                 "controller.alpha"}
+                 "controller.alpha", "proof.cells"}
     assert written == set(ALL_KEYS) - commented
     for path in ALL_KEYS:  # the comment is the schema's doc line
         table, _, key = path.rpartition(".")
@@ -965,7 +972,7 @@ def test_init_writes_every_schema_key_once_in_order_and_loads() -> None:
 def test_init_starters_of_commented_keys_are_valid() -> None:
     text = init_spec_text("planar_2link", PLANAR)
     commented = [line for line in text.splitlines() if re.match(r"# [a-z_]+ = ", line)]
-    assert len(commented) == 4
+    assert len(commented) == 5
     for line in commented:
         edited = text.replace(line, line[2:], 1)
         if line.startswith("# alpha = "):  # alpha replaces ultimate_bound
@@ -982,7 +989,8 @@ def test_init_follows_a_key_added_to_the_schema(monkeypatch: pytest.MonkeyPatch)
     monkeypatch.setitem(schema.SCHEMA["sampling"], "extra_seed", new)
     text = init_spec_text("planar_2link", PLANAR)
     assert "extra_seed = 7  # integer >= 0: a key added to the schema" in text
-    assert _template_keys(text)[-1] == "sampling.extra_seed"
+    keys = _template_keys(text)
+    assert keys[keys.index("sampling.method") + 1] == "sampling.extra_seed"
 
 
 def test_schema_keys_are_the_frozen_fields() -> None:

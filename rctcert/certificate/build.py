@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rctcert import __version__
 from rctcert.bounds.confidence import Assessment
@@ -24,6 +24,12 @@ from rctcert.problem import Problem
 from rctcert.refine import Refinement
 from rctcert.status import Verdict
 from rctcert.theorems import THEOREM_KEYS, Robustness, Threshold, reaching_time_printed
+
+PROOF_FILE = "proof.npz"
+"""The proof artefact's file name, beside ``certificate.json``."""
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rctcert.prove.proofset import ConstantProof, ProofSet
 
 TRACE_POINTS = 200
 """Points kept per trace in the certificate (the full run is written by ``simulate``)."""
@@ -53,6 +59,7 @@ class Stages:
         blocks: Joint names per independent block, or None for one block.
         options: The run options.
         command: The command line to record.
+        proofs: The proof over q of the M-family constants (``--prove``), else None.
 
     """
 
@@ -75,6 +82,7 @@ class Stages:
     blocks: list[list[str]] | None
     options: CheckOptions
     command: str | None
+    proofs: ProofSet | None = None
 
 
 def document(s: Stages) -> dict[str, Any]:
@@ -82,9 +90,10 @@ def document(s: Stages) -> dict[str, Any]:
     problem, ths = s.problem, s.thresholds
     spec, robot, c = problem.spec, problem.robot, problem.spec.controller
     g = s.robustness[s.gate]
+    proofs = dict(s.proofs.constants) if s.proofs is not None else {}
     basis_entry = statements.basis(s.bounds, s.samples, s.iid_samples, spec.sampling.method,
-                                   s.exact_limit, s.looks)
-    basis_entry["assumptions"] = statements.assumptions(problem)
+                                   s.exact_limit, s.looks, proven=tuple(proofs))
+    basis_entry["assumptions"] = statements.assumptions(problem, tuple(proofs))
     basis_entry["floating_point"] = statements.floating_point(s.allowances)
     if s.blocks is not None:
         basis_entry["blocks"] = statements.blocks(s.blocks)
@@ -122,7 +131,7 @@ def document(s: Stages) -> dict[str, Any]:
                     "configuration (see bounds.*.method)",
         },
         "bounds": {name: _bound_entry(b, s.assessments[name], s.refinements.get(name),
-                                      s.allowances.get(name, 0.0))
+                                      s.allowances.get(name, 0.0), proofs.get(name))
                    for name, b in s.bounds.items()},
         "w_terms": _w_terms(s.bounds["w_max"], s.refinements.get("w_max")),
         "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
@@ -145,7 +154,11 @@ def document(s: Stages) -> dict[str, Any]:
     o = s.options
     data["run"] = {"sdp": o.sdp, "riccati": o.riccati, "scenarios": o.scenarios,
                    "empirical": o.empirical, "refine": o.refine,
-                   "until_converged": o.until_converged}
+                   "until_converged": o.until_converged, "prove": o.prove}
+    if s.proofs is not None:
+        from rctcert.prove.proofset import content_sha256
+
+        data["proof"] = proof_entry(s.proofs, content_sha256(s.proofs.arrays()), spec.proof)
     return data
 
 
@@ -180,11 +193,12 @@ def _trace_entry(trace: Any) -> dict[str, Any]:
 
 
 def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
-                 allowance: float = 0.0) -> dict[str, Any]:
+                 allowance: float = 0.0, proof: ConstantProof | None = None) -> dict[str, Any]:
     """One bound in the certificate: the value used, how it was obtained, what it rests on.
 
     ``allowance`` is the rounding allowance taken off an eigenvalue lower bound
     (:data:`LOWER_EIGEN_BOUNDS`); ``value`` is then the worse of sampled and refined, less it.
+    With a ``proof`` over q, ``value`` is the proven bound and ``proof`` says how it stands.
     """
     d = b.definition
     improved = r is not None and r.improved
@@ -210,7 +224,44 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
     if r is not None:
         entry.update(r.entry())  # sampled, refined, refined_at, refined_by, status, details
     entry.update(a.entry())
+    if proof is not None:
+        entry["value"] = proof.bound
+        entry["over_q"] = (f"proven over the whole region by branch and bound over q-cells "
+                           f"(status {proof.status}: "
+                           + ("gap target reached" if proof.status == "proven" else
+                              "budget spent first; the looser bound is still proven") + ")")
+        entry["proof"] = proof.entry()
     return entry
+
+
+def proof_entry(proofs: ProofSet, sha256: str, spec_proof: Any) -> dict[str, Any]:
+    """The certificate's ``proof``: the artefact that holds the leaves, and the budget used.
+
+    Args:
+        proofs: The proof of the M-family constants.
+        sha256: Content SHA-256 of the artefact (:meth:`ProofSet.write` writes the same).
+        spec_proof: ``spec.proof`` (gap target and budget).
+
+    """
+    meta = proofs.meta
+    return {
+        "artifact": PROOF_FILE,
+        "sha256": sha256,
+        "gap_target": spec_proof.gap,
+        "seconds_budget": spec_proof.seconds,
+        "cells_budget": spec_proof.cells,
+        "evaluated_on": meta.get("evaluated_on"),
+        "constants": list(proofs.constants),
+        "searches": {k: {"quantity": v.quantity, "status": str(v.result.status),
+                         "bound": v.result.bound, "attained": v.result.attained,
+                         "gap": v.result.gap, "cells": v.result.cells,
+                         "seconds": round(v.result.seconds, 3)}
+                     for k, v in proofs.searches.items()},
+        "statement": ("The leaf cells of every search, with their bounds and the model they "
+                      f"were proven for, are in {PROOF_FILE} beside this certificate "
+                      "(hashed here); `rctcert verify CERT --proof` re-evaluates each leaf "
+                      "independently."),
+    }
 
 
 def _threshold_entry(t: Threshold) -> dict[str, Any]:
@@ -291,4 +342,4 @@ def _audit(ths: Mapping[str, Threshold], life: Robustness, mu: float) -> list[di
 
 
 
-__all__ = ["TRACE_POINTS", "Stages", "checks_entry", "document"]
+__all__ = ["PROOF_FILE", "TRACE_POINTS", "Stages", "checks_entry", "document", "proof_entry"]

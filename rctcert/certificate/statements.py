@@ -24,7 +24,11 @@ def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float
     """The certificate's one-line summary: the verdict, the gate, and what it rests on."""
     th = ths[gate].value
     joint = basis["scenario"]
-    caveat = (f" It rests on bounds sampled over q (all together, with confidence "
+    proven = basis.get("proof", {}).get("proven", [])
+    rest = "the other bounds" if proven else "bounds"
+    caveat = ((f" It rests on {len(proven)} bounds proven over q (basis.proof) and on "
+               if proven else " It rests on ")
+              + f"{rest} sampled over q (all together, with confidence "
               f"{joint['confidence']:.0%}, they hold on all but {joint['joint_epsilon']:.3g} "
               "of the region by volume) and assumes the closed loop stays in the region (H4; "
               "basis.assumptions lists every assumption).")
@@ -36,13 +40,18 @@ def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float
 
 
 def basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
-           exact_limit: int, looks: int = 1) -> dict[str, Any]:
-    """``basis``: over q (sampled, the scenario statements) and per configuration (methods)."""
+          exact_limit: int, looks: int = 1, proven: Sequence[str] = ()) -> dict[str, Any]:
+    """``basis``: over q (sampled or proven, the scenario statements) and per configuration.
+
+    ``proven`` names the constants proven over q (``--prove``); the scenario statements
+    then cover the others only.
+    """
     groups: dict[str, list[str]] = {}
     for name, b in bounds.items():
         groups.setdefault(b.method, []).append(name)
     eps = scenario_epsilon(n_iid, looks=looks)
-    d = len(bounds)
+    sampled = [name for name in bounds if name not in proven]
+    d = max(1, len(sampled))
     joint = joint_scenario_epsilon(n_iid, d, looks=looks)
     drawn = (f"{samples} scrambled Sobol and {n_iid} independent uniform configurations"
              if method == "sobol" else f"{n_iid} independent uniform configurations")
@@ -59,23 +68,53 @@ def basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
         f"N = {n_iid}), tighter than the union bound over the constants "
         f"({d * scenario_epsilon(n_iid, 1 - (1 - DEFAULT_CONFIDENCE) / d, looks=looks):.3g})."
         + looked)
-    return {
+    over_q = (f"Every bound is the worst case over {drawn}: a sampled estimate of the sup "
+              "over the region, not a proof over q." if not proven else
+              f"{len(proven)} bounds ({', '.join(proven)}) are proven over the whole region "
+              "(basis.proof). The other "
+              f"{len(sampled)} ({', '.join(sampled)}) are each the worst case over {drawn}: a "
+              "sampled estimate of the sup over the region, not a proof over q.")
+    out = {
         "statement": (
-            f"Every bound is the worst case over {drawn}: a sampled estimate of the sup "
-            "over the region, not a proof over q. By the scenario bound over the independent "
+            over_q + " By the scenario bound over the independent "
             f"points, with confidence {DEFAULT_CONFIDENCE:.0%} the configurations at which a "
             f"constant is worse than its certified value fill less than {eps:.3g} of the "
             f"region (each bound states it), and those at which any constant is fill less "
             f"than {joint:.3g} (basis.scenario.joint_statement). At each configuration the "
             "velocity, trajectory, parameter and disturbance sets are handled exactly (vertex "
             "enumeration, or nothing uncertain), by a sound bound, or by sampling, as listed. "
-            "σ and σ_c are lowered by their floating-point allowance (basis.floating_point)."
+            + ("σ and σ_c are lowered by their floating-point allowance (basis.floating_point)."
+               if not proven else
+               "Sampled eigenvalue lower bounds are lowered by their floating-point allowance "
+               "(basis.floating_point); proven ones are outward-rounded already.")
             + looked),
         "methods": groups,
         "vertex_budget": exact_limit,
         "scenario": {"n_iid": n_iid, "epsilon": eps, "confidence": DEFAULT_CONFIDENCE,
                      "looks": looks, "constants": d, "joint_epsilon": joint,
                      "joint_statement": joint_statement},
+    }
+    if proven:
+        out["proof"] = proof(proven, sampled)
+    return out
+
+
+def proof(proven: Sequence[str], sampled: Sequence[str]) -> dict[str, Any]:
+    """``basis.proof``: which constants are proven over q, by what, and what is not."""
+    return {
+        "proven": list(proven),
+        "sampled": list(sampled),
+        "statement": (
+            f"Proven over the whole q-box of the region: {', '.join(proven)}, by best-first "
+            "branch and bound over q-cells (rctcert.prove; bounds.<k>.proof gives each "
+            "status, gap, cells and time). Each cell's bound is evaluated in interval "
+            "arithmetic with every operation rounded outward (sin and cos included) on a "
+            "body-frame CRBA of M whose constants are the pinocchio model's, rounded once "
+            "when the graph is built; the parameter set enters through its Loewner-extreme "
+            "vertices. A proof whose status is budget proves its looser bound. Not proven: "
+            f"{', '.join(sampled)} (sampled over q, as basis.scenario states), and the "
+            "checks, which run at sampled states. The leaf cells are in the proof artefact "
+            "(proof.artifact), which `rctcert verify --proof` re-evaluates."),
     }
 
 
@@ -92,7 +131,7 @@ def blocks(joints: Sequence[Sequence[str]]) -> dict[str, Any]:
     }
 
 
-def assumptions(problem: Problem) -> list[str]:
+def assumptions(problem: Problem, proven: Sequence[str] = ()) -> list[str]:
     """What every threshold and check of the certificate assumes, one sentence each."""
     u, c = problem.spec.uncertainty, problem.spec.controller
     out = [
@@ -107,7 +146,9 @@ def assumptions(problem: Problem) -> list[str]:
         "H2: the gains are K_v = k_v I and K_p = μ k_v I with constant k_v and μ; H1/H3: M "
         f"and the controller's model (inertia {c.inertia!r}, Coriolis {c.coriolis!r}, "
         f"gravity {c.gravity!r}) are continuous and positive definite on the region.",
-        "The bound constants are sampled over q, not proven (basis.scenario).",
+        ("The bound constants are sampled over q, not proven (basis.scenario)." if not proven
+         else f"The bound constants {', '.join(proven)} are proven over q (basis.proof); the "
+         "others are sampled over q, not proven (basis.scenario)."),
     ]
     return out + list(problem.robot.assumptions)
 
@@ -125,4 +166,4 @@ def floating_point(allowances: Mapping[str, float]) -> dict[str, Any]:
     }
 
 
-__all__ = ["assumptions", "basis", "blocks", "floating_point", "summary"]
+__all__ = ["assumptions", "basis", "blocks", "floating_point", "proof", "summary"]

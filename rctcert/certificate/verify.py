@@ -25,15 +25,15 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from rctcert.certificate.document import SCHEMA
+from rctcert.certificate.findings import Mismatch, VerifyReport, show
 from rctcert.certificate.seal import certificate_digest, seal
 from rctcert.errors import InputError
 from rctcert.robot.catalog import BUNDLED
-from rctcert.rounding import exceeds
+from rctcert.rounding import PROOF_TOLERANCE, exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND
 from rctcert.status import Verdict
 from rctcert.theorems import (
@@ -45,10 +45,6 @@ from rctcert.theorems import (
     thresholds,
 )
 
-REL_TOL = 1e-12
-"""Relative tolerance of a recomputed number. The recomputation runs the same float
-operations on the same (JSON round-tripped, hence bit-identical) inputs, so agreement is
-exact in practice; the tolerance only absorbs a different summation order."""
 
 def bound_values(cert: Mapping[str, Any]) -> dict[str, float]:
     """The bound constants of a certificate by name (non-finite values were stored as text)."""
@@ -73,81 +69,6 @@ def recompute_thresholds(cert: Mapping[str, Any]) -> dict[str, Any]:
                       alpha={k: r.alpha for k, r in rob.items()}, n=int(cert["robot"]["dof"]))
 
 
-@dataclass(frozen=True)
-class Mismatch:
-    """One thing that differs.
-
-    Attributes:
-        where: Key path in the certificate, e.g. ``thresholds.k_relax.value``.
-        stored: What the certificate says.
-        expected: What was recomputed or read from disk.
-        note: What it means, or how it was recomputed.
-        kind: ``mismatch``, or ``missing`` (a file or a field that should be there is not).
-
-    """
-
-    where: str
-    stored: Any
-    expected: Any
-    note: str = ""
-    kind: str = "mismatch"
-
-    def __str__(self) -> str:
-        if self.kind == "missing":
-            return f"{self.where}: missing ({self.note})"
-        return (f"{self.where}: stored {_show(self.stored)}, expected {_show(self.expected)}"
-                + (f" ({self.note})" if self.note else ""))
-
-
-@dataclass
-class VerifyReport:
-    """What :func:`verify` found.
-
-    Attributes:
-        path: The certificate file ("<dict>" for :func:`verify_data`).
-        mismatches: Everything that differs; empty when the certificate holds.
-        checked: What was re-derived and agreed, one line each.
-        notes: What could not be checked, and why (not a failure).
-
-    """
-
-    path: str
-    mismatches: list[Mismatch] = field(default_factory=list)
-    checked: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-
-    @property
-    def ok(self) -> bool:
-        """True when nothing differs."""
-        return not self.mismatches
-
-    @property
-    def exit_code(self) -> int:
-        """0 when the certificate holds, 1 on any mismatch."""
-        return 0 if self.ok else 1
-
-    def render(self) -> str:
-        """Plain text for the terminal: the verdict line, then what differs, then notes."""
-        if self.ok:
-            lines = [f"OK {self.path}: {len(self.checked)} checks agree"]
-        else:
-            lines = [f"MISMATCH {self.path}: {len(self.mismatches)} difference(s)"]
-            lines += [f"  - {m}" for m in self.mismatches]
-        lines += [f"  note: {n}" for n in self.notes]
-        return "\n".join(lines)
-
-    def _expect(self, where: str, stored: Any, expected: Any, note: str = "") -> None:
-        if _same(stored, expected):
-            self.checked.append(where)
-        elif isinstance(stored, Mapping) and isinstance(expected, Mapping):
-            for k in [*stored, *(k for k in expected if k not in stored)]:
-                a, b = stored.get(k), expected.get(k)
-                if not _same(a, b):
-                    self.mismatches.append(Mismatch(f"{where}[{k}]", a, b, note))
-        else:
-            self.mismatches.append(Mismatch(where, stored, expected, note))
-
-
 def read_certificate(path: str | Path) -> dict[str, Any]:
     """Load a ``certificate.json``.
 
@@ -167,20 +88,30 @@ def read_certificate(path: str | Path) -> dict[str, Any]:
                          source=str(p)) from None
 
 
-def verify(cert_path: str | Path, *, base_dir: str | Path | None = None) -> VerifyReport:
+def verify(cert_path: str | Path, *, base_dir: str | Path | None = None,
+           proof: bool = False) -> VerifyReport:
     """Re-check the certificate at ``cert_path``.
 
     Args:
         cert_path: A ``certificate.json``.
         base_dir: Directory that relative file paths in the certificate (``spec.path``) are
             resolved against; default: the working directory, as ``rctcert check`` does.
+        proof: Also re-evaluate every leaf of the proof artefact beside the certificate
+            (:mod:`rctcert.certificate.verify_proof`).
 
     Raises:
         InputError: The file cannot be read or is not a certificate (exit code 2); a
             certificate that does not hold is a result (``exit_code`` 1), not an error.
 
     """
-    return verify_data(read_certificate(cert_path), base_dir=base_dir, path=str(cert_path))
+    data = read_certificate(cert_path)
+    rep = verify_data(data, base_dir=base_dir, path=str(cert_path))
+    if proof:
+        from rctcert.certificate.verify_proof import check_proof
+
+        check_proof(data, Path(cert_path).parent,
+                    Path.cwd() if base_dir is None else Path(base_dir), rep)
+    return rep
 
 
 def verify_data(cert: Mapping[str, Any], *, base_dir: str | Path | None = None,
@@ -326,7 +257,7 @@ def _check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
         margin = kv / ths[gate].value
         verdict = Verdict.PASS if exceeds(kv, ths[gate].value) else Verdict.FAIL
     rep._expect("verdict", cert.get("verdict"), verdict,
-                f"k_v = {_show(kv)} against {gate} = {_show(ths[gate].value)}")
+                f"k_v = {show(kv)} against {gate} = {show(ths[gate].value)}")
     rep._expect("margin", cert.get("margin"), margin, "k_v / gating threshold")
 
     comp = cert.get("comparison")
@@ -358,13 +289,25 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
     """Check a sampled bound's own consistency.
 
     Its value is the worse of sampled and refined, and sampled is no better than the Sobol
-    running worst case (``history``) or the iid worst case it rests on.
+    running worst case (``history``) or the iid worst case it rests on. A bound proven over
+    q (``proof``) has the proven bound as its value, which no sampled or refined value may
+    beat (the artefact behind it is re-checked by ``verify --proof``).
     """
     sup = b.get("kind", "sup") == "sup"
     sampled = _as_float(b["sampled"])
     refined = b.get("refined")
     expected = sampled if refined is None else (
         max(sampled, _as_float(refined)) if sup else min(sampled, _as_float(refined)))
+    proof = b.get("proof")
+    if isinstance(proof, Mapping):
+        bound = _as_float(proof.get("bound"))
+        rep._expect(f"bounds.{name}.value", _as_float(b["value"]), bound, "the proven bound")
+        beaten = bound < expected if sup else bound > expected
+        if beaten and not math.isclose(bound, expected, rel_tol=PROOF_TOLERANCE):
+            rep.mismatches.append(Mismatch(f"bounds.{name}.proof.bound", bound, expected,
+                                           "a proven bound beaten by a value attained at a "
+                                           "sampled or refined configuration: refuted"))
+        return
     allowance = _as_float(b.get("fp_allowance", 0.0))
     if allowance < 0 or (allowance and sup):
         rep.mismatches.append(Mismatch(f"bounds.{name}.fp_allowance", allowance, None,
@@ -397,24 +340,5 @@ def _floats(d: Mapping[str, Any]) -> dict[str, float]:
     return {k: _as_float(v) for k, v in d.items()}
 
 
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, Mapping) and isinstance(b, Mapping):
-        return set(a) == set(b) and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
-            and not isinstance(a, bool) and not isinstance(b, bool):
-        if math.isnan(a) or math.isnan(b):
-            return math.isnan(a) and math.isnan(b)
-        return math.isclose(a, b, rel_tol=REL_TOL, abs_tol=0.0)
-    return bool(a == b)
-
-
-def _show(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.12g}"
-    if isinstance(v, Mapping):
-        return "{" + ", ".join(f"{k}: {_show(x)}" for k, x in v.items()) + "}"
-    return repr(v)
-
-
-__all__ = ["Mismatch", "VerifyReport", "bound_values", "certificate_digest", "read_certificate",
+__all__ = ["bound_values", "certificate_digest", "read_certificate",
            "recompute_thresholds", "seal", "verify", "verify_data"]

@@ -40,12 +40,15 @@ def verify(
     base_dir: Annotated[Path | None, typer.Option(
         help="Resolve relative paths in the certificate against this folder "
         "(default: the working directory).")] = None,
+    proof: Annotated[bool, typer.Option(
+        "--proof", help="Also re-evaluate every leaf of the proof artefact (proof.npz) that "
+        "`check --prove` wrote beside the certificate.")] = False,
 ) -> None:
     """Re-check a certificate: file hashes, thresholds from its bounds, verdict, digest."""
     from rctcert.certificate.verify import verify as run_verify
 
     try:
-        rep = run_verify(certificate, base_dir=base_dir)
+        rep = run_verify(certificate, base_dir=base_dir, proof=proof)
     except InputError as err:
         raise fail_input(err) from None
     (say if rep.ok else note)(rep.render())

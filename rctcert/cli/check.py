@@ -57,10 +57,24 @@ def check(
         "--strict-inertia", help="Refuse a URDF whose inertias break the triangle inequality "
         "(default: certify it with a warning); overrides strict_inertia in the spec.")]
     = False,
+    prove: Annotated[bool, typer.Option(
+        "--prove", help="Prove the M-family constants (‖M‖, σ, ‖M_c‖, σ_c, κ) over the whole "
+        "region by branch and bound; [proof] of the spec sets the gap and the budget. Writes "
+        "proof.npz beside the certificate.")] = False,
+    proof_gap: Annotated[float | None, typer.Option(
+        help="Target gap of each proof (fraction); overrides [proof].gap.")] = None,
+    proof_seconds: Annotated[float | None, typer.Option(
+        help="Time budget of the proof (s); overrides [proof].seconds.")] = None,
+    workers: Annotated[int | None, typer.Option(
+        min=1, help="Local processes for the proof's cells (default: the usable cores).")]
+    = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="Dask scheduler address (tcp://host:8786) to evaluate the proof's cells on "
+        "(needs pip install 'rctcert[cluster]').")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table, no progress.")] = False,
 ) -> None:
     """Compute the bound constants and thresholds, and gate k_v against them."""
-    from rctcert.options import CheckOptions
+    from rctcert.options import CheckOptions, Resources
     from rctcert.report import render_junit, write_report
     from rctcert.spec import load_spec
 
@@ -68,11 +82,12 @@ def check(
         spec_path, robot = runs.target(target, spec)
         overrides = {"controller.kv": kv, "controller.mu": mu, "sampling.samples": samples,
                      "sampling.seed": seed, "controller.theorem": theorem, "robot": robot,
-                     "strict_inertia": True if strict_inertia else None}
+                     "strict_inertia": True if strict_inertia else None,
+                     "proof.gap": proof_gap, "proof.seconds": proof_seconds}
         loaded = load_spec(spec_path, overrides)
         options = CheckOptions(sdp=sdp, riccati=riccati, scenarios=scenarios, empirical=empirical,
                                until_converged=until_converged, max_samples=max_samples,
-                               refine=refine)
+                               refine=refine, prove=prove)
         command = runs.command_line(target, spec, {
             "--kv": kv, "--mu": mu, "--samples": samples, "--seed": seed, "--theorem": theorem,
             "--scenarios": scenarios, "--no-sdp": None if sdp else "",
@@ -80,15 +95,18 @@ def check(
             "--until-converged": "" if until_converged else None,
             "--no-refine": None if refine else "",
             "--max-samples": max_samples if until_converged else None,
-            "--strict-inertia": "" if strict_inertia else None})
-        cert, result = runs.certify(loaded, command, no_cache=no_cache, quiet=quiet,
-                                    options=options)
+            "--strict-inertia": "" if strict_inertia else None,
+            "--prove": "" if prove else None, "--proof-gap": proof_gap,
+            "--proof-seconds": proof_seconds})
+        run = runs.certify(loaded, command, no_cache=no_cache, quiet=quiet, options=options,
+                           resources=Resources(workers=workers, scheduler=scheduler))
+        cert, result = run.certificate, run.result
     except InputError as err:
         raise fail_input(err) from None
     print_warnings(cert.data.get("warnings", ()))
     folder = out if out is not None else Path("reports") / spec_path.stem
     try:
-        path = cert.write(folder)
+        path = run.write(folder)
         if html:
             write_report(cert.data, folder)
         if junit is not None:

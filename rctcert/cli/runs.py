@@ -16,9 +16,8 @@ from rctcert.errors import InputError
 from rctcert.robot.catalog import is_path, locate
 
 if TYPE_CHECKING:
-    from rctcert.certificate import Certificate
-    from rctcert.check import Result
-    from rctcert.options import CheckOptions
+    from rctcert.options import CheckOptions, Resources
+    from rctcert.pipeline import Run
     from rctcert.spec import Spec
 
 
@@ -60,24 +59,25 @@ def command_line(name: str, spec: Path | None, flags: dict[str, object], *,
 
 
 def certify(loaded: Spec, command: str, *, no_cache: bool, quiet: bool,
-            options: CheckOptions | None = None) -> tuple[Certificate, Result | None]:
+            options: CheckOptions | None = None, resources: Resources | None = None) -> Run:
     """:func:`rctcert.certify` with a progress bar unless ``quiet``.
 
-    Returns the sealed certificate and, when it was computed now, the full result (for the
-    table).
+    Returns the run: the sealed certificate and, when it was computed now, the full result
+    (for the table).
     """
     from rctcert.pipeline import certify as run_certify
 
     if quiet:
-        run = run_certify(loaded, options=options, command=command, use_cache=not no_cache)
-    else:
-        with progress() as bar:
-            task = bar.add_task("bounds", total=loaded.sampling.samples)
-            run = run_certify(loaded, options=options, command=command,
-                              use_cache=not no_cache,
-                              progress=lambda _s, done, total: bar.update(task, completed=done,
-                                                                          total=total))
-    return run.certificate, run.result
+        return run_certify(loaded, options=options, command=command, use_cache=not no_cache,
+                           resources=resources)
+    with progress() as bar:
+        task = bar.add_task("bounds", total=loaded.sampling.samples)
+
+        def step(stage: str, done: int, total: int) -> None:
+            bar.update(task, description=stage, completed=done, total=total)
+
+        return run_certify(loaded, options=options, command=command, use_cache=not no_cache,
+                           progress=step, resources=resources)
 
 
 __all__ = ["certify", "command_line", "target"]

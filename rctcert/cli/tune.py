@@ -48,8 +48,8 @@ def tune(
         overrides: dict[str, object] = {"sampling.samples": samples, "sampling.seed": seed}
         command = runs.command_line(target, None, {"--samples": samples, "--seed": seed},
                                     verb="tune")
-        cert, _ = runs.certify(load_spec(spec_path, overrides), command, no_cache=no_cache,
-                               quiet=True)
+        cert = runs.certify(load_spec(spec_path, overrides), command, no_cache=no_cache,
+                            quiet=True).certificate
         result = run_tune(cert.data, theorem=theorem, ultimate_bound=ultimate_bound,
                           max_reaching_time=max_reaching_time, margin=margin,
                           mu_range=(mu_min, mu_max), kv_max=kv_max)

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.bounds.engine import default_workers
+from rctcert.errors import InputError
 from rctcert.prove.bnb import Mapper
 from rctcert.prove.cell import CellBounds
 from rctcert.prove.family import Family
@@ -46,6 +47,9 @@ def _evaluate_remote(family: Family, c: np.ndarray, r: np.ndarray, lower: bool,
                      upper: bool) -> CellBounds:
     return family(c, r, lower=lower, upper=upper)
 
+
+CONNECT_SECONDS = 10
+"""How long to try to reach a Dask scheduler before giving up (s)."""
 
 class Evaluator:
     """Runs chunks of cells of named families; a context manager (starts and stops workers).
@@ -78,10 +82,24 @@ class Evaluator:
     def __enter__(self) -> Evaluator:
         global _FAMILIES
         if self.scheduler is not None:
-            from distributed import Client  # the optional extra, only when asked for
-
+            try:
+                from distributed import Client  # the optional extra, only when asked for
+            except ImportError:
+                raise InputError(
+                    "a Dask scheduler was given, but dask's distributed package is not "
+                    "installed: pip install 'rctcert[cluster]', or leave --scheduler out to "
+                    "evaluate the cells in local processes.", where="--scheduler") from None
             if isinstance(self.scheduler, str):
-                self._client, self._own_client = Client(self.scheduler), True
+                try:
+                    self._client = Client(self.scheduler, timeout=CONNECT_SECONDS)
+                except (OSError, TimeoutError, ValueError) as err:
+                    raise InputError(
+                        f"cannot reach the Dask scheduler at {self.scheduler!r} ({err}). "
+                        "Start one with `dask scheduler` and its workers with `dask worker "
+                        "ADDRESS` (README, 'A proof on a cluster'), check the address, or "
+                        "leave --scheduler out to use local processes.",
+                        where="--scheduler") from None
+                self._own_client = True
             else:
                 self._client = self.scheduler
             self._scattered = {k: self._client.scatter(f, broadcast=True, hash=False)

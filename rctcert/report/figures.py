@@ -149,6 +149,42 @@ def convergence(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def proof(cert: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The proof over q: per proven constant sampled against proven, and the gap over time.
+
+    None when the certificate holds no proof (``check`` without ``--prove``).
+    """
+    entry = cert.get("proof")
+    if not isinstance(entry, Mapping):
+        return None
+    rows, series = [], []
+    for name, b in cert.get("bounds", {}).items():
+        p = b.get("proof")
+        if not isinstance(p, Mapping):
+            continue
+        refined = b.get("refined")
+        rows.append({"name": name, "symbol": b.get("symbol", name), "unit": b.get("unit", ""),
+                     "kind": b.get("kind", ""), "sampled": b.get("sampled"),
+                     "refined": refined, "bound": p.get("bound"), "attained": p.get("attained"),
+                     "gap": p.get("gap"), "status": p.get("status"), "cells": p.get("cells"),
+                     "seconds": p.get("seconds"), "basis": p.get("basis", "")})
+        pts = [(as_float(t), abs(bv - av) / abs(av)) for t, b_, a_, _ in p.get("history", [])
+               for bv, av in [(as_float(b_), as_float(a_))]
+               if bv is not None and av and math.isfinite(bv) and abs(bv - av) > 0]
+        timed = [(t, g) for t, g in pts if t is not None and t > 0]
+        if len(timed) >= 2:
+            series.append(svg.Series(str(b.get("symbol", name)), [t for t, _ in timed],
+                                     [g for _, g in timed], step=True))
+    target = as_float(entry.get("gap_target"))
+    plot = None
+    if series:
+        plot = Markup(svg.line_plot(
+            series, title="Gap of each proof over time", xlabel="seconds", ylabel="gap",
+            ylog=True, rules=[svg.Rule(target, f"target {num(target)}")] if target else [],
+            width=640, height=320))
+    return {"rows": rows, "svg": plot, "entry": entry}
+
+
 def _runs(traces: Any) -> list[dict[str, Any]]:
     if isinstance(traces, Mapping):
         if "t" in traces:

@@ -82,6 +82,7 @@ def build_context(cert: Mapping[str, Any]) -> dict[str, Any]:
         "mu_plot": figures.mu_plot(cert),
         "tradeoff": figures.tradeoff(cert),
         "convergence": figures.convergence(cert),
+        "proof": figures.proof(cert),
         "checks": checks(cert),
         "provenance": _provenance(cert),
         "renderer": __version__,

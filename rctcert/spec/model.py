@@ -9,7 +9,8 @@ from typing import Any
 
 from rctcert.robot import catalog
 
-TABLES: tuple[str, ...] = ("region", "trajectory", "uncertainty", "controller", "sampling")
+TABLES: tuple[str, ...] = ("region", "trajectory", "uncertainty", "controller", "sampling",
+                           "proof")
 """The spec's tables, in the order of the format."""
 
 PerJoint = float | tuple[float, ...] | None
@@ -25,6 +26,8 @@ OVERRIDABLE: tuple[str, ...] = (
     "controller.theorem",
     "controller.ultimate_bound",
     "controller.alpha",
+    "proof.gap",
+    "proof.seconds",
 )
 """Key paths the command line may override; the flag value wins over the spec file."""
 
@@ -38,6 +41,8 @@ DEFAULT_ULTIMATE_BOUND = 0.2
 DEFAULT_SAMPLES = 4096
 DEFAULT_SEED = 0
 DEFAULT_METHOD = "sobol"
+DEFAULT_PROOF_GAP = 0.05
+DEFAULT_PROOF_SECONDS = 120.0
 
 
 # --------------------------------------------------------------------------------------
@@ -190,6 +195,24 @@ class Sampling:
 
 
 @dataclass(frozen=True)
+class Proof:
+    """How ``rctcert check --prove`` proves the M-family constants over q.
+
+    Attributes:
+        gap: Relative gap between the proven bound and a value attained at a real point at
+            which a constant's search stops, in (0, 1).
+        seconds: Wall-time budget of the whole proof (s), > 0; a search that runs out of it
+            still proves its looser bound (status ``budget``).
+        cells: Budget in evaluated q-cells, >= 1; None for none.
+
+    """
+
+    gap: float
+    seconds: float
+    cells: int | None
+
+
+@dataclass(frozen=True)
 class Spec:
     """A validated spec with provenance.
 
@@ -207,6 +230,7 @@ class Spec:
         uncertainty: See :class:`Uncertainty`.
         controller: See :class:`Controller`.
         sampling: See :class:`Sampling`.
+        proof: See :class:`Proof` (used with ``--prove`` only).
         sources: For every key path (``"robot"``, ``"region.q_min"``,
             ``"controller.kv"``, ...) where its value came from: ``"spec"``, ``"flag"`` or
             ``"default"``. Read-only.
@@ -224,6 +248,7 @@ class Spec:
     uncertainty: Uncertainty
     controller: Controller
     sampling: Sampling
+    proof: Proof
     sources: Mapping[str, str] = field(repr=False)
     includes: tuple[tuple[str, str], ...] = ()
     """Included files as ``(path as written, hex SHA-256)``, in order (see ``include``)."""

@@ -20,6 +20,7 @@ from rctcert.spec.model import (
     DEFAULT_ULTIMATE_BOUND,
     OVERRIDABLE,
     Controller,
+    Proof,
     Region,
     Sampling,
     Spec,
@@ -31,7 +32,7 @@ from rctcert.spec.schema import ALL_KEYS, SCHEMA, TOP_KEYS, Key
 
 _TABLE_TYPES: dict[str, type] = {"region": Region, "trajectory": Trajectory,
                                  "uncertainty": Uncertainty, "controller": Controller,
-                                 "sampling": Sampling}
+                                 "sampling": Sampling, "proof": Proof}
 """The frozen object of each table; its fields are the table's keys."""
 
 

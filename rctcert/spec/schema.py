@@ -16,6 +16,8 @@ from rctcert.spec.model import (
     COUPLING_MODELS,
     DEFAULT_METHOD,
     DEFAULT_MU,
+    DEFAULT_PROOF_GAP,
+    DEFAULT_PROOF_SECONDS,
     DEFAULT_SAMPLES,
     DEFAULT_SEED,
     DEFAULT_ULTIMATE_BOUND,
@@ -85,6 +87,7 @@ TABLE_DOCS: dict[str, str] = {
     "uncertainty": "the real robot, relative to the URDF (edit: all zero = exact URDF)",
     "controller": "the controller's model (M_c, C_c, g_c) and gains",
     "sampling": "how the uncertainty and the region are sampled",
+    "proof": "rctcert check --prove: the proof over q of the M-family constants",
 }
 """One line per table, written after its header by ``rctcert init``."""
 
@@ -167,6 +170,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
                     "integer >= 0: random seed"),
         "method": Key(v.enum(SAMPLING_METHODS), DEFAULT_METHOD, "sampling method", '"sobol"',
                       f"sampling method: {_choices(SAMPLING_METHODS)}"),
+    },
+    "proof": {
+        "gap": Key(v.number(v.Range(gt=0.0, lt=1.0),
+                            "it is a relative gap between a proven bound and an attained value"),
+                   DEFAULT_PROOF_GAP, "fraction in (0, 1)", "gap = 0.05",
+                   "fraction in (0, 1): a constant's search stops when its proven bound is "
+                   "within this of a value attained at a real point"),
+        "seconds": Key(v.number(_POS), DEFAULT_PROOF_SECONDS, "s", "seconds = 120.0",
+                       "s, > 0: wall-time budget of the proof (a proof out of budget still "
+                       "proves its looser bound)"),
+        "cells": Key(v.integer(1), None, "number of cells", "cells = 200000",
+                     "integer >= 1: budget in q-cells evaluated; absent: none",
+                     starter="200000"),
     },
 }
 """Each table's keys, in the order of the format."""

@@ -1,0 +1,192 @@
+"""``check --prove`` end to end: certificate fields, thresholds from proven bounds, verify --proof.
+
+The proof engine's own soundness (closed form, containment, tampered artefacts) is tested in
+``tests/test_prove_constants.py``; here the pipeline around it: that the verdict uses the
+proven bounds, that the certificate says what is proven and what is not, that the artefact
+written beside it is the one it hashes, and that ``verify --proof`` catches a changed leaf,
+a missing artefact and an edited bound.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from rctcert import certify
+from rctcert.certificate.verify import verify
+from rctcert.cli import app
+from rctcert.options import CheckOptions, Resources
+from rctcert.prove.proofset import ProofSet, content_sha256
+from rctcert.spec import load_spec
+
+SPEC = Path(__file__).resolve().parents[1] / "specs" / "planar_2link.toml"
+QUICK = CheckOptions(sdp=False, riccati=False, scenarios=0, refine=False, prove=True)
+M_FAMILY = ("M_max", "sigma", "Minv_max", "Mc_max", "sigma_c", "Mcinv_max", "kappa_life",
+            "kappa_relax")
+
+
+@functools.cache
+def proven_run(workers: int = 1):
+    """planar_2link with 256 samples, the M-family proven (one local process)."""
+    spec = load_spec(SPEC, {"sampling.samples": 256})
+    return certify(spec, options=QUICK, resources=Resources(workers=workers), use_cache=False)
+
+
+def written(tmp_path: Path) -> Path:
+    folder = tmp_path / "run"
+    proven_run().write(folder)
+    return folder / "certificate.json"
+
+
+def test_the_verdict_rests_on_the_proven_bounds() -> None:
+    cert = proven_run().certificate.data
+    assert cert["run"]["prove"] is True
+    assert cert["basis"]["proof"]["proven"] == list(M_FAMILY)
+    assert set(cert["basis"]["proof"]["sampled"]) == {"Cc_max", "dC_max", "w_max", "Mcdot_max"}
+    for name in M_FAMILY:
+        b = cert["bounds"][name]
+        p = b["proof"]
+        assert b["value"] == p["bound"], name
+        assert p["status"] in ("proven", "budget")
+        # A proven sup is at least every sampled value, a proven inf at most (no allowance:
+        # the proof is rounded outward already).
+        if b["kind"] == "sup":
+            assert p["bound"] >= b["sampled"] and p["bound"] >= p["attained"], name
+        else:
+            assert p["bound"] <= b["sampled"] and p["bound"] <= p["attained"], name
+        assert "fp_allowance" not in b
+        assert b["over_q"].startswith("proven over the whole region")
+    for name in ("Cc_max", "w_max"):
+        assert "proof" not in cert["bounds"][name]
+    assert "proven over q (basis.proof)" in cert["summary"]
+    assert any("proven over q" in a for a in cert["basis"]["assumptions"])
+
+
+def test_thresholds_follow_from_the_proven_values_and_verify_holds(tmp_path: Path) -> None:
+    path = written(tmp_path)
+    rep = verify(path, proof=True)
+    assert rep.ok, rep.render()
+    assert any("leaves re-evaluated" in c for c in rep.checked)
+    assert "proof.sha256" in rep.checked
+
+
+def test_the_artefact_is_the_one_the_certificate_hashes(tmp_path: Path) -> None:
+    path = written(tmp_path)
+    cert = json.loads(path.read_text())
+    artefact = ProofSet.read(path.parent / cert["proof"]["artifact"],
+                             sha256=cert["proof"]["sha256"])
+    for name in M_FAMILY:
+        assert artefact.constants[name].bound == cert["bounds"][name]["value"]
+
+
+def test_verify_proof_fails_on_a_tampered_leaf(tmp_path: Path) -> None:
+    path = written(tmp_path)
+    npz = path.parent / "proof.npz"
+    with np.load(npz, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    key = next(k for k in arrays if k.endswith(".leaf_bound"))
+    arrays[key] = arrays[key].copy()
+    arrays[key][0] *= 0.5  # a leaf claims a tighter bound than it proves
+    np.savez_compressed(npz, **arrays)
+    rep = verify(path, proof=True)
+    assert not rep.ok
+    assert any(m.where == "proof.sha256" for m in rep.mismatches), rep.render()
+    # Re-hashed consistently (artefact and certificate): the leaves themselves are re-checked.
+    arrays.pop("sha256")
+    sha = content_sha256(arrays)
+    np.savez_compressed(npz, **arrays, sha256=np.array(sha))
+    cert = json.loads(path.read_text())
+    cert["proof"]["sha256"] = sha
+    path.write_text(json.dumps(cert))
+    rep = verify(path, proof=True)
+    wheres = [m.where for m in rep.mismatches]
+    assert "digest" in wheres and "proof.artifact" in wheres, rep.render()
+    assert "proof.sha256" not in wheres
+
+
+def test_verify_proof_fails_without_the_artefact_and_on_an_edited_bound(tmp_path: Path) -> None:
+    path = written(tmp_path)
+    other = tmp_path / "copy"
+    shutil.copytree(path.parent, other)
+    (other / "proof.npz").unlink()
+    rep = verify(other / "certificate.json", proof=True)
+    assert [m.where for m in rep.mismatches] == ["proof.artifact"]
+    assert rep.mismatches[0].kind == "missing"
+    cert = json.loads(path.read_text())
+    cert["bounds"]["M_max"]["value"] *= 0.9
+    cert["bounds"]["M_max"]["proof"]["bound"] *= 0.9
+    path.write_text(json.dumps(cert))
+    rep = verify(path, proof=True)
+    wheres = {m.where for m in rep.mismatches}
+    assert {"bounds.M_max.proof.bound", "bounds.M_max.value"} <= wheres, rep.render()
+
+
+def test_verify_proof_on_a_certificate_without_a_proof(tmp_path: Path) -> None:
+    run = certify(load_spec(SPEC, {"sampling.samples": 64}), use_cache=False,
+                  options=CheckOptions(sdp=False, riccati=False, scenarios=0, refine=False))
+    path = run.write(tmp_path)
+    assert not (tmp_path / "proof.npz").exists()
+    assert verify(path).ok
+    rep = verify(path, proof=True)
+    assert [(m.where, m.kind) for m in rep.mismatches] == [("proof", "missing")]
+
+
+def test_the_command_line_writes_and_verifies_the_proof(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    runner = CliRunner()
+    out = tmp_path / "cli"
+    res = runner.invoke(app, ["check", str(SPEC), "--samples", "128", "--prove",
+                              "--proof-seconds", "60", "--workers", "1", "--no-sdp",
+                              "--no-riccati", "--scenarios", "0", "--no-refine", "-q",
+                              "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    cert = json.loads((out / "certificate.json").read_text())
+    assert "--prove" in cert["command"] and cert["proof"]["seconds_budget"] == 60.0
+    assert cert["spec"]["resolved"]["sampling.samples"]["source"] == "flag"
+    res = runner.invoke(app, ["verify", str(out / "certificate.json"), "--proof"])
+    assert res.exit_code == 0, res.output
+
+
+def test_a_proof_run_is_not_served_from_the_cache(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("RCTCERT_CERT_CACHE", str(tmp_path / "cache"))
+    spec = load_spec(SPEC, {"sampling.samples": 64})
+    first = certify(spec, options=QUICK)
+    second = certify(spec, options=QUICK)
+    assert not first.cached and not second.cached
+    assert second.result is not None and second.result.proofs is not None
+
+
+def test_dask_scheduler_gives_the_local_proof() -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, processes=False, dashboard_address=None) as lc:
+        on_cluster = certify(load_spec(SPEC, {"sampling.samples": 256}), options=QUICK,
+                             resources=Resources(scheduler=lc.scheduler_address),
+                             use_cache=False)
+    local = proven_run().certificate.data
+    remote = on_cluster.certificate.data
+    assert remote["proof"]["evaluated_on"] != local["proof"]["evaluated_on"]
+    for name in M_FAMILY:
+        assert remote["bounds"][name]["proof"]["bound"] == local["bounds"][name]["proof"]["bound"]
+    assert remote["thresholds"]["k_relax"]["value"] == local["thresholds"]["k_relax"]["value"]
+
+
+def test_an_unreachable_scheduler_is_bad_input(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    import rctcert.prove.parallel as parallel
+
+    monkeypatch.setattr(parallel, "CONNECT_SECONDS", 1)
+    res = CliRunner().invoke(app, ["check", str(SPEC), "--samples", "64", "--prove",
+                                   "--scheduler", "tcp://127.0.0.1:9", "--no-sdp",
+                                   "--no-riccati", "--scenarios", "0", "--no-refine", "-q",
+                                   "--out", str(tmp_path)])
+    assert res.exit_code == 2, res.output
+    assert "cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'" in res.output
+    assert "Traceback" not in res.output
