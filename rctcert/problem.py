@@ -16,6 +16,7 @@ import numpy as np
 
 from rctcert.robot import Robot, joint_limits, load_robot, open_robot, periodic_joints
 from rctcert.spec import Spec, check_region, resolve_joint_values
+from rctcert.status import Source
 
 TRAJECTORY_SPEED_SHARE = 0.8
 """Default ``trajectory.qdot_max`` as a share of ``region.qdot_max``. The real velocity is
@@ -72,7 +73,7 @@ class Problem:
         def entry(key: str, value: Any) -> dict[str, Any]:
             if isinstance(value, np.ndarray):
                 value = value.tolist()
-            return {"value": value, "source": self.sources.get(key, "default")}
+            return {"value": value, "source": self.sources.get(key, Source.DEFAULT)}
 
         return {
             "robot": entry("robot", self.spec.robot),
@@ -120,14 +121,14 @@ def resolve(spec: Spec) -> Problem:
                 limits[key][i] = end
     sources = dict(spec.sources)
     if not spec.lock_joints and robot_src.locked:
-        sources["lock_joints"] = "default"
+        sources["lock_joints"] = Source.DEFAULT
 
     def per_joint(key: str, value: Any, default: np.ndarray | None) -> np.ndarray:
         arr, origin = resolve_joint_values(value, key=key, joint_names=names,
                                            default=None if default is None else list(default),
                                            source=src)
         if origin == "urdf":
-            sources[key] = "urdf"
+            sources[key] = Source.URDF
         return arr
 
     q_min = per_joint("region.q_min", spec.region.q_min, limits["lower"])
@@ -137,7 +138,7 @@ def resolve(spec: Spec) -> Problem:
     qdot_max = per_joint("region.qdot_max", spec.region.qdot_max, limits["velocity"])
     if spec.trajectory.qdot_max is None:
         qd_dot_max = TRAJECTORY_SPEED_SHARE * qdot_max
-        sources["trajectory.qdot_max"] = "default"
+        sources["trajectory.qdot_max"] = Source.DEFAULT
     else:
         qd_dot_max = per_joint("trajectory.qdot_max", spec.trajectory.qdot_max, None)
     qd_ddot_max = per_joint("trajectory.qddot_max", spec.trajectory.qddot_max, None)
@@ -162,7 +163,7 @@ def resolve(spec: Spec) -> Problem:
             "so that range covers every configuration, and the closed loop cannot leave the "
             "region through these joints.")))
     if spec.uncertainty.payload_frame is None:
-        sources["uncertainty.payload_frame"] = "default"
+        sources["uncertainty.payload_frame"] = Source.DEFAULT
     warnings = (*beyond_urdf_limits(names, limits, q_min, q_max, qdot_max),
                 *trajectory_as_fast_as_region(names, qdot_max, qd_dot_max))
     return Problem(spec, robot, q_min, q_max, qdot_max, qd_dot_max, qd_ddot_max, viscous,

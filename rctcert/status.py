@@ -1,4 +1,4 @@
-"""The closed sets of the certificate: check statuses, verdicts, bound methods.
+"""The closed sets of the certificate: check statuses, verdicts, bound methods, sources.
 
 Each is a :class:`enum.StrEnum`, so a member is its own JSON string (``"pass"``) and the
 certificate reads the same as before; code compares members, never loose spellings, and
@@ -42,6 +42,30 @@ class Method(StrEnum):
     """A proven upper bound of a sup (lower bound of an inf), not attained in general."""
     SAMPLED = "sampled"
     """Some set is enumerated at finitely many points only (e.g. the payload position)."""
+
+
+class Source(StrEnum):
+    """Where a resolved spec value came from (``spec.resolved.<key>.source``).
+
+    A value read from an included gains file is recorded as ``include:<file>``
+    (:meth:`included`), so that the certificate names the file.
+    """
+
+    SPEC = "spec"
+    """Written in the spec file."""
+    FLAG = "flag"
+    """Given on the command line (or as a library override); it wins over the file."""
+    DEFAULT = "default"
+    """Absent: the documented default."""
+    URDF = "urdf"
+    """Absent from the spec: read from the URDF (joint limits)."""
+    INCLUDE = "include"
+    """From a file the spec includes; recorded with the file, see :meth:`included`."""
+
+    @staticmethod
+    def included(origin: str) -> str:
+        """The source of a value read from the included file ``origin``."""
+        return f"{Source.INCLUDE}:{origin}"
 
 
 def check_status(value: object) -> CheckStatus:

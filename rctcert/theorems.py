@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 THEOREM_KEYS = {"living": "k_life", "relaxed": "k_relax", "original": "k_original"}
 
@@ -178,12 +178,19 @@ def robustness(b: Mapping[str, float], *, alpha: float | None = None,
 
 
 def alpha_from_ultimate_bound(ultimate_bound: float, sigma: float) -> float:
-    """α such that ``‖s‖ ≤ 1/(α√σ)`` equals ``ultimate_bound`` (rad/s); σ of the theorem's V."""
+    """α such that ``‖s‖ ≤ 1/(α√σ)`` equals ``ultimate_bound`` (rad/s); σ of the theorem's V.
+
+    Without a positive σ (a proof that did not reach one) no finite α is known: inf.
+    """
+    if not sigma > 0:
+        return math.inf
     return 1.0 / (ultimate_bound * math.sqrt(sigma))
 
 
 def ultimate_bound_from_alpha(alpha: float, sigma: float) -> float:
-    """The ultimate bound 1/(α√σ) (rad/s) of eq. (36); σ of the theorem's V."""
+    """The ultimate bound 1/(α√σ) (rad/s) of eq. (36); σ of the theorem's V (inf if σ ≤ 0)."""
+    if not sigma > 0:
+        return math.inf
     return 1.0 / (alpha * math.sqrt(sigma))
 
 
@@ -199,6 +206,8 @@ def thresholds(b: Mapping[str, float], *, mu: float, alpha: Mapping[str, float],
         n: Number of joints (Samson's original threshold grows with it).
 
     """
+    if not (b["sigma"] > 0 and b["sigma_c"] > 0):
+        return _without_positive_sigma(b, mu=mu, alpha=alpha, n=n)
     m, sigma, minv = b["M_max"], b["sigma"], b["Minv_max"]
     mc, sigma_c, mcinv = b["Mc_max"], b["sigma_c"], b["Mcinv_max"]
     cc, dc, w, mcdot = b["Cc_max"], b["dC_max"], b["w_max"], b["Mcdot_max"]
@@ -264,6 +273,31 @@ def thresholds(b: Mapping[str, float], *, mu: float, alpha: Mapping[str, float],
                   {"κ_life·‖M⁻¹‖‖C_c‖": k_l * minv * cc, "κ_life·2μ": k_l * 2 * mu}),
     ]
     return {t.name: t for t in out}
+
+
+NO_POSITIVE_SIGMA = "σ or σ_c not bounded away from 0"
+"""The one term of every threshold when σ or σ_c has no positive lower bound."""
+
+
+def _without_positive_sigma(b: Mapping[str, float], *, mu: float,
+                            alpha: Mapping[str, float], n: int) -> dict[str, Threshold]:
+    """The thresholds when σ or σ_c is not bounded below by a positive number: all +inf.
+
+    Every theorem assumes M and M_c positive definite on the region (H1, H3) and divides
+    by σ or σ_c; a proof over q that did not reach a positive lower bound (``--prove`` out
+    of budget) leaves no finite gain proven sufficient. Titles and formulas are the usual
+    ones (computed at a stand-in σ = σ_c = 1 whose numbers are discarded).
+    """
+    stand_in = {**b, "sigma": 1.0, "sigma_c": 1.0, "Minv_max": 1.0, "Mcinv_max": 1.0}
+    shaped = thresholds(stand_in, mu=mu, alpha=dict.fromkeys(alpha, 1.0), n=n)
+
+    def own_alpha(name: str, t: Threshold) -> float | None:
+        if t.alpha is None:
+            return None
+        return alpha["k_life"] if name.startswith("k_life") else alpha[name]
+
+    return {name: replace(t, terms={NO_POSITIVE_SIGMA: math.inf}, alpha=own_alpha(name, t))
+            for name, t in shaped.items()}
 
 
 def gating(theorem: str, ths: Mapping[str, Threshold]) -> str:

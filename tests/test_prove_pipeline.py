@@ -190,3 +190,23 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path: Path,
     assert res.exit_code == 2, res.output
     assert "cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'" in res.output
     assert "Traceback" not in res.output
+
+
+def test_a_proof_without_a_positive_sigma_proves_no_gain(tmp_path: Path) -> None:
+    """ur5 on a 2 000-cell budget: σ is not bounded away from 0, so every threshold is inf."""
+    ur5 = SPEC.parent / "ur5.toml"
+    spec_file = tmp_path / "ur5_budget.toml"
+    spec_file.write_text(ur5.read_text() + "\n[proof]\nseconds = 600.0\ncells = 2000\n")
+    spec = load_spec(spec_file, {"sampling.samples": 128, "controller.kv": 1e5})
+    run = certify(spec, options=QUICK, resources=Resources(workers=1), use_cache=False)
+    cert = run.certificate.data
+    sigma = cert["bounds"]["sigma"]["proof"]
+    assert sigma["status"] == "budget" and sigma["bound"] <= 0
+    assert cert["bounds"]["Minv_max"]["value"] == float("inf")
+    assert all(cert["thresholds"][k]["value"] == float("inf")
+               for k in ("k_life", "k_relax", "k_original"))
+    assert cert["verdict"] == "fail" and run.exit_code == 1
+    assert "no finite k_v is proven sufficient" in cert["summary"]
+    path = run.write(tmp_path / "out")
+    rep = verify(path, proof=True)
+    assert rep.ok, rep.render()

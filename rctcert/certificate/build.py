@@ -10,6 +10,7 @@ Nothing here computes a number the certificate relies on; it only records them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -291,6 +292,10 @@ def _w_terms(w: Bound, r: Refinement | None) -> dict[str, float]:
 def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
     vals = {k: ths[k].value for k in THEOREM_KEYS.values()}
     lowest = min(vals, key=lambda k: vals[k])
+    if not math.isfinite(vals[lowest]):
+        return {"lowest": lowest, "values": vals, "ratio_to_lowest": dict.fromkeys(vals),
+                "note": "No theorem gives a finite threshold: σ or σ_c has no positive lower "
+                        "bound (basis.proof)."}
     return {
         "lowest": lowest,
         "values": vals,

@@ -95,6 +95,7 @@ class VerifyReport:
 
 def same(a: Any, b: Any) -> bool:
     """Equal, numbers within :data:`REL_TOL` (NaN equals NaN), mappings key by key."""
+    a, b = _number(a), _number(b)
     if isinstance(a, Mapping) and isinstance(b, Mapping):
         return set(a) == set(b) and all(same(a[k], b[k]) for k in a)
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
@@ -103,6 +104,13 @@ def same(a: Any, b: Any) -> bool:
             return math.isnan(a) and math.isnan(b)
         return math.isclose(a, b, rel_tol=REL_TOL, abs_tol=0.0)
     return bool(a == b)
+
+
+def _number(v: Any) -> Any:
+    """Non-finite numbers are stored as text ("inf", "-inf", "nan"); read them back."""
+    if isinstance(v, str) and v in ("inf", "-inf", "nan"):
+        return float(v)
+    return v
 
 
 def show(v: Any) -> str:

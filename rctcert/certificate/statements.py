@@ -9,6 +9,7 @@ document.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -32,6 +33,11 @@ def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float
               f"{joint['confidence']:.0%}, they hold on all but {joint['joint_epsilon']:.3g} "
               "of the region by volume) and assumes the closed loop stays in the region (H4; "
               "basis.assumptions lists every assumption).")
+    if not math.isfinite(th):
+        lead = ("No gain given" if verdict == Verdict.NO_GAINS else
+                f"k_v = {kv:.4g} 1/s is not proven sufficient")
+        return (f"{lead}: no finite k_v is proven sufficient, since σ or σ_c has no positive "
+                f"lower bound over the region (every threshold is infinite).{caveat}")
     if verdict == Verdict.NO_GAINS:
         return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate}).{caveat}"
     word = "exceeds" if verdict == Verdict.PASS else "does not exceed"

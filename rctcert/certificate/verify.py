@@ -300,7 +300,9 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
         max(sampled, _as_float(refined)) if sup else min(sampled, _as_float(refined)))
     proof = b.get("proof")
     if isinstance(proof, Mapping):
-        bound = _as_float(proof.get("bound"))
+        stored_bound = proof.get("bound")  # null: not finite, the side of no information
+        bound = (_as_float(stored_bound) if stored_bound is not None
+                 else math.inf if sup else -math.inf)
         rep._expect(f"bounds.{name}.value", _as_float(b["value"]), bound, "the proven bound")
         beaten = bound < expected if sup else bound > expected
         if beaten and not math.isclose(bound, expected, rel_tol=PROOF_TOLERANCE):

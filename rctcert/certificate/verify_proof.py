@@ -28,6 +28,7 @@ from typing import Any
 from rctcert.certificate.findings import Mismatch, VerifyReport
 from rctcert.errors import InputError
 from rctcert.spec.model import OVERRIDABLE
+from rctcert.status import Source
 
 
 def check_proof(cert: Mapping[str, Any], folder: Path, base: Path, rep: VerifyReport) -> None:
@@ -111,7 +112,7 @@ def _problem(cert: Mapping[str, Any], base: Path) -> Any:
                          "problem cannot be rebuilt", where="spec.path")
     resolved = spec.get("resolved", {})
     overrides = {k: v.get("value") for k, v in resolved.items()
-                 if k in OVERRIDABLE and isinstance(v, Mapping) and v.get("source") == "flag"}
+                 if k in OVERRIDABLE and isinstance(v, Mapping) and v.get("source") == Source.FLAG}
     spec_path = Path(path) if Path(path).is_absolute() else base / path
     return resolve(load_spec(spec_path, overrides))
 

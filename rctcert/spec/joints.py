@@ -15,6 +15,7 @@ from rctcert.errors import InputError
 from rctcert.spec.messages import bracketed, show
 from rctcert.spec.model import PerJoint
 from rctcert.spec.schema import KEYS_BY_WHERE
+from rctcert.status import Source
 
 _URDF_WHAT = {
     "region.q_min": "lower position limit",
@@ -91,7 +92,7 @@ def resolve_joint_values(
                 source=source,
                 where=where,
             )
-        return arr, "urdf"
+        return arr, Source.URDF
     if isinstance(value, (tuple, list, np.ndarray)):
         if len(value) != n:
             m = len(value)
@@ -102,8 +103,8 @@ def resolve_joint_values(
                 source=source,
                 where=where,
             )
-        return np.array(value, dtype=np.float64), "spec"
-    return np.full(n, float(value), dtype=np.float64), "spec"
+        return np.array(value, dtype=np.float64), Source.SPEC
+    return np.full(n, float(value), dtype=np.float64), Source.SPEC
 
 
 def check_region(

@@ -14,6 +14,7 @@ import numpy as np
 from rctcert.spec.model import Spec, _ReadOnlyMap
 from rctcert.spec.parse import parse_spec
 from rctcert.spec.read import merge_includes, read_toml
+from rctcert.status import Source
 
 
 def load_spec(path: str | os.PathLike[str], overrides: Mapping[str, object] | None = None
@@ -50,8 +51,8 @@ def load_spec(path: str | os.PathLike[str], overrides: Mapping[str, object] | No
         return spec
     sources = dict(spec.sources)
     for key, origin in included.items():
-        if sources.get(key) == "spec":
-            sources[key] = f"include:{origin}"
+        if sources.get(key) == Source.SPEC:
+            sources[key] = Source.included(origin)
     return dataclasses.replace(spec, sources=_ReadOnlyMap(sources), includes=includes)
 
 
@@ -92,8 +93,8 @@ def default_spec(
     data = {"robot": robot, "trajectory": {"qddot_max": qdd}}
     spec = parse_spec(data, source="<flags>", base_dir=base_dir, overrides=overrides)
     sources = dict(spec.sources)
-    sources["robot"] = "flag"
-    sources["trajectory.qddot_max"] = "flag"
+    sources["robot"] = Source.FLAG
+    sources["trajectory.qddot_max"] = Source.FLAG
     return Spec(
         **{f.name: getattr(spec, f.name) for f in fields(spec) if f.name != "sources"},
         sources=_ReadOnlyMap(sources),

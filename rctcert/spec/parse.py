@@ -29,6 +29,7 @@ from rctcert.spec.model import (
     _ReadOnlyMap,
 )
 from rctcert.spec.schema import ALL_KEYS, SCHEMA, TOP_KEYS, Key
+from rctcert.status import Source
 
 _TABLE_TYPES: dict[str, type] = {"region": Region, "trajectory": Trajectory,
                                  "uncertainty": Uncertainty, "controller": Controller,
@@ -101,13 +102,13 @@ def parse_spec(
         where = bracketed(path)
         if present:
             values[path] = meta.validate(raw, where, ctx)
-            sources[path] = "spec"
+            sources[path] = Source.SPEC
             given.add(path)
         elif meta.required:
             raise ctx.error(where, _missing_message(path))
         else:
             values[path] = _copy_default(meta.default)
-            sources[path] = "default"
+            sources[path] = Source.DEFAULT
 
     for key, meta in TOP_KEYS.items():
         # The robot may come from the command line (`rctcert check ROBOT --spec FILE`).
@@ -135,10 +136,10 @@ def parse_spec(
     flags = _apply_overrides(overrides, values, sources)
     if "controller.alpha" in flags:
         values["controller.ultimate_bound"] = None
-        sources["controller.ultimate_bound"] = "flag"
+        sources["controller.ultimate_bound"] = Source.FLAG
     elif "controller.ultimate_bound" in flags:
         values["controller.alpha"] = None
-        sources["controller.alpha"] = "flag"
+        sources["controller.alpha"] = Source.FLAG
 
     return Spec(
         source=source,
@@ -255,7 +256,7 @@ def _apply_overrides(
         table, _, key = path.partition(".")
         meta = TOP_KEYS[table] if not key else SCHEMA[table][key]
         values[path] = meta.validate(value, bracketed(path), ctx)
-        sources[path] = "flag"
+        sources[path] = Source.FLAG
         applied.add(path)
     if {"controller.alpha", "controller.ultimate_bound"} <= applied:
         raise ctx.error(
