@@ -25,6 +25,12 @@ configurations, and recombines the blocks **per configuration**:
   ‖q̇_d‖ and the friction and disturbance term are those of the whole robot. Exact where
   each block's sup is exact; where a block uses the sound triangle bound, the combination
   is that sound bound's (never below the whole robot's exact value).
+* ‖w‖'s Neumann split (:mod:`rctcert.bounds.residual`): w = M⁻¹r is stacked too (M and
+  every reference R block-diagonal), so each part i of the split combines by Minkowski's
+  inequality, ``‖w‖ ≤ Σ_i (Σ_k P_ki²)^½`` over the blocks' parts P_ki (each block takes
+  the whole disturbance ball, which is sound); the disturbance part is capped by the whole
+  robot's exact ``d‖M⁻¹‖``. Sound but not equal to the whole robot's split; ``w_max`` is
+  the smaller of it and the norm bound above, per configuration.
 
 So at every configuration the combined value equals what :class:`BoundEngine` computes
 for the whole robot, up to rounding, wherever both enumerate their vertices exactly, and
@@ -42,7 +48,15 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound
-from rctcert.bounds.engine import EXACT_LIMIT, BoundEngine, _Chunk, w_terms
+from rctcert.bounds.engine import (
+    EXACT_LIMIT,
+    BoundEngine,
+    _Chunk,
+    w_split,
+    w_split_rows,
+    w_terms,
+)
+from rctcert.bounds.residual import SPLIT_KEYS
 from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem
 from rctcert.refine import DERIVED, NOT_REFINED, REFINED_BY, Refinement, refine
@@ -157,11 +171,19 @@ class BlockEngine:
         terms = np.stack([c.values["_w_terms"] for c in parts])  # (B, N, 4)
         dma = np.sqrt((terms[:, :, 0] ** 2).sum(axis=0))
         dg = np.sqrt((terms[:, :, 2] ** 2).sum(axis=0))
-        vals["w_max"] = vals["Minv_max"] * (dma + vals["dC_max"] * self.qd_dot_norm + dg
-                                            + self.friction_norm)
+        vals["_w_norm"] = vals["Minv_max"] * (dma + vals["dC_max"] * self.qd_dot_norm + dg
+                                              + self.friction_norm)
         which["w_max"] = which["sigma"]
         vals["_w_terms"] = np.stack([dma, vals["dC_max"] * self.qd_dot_norm, dg,
                                      np.full(len(qs), self.friction_norm)], axis=1)
+        # The Neumann split per block, each part combined by Minkowski's inequality
+        # ‖(w_k)_k‖ ≤ Σ_i (Σ_k P_ki²)^½ (every block's own sets, the whole disturbance ball in
+        # each, so sound); the disturbance part at most the exact d‖M⁻¹‖ of the whole robot.
+        split = np.sqrt((np.stack([c.values["_w_split"] for c in parts]) ** 2).sum(axis=0))
+        split[:, 3] = np.minimum(split[:, 3],
+                                 self.p.spec.uncertainty.disturbance * vals["Minv_max"])
+        vals["_w_split"] = split
+        vals["w_max"] = np.minimum(vals["_w_norm"], split.sum(axis=1))
         return vals, {"which": which, "parts": parts}
 
     def run(self, qs: np.ndarray, *, chunk: int = 256,
@@ -175,6 +197,7 @@ class BlockEngine:
         """
         bounds, merged, extras = self._run(qs, chunk, progress)
         self.w_terms = merged["_w_terms"]
+        self.w_split = w_split_rows(merged["_w_norm"], merged["_w_split"])
         self.dC_attained = merged["_dC_attained"]
         self.block_bounds: list[dict[str, Bound]] = []
         for k, (e, idx) in enumerate(zip(self.engines, self.blocks, strict=True)):
@@ -183,6 +206,7 @@ class BlockEngine:
             witness = {n: {w: np.concatenate([c.witness[n][w] for c in chunks]) for w in ws}
                        for n, ws in chunks[0].witness.items()}
             e.w_terms = values.pop("_w_terms")
+            e.w_split = w_split_rows(values.pop("_w_norm"), values.pop("_w_split"))
             e.dC_attained = values.pop("_dC_attained")
             self.block_bounds.append({c.name: e._bound(c, values[c.name],
                                                        witness.get(c.name, {}), qs[:, idx])
@@ -203,14 +227,15 @@ class BlockEngine:
                 progress(min(len(qs), lo + chunk), len(qs))
         merged = {k: np.concatenate([v[k] for v in values]) for k in values[0]}
         attained = merged["_dC_attained"]
+        w_rows = (merged["_w_terms"], w_split_rows(merged["_w_norm"], merged["_w_split"]))
         bounds = {c.name: self._bound(c.name, c.kind, merged[c.name], qs, extras, chunk,
-                                      attained, merged["_w_terms"])
+                                      attained, w_rows)
                   for c in CONSTANTS}
         return bounds, merged, extras
 
     def _bound(self, name: str, kind: str, per_sample: np.ndarray, qs: np.ndarray,
                extras: list[dict[str, Any]], chunk: int, dc_attained: np.ndarray,
-               w_rows: np.ndarray) -> Bound:
+               w_rows: tuple[np.ndarray, np.ndarray]) -> Bound:
         idx = int(worst_index(per_sample, largest=kind == "sup"))
         part = extras[idx // chunk]
         block = int(part["which"][name][idx % chunk])
@@ -237,10 +262,10 @@ class BlockEngine:
         method, basis = self._method(name)
         attained = float(dc_attained[idx]) if name == "dC_max" and method == Method.SOUND \
             else None
-        terms = w_terms(w_rows[idx]) if name == "w_max" else None
+        terms = w_terms(w_rows[0][idx]) if name == "w_max" else None
+        split = w_split(w_rows[1][idx]) if name == "w_max" else None
         value = float(per_sample.max() if kind == "sup" else per_sample.min())
-        return Bound(name, value, method, basis, at, per_sample, attained,
-                     terms)
+        return Bound(name, value, method, basis, at, per_sample, attained, terms, split)
 
     def _method(self, name: str) -> tuple[Method, str]:
         methods = [e._method(name) for e in self.engines]
@@ -378,18 +403,27 @@ def _w_combined(engine: BlockEngine, b: Bound, out: dict[str, Refinement],
     """The upper combination of ‖w‖'s terms' separate worst cases (see refine_blocks)."""
     sigma, dc = out["sigma"].value, out["dC_max"].value
     dma, dg = np.zeros(nb), np.zeros(nb)
+    split = np.zeros((nb, 4))
     for k, e in enumerate(engine.engines):
         block_names = e.p.joint_names
         extra = np.array([[r.q[j] for j in block_names] for r in per[k].values()])
-        terms = np.vstack([e.w_terms, e.evaluate(extra).values["_w_terms"]])
+        at_extra = e.evaluate(extra).values
+        terms = np.vstack([e.w_terms, at_extra["_w_terms"]])
         dma[k], dg[k] = terms[:, 0].max(), terms[:, 2].max()
+        split[k] = np.vstack([e.w_split[:, 2:], at_extra["_w_split"]]).max(axis=0)
     parts = (float(np.sqrt((dma ** 2).sum())), dc * engine.qd_dot_norm,
              float(np.sqrt((dg ** 2).sum())), engine.friction_norm)
-    refined = float(sum(parts) / sigma)
+    split_parts = np.sqrt((split ** 2).sum(axis=0))
+    split_parts[3] = min(split_parts[3], engine.p.spec.uncertainty.disturbance / sigma)
+    # sup_q min(a, b) ≤ min(sup a, sup b): both upper combinations are sound; the smaller.
+    refined = float(min(sum(parts) / sigma, split_parts.sum()))
     cands = [compose([s] * nb) for s in ("sigma", "dC_max")]
     at_w = engine._run(np.array(cands))[0]["w_max"]
     details: dict[str, Any] = {
         "w_terms": dict(zip(W_KEYS, parts, strict=True)),
+        "w_split": {"norm inequality": float(sum(parts) / sigma),
+                    "Neumann split": float(split_parts.sum()),
+                    **dict(zip(SPLIT_KEYS, split_parts.tolist(), strict=True))},
         "w_at_witnesses": {"value": float(at_w.value), "q": at_w.at["q"]},
     }
     text = (f"Per dynamically independent block ({nb} blocks; {_BOX}): an upper combination, "
@@ -400,7 +434,9 @@ def _w_combined(engine: BlockEngine, b: Bound, out: dict[str, Refinement],
             "sup‖Δg_k‖ the worst over its samples and its refined configurations. At least "
             "the per-configuration bound wherever those worst cases hold; possibly above its "
             "sup, since they need not coincide (w_at_witnesses: the per-configuration bound "
-            "at the σ and ‖ΔC‖ witnesses).")
+            "at the σ and ‖ΔC‖ witnesses). Likewise the Neumann split, each block's part "
+            "its worst over the same configurations, combined as per configuration; the "
+            "smaller of the two upper combinations is kept.")
     value = max(refined, b.value)
     return Refinement("w_max", b.value, refined, value, dict(b.at["q"]),
                       "per block: upper combination", 0, 0.0,

@@ -45,7 +45,8 @@ CONSTANTS: tuple[ConstantDef, ...] = (
 CONSTANT_BY_NAME = {c.name: c for c in CONSTANTS}
 
 W_KEYS = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
-"""The four parts of the ‖w‖ bound, before the factor ‖M⁻¹‖ (N·m), in :attr:`Bound.terms`."""
+"""The four parts of the ‖w‖ norm-inequality bound, before the factor ‖M⁻¹‖ (N·m), in
+:attr:`Bound.terms` (the Neumann split's parts are in :attr:`Bound.split`)."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,10 @@ class Bound:
         attained: For ``sound`` bounds, the value reached at an actual vertex at the same q.
         terms: The parts of the bound at its worst configuration, by name: for ``w_max``
             the four terms of :data:`W_KEYS` (N·m); None for the other constants.
+        split: For ``w_max``, at its worst configuration (rad/s²): the norm inequality's
+            value (``norm inequality``), the Neumann split's (``Neumann split``, bound (iii)
+            of :mod:`rctcert.bounds.residual`) and the split's parts; ``value`` is the
+            smaller of the two at each configuration. None for the other constants.
 
     """
 
@@ -77,6 +82,7 @@ class Bound:
     per_sample: np.ndarray = field(repr=False)
     attained: float | None = None
     terms: dict[str, float] | None = None
+    split: dict[str, float] | None = None
 
     @property
     def definition(self) -> ConstantDef:

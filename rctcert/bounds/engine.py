@@ -14,8 +14,11 @@ convexity makes sampling unnecessary"):
 * ‖ΔC‖ over the parameter box: vertex enumeration when ``2**K`` vertices fit the budget,
   else the triangle inequality over the bodies (sound, and the value reached at an actual
   vertex is reported beside it).
-* ‖w‖ is bounded by the norm inequality of theory.md, per configuration:
-  ``‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖ ‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d)``.
+* ‖w‖, per configuration, is the smaller of two sound bounds: the Neumann split of
+  :mod:`rctcert.bounds.residual` (M⁻¹ and r kept together, ``‖w‖ ≤ ‖R⁻¹r‖ + η
+  λmin(R)^-½‖L⁻¹r‖``) and the norm inequality of theory.md
+  ``‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖ ‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d)``, whose value
+  and terms stay beside (``Bound.split``, ``Bound.terms``).
 
 The engine works on chunks of configurations, so memory stays bounded for 10⁶ samples,
 and keeps one value per sample and constant, from which the running worst case and the
@@ -34,6 +37,7 @@ import numpy as np
 
 from rctcert.bounds.budget import check_vertex_budget
 from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef
+from rctcert.bounds.residual import SPLIT_KEYS, ResidualBound
 from rctcert.bounds.vertices import (
     box_vertices,
     contract,
@@ -110,6 +114,12 @@ class BoundEngine:
         self.params_exact = n_vertices * len(self.velocity_vertices) <= exact_limit
         self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
         self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
+        self.residual = ResidualBound(
+            x=self.x, m_lo=self.m_lo, m_hi=self.m_hi, radii=self.radii,
+            accel_max=problem.qd_ddot_max, velocity_vertices=self.velocity_vertices,
+            qd_dot_norm=self.qd_dot_norm, friction=problem.viscous * problem.qdot_max
+            + problem.coulomb, disturbance=float(u.disturbance),
+            exact_vectors=exact_limit * VECTOR_FACTOR, params_exact=self.params_exact)
         available()  # build the small-eigenproblem kernels once, before workers fork
         self.controller = Controller.of(problem)
 
@@ -183,14 +193,19 @@ class BoundEngine:
         wit["dC_max"] = {"payload_position": worst_pos, "qdot": dc_which[worst_pos, rows]}
         vals["_dC_attained"] = dc_att.max(axis=0)
 
-        # w: norm inequality per configuration.
+        # w: the norm inequality, and the Neumann split (rctcert.bounds.residual); the smaller.
         dma = self._delta_m_accel(bt, m0 - mc, payloads)
         dg = self._delta_g(bt, g0 - gc, payloads)
-        vals["w_max"] = vals["Minv_max"] * (
+        vals["_w_norm"] = vals["Minv_max"] * (
             dma + vals["dC_max"] * self.qd_dot_norm + dg + self.friction_norm
         )
         vals["_w_terms"] = np.stack([dma, vals["dC_max"] * self.qd_dot_norm, dg,
                                      np.full(len(qs), self.friction_norm)], axis=1)
+        split, vals["_w_split"] = self.residual.over_positions(
+            m0=m0, dm_nom=m0 - mc, dg_nom=g0 - gc, mk=bt.M, gk=bt.g,
+            gamma_b0=christoffel(dm0) - gamma_c, gamma_k=christoffel(bt.dM),
+            payloads=payloads)
+        vals["w_max"] = np.minimum(vals["_w_norm"], split)
         return _Chunk(vals, wit)
 
     @staticmethod
@@ -311,6 +326,7 @@ class BoundEngine:
             for name, w in parts[0].witness.items()
         }
         self.w_terms = values.pop("_w_terms")
+        self.w_split = w_split_rows(values.pop("_w_norm"), values.pop("_w_split"))
         self.dC_attained = values.pop("_dC_attained")
         return {c.name: self._bound(c, values[c.name], witness.get(c.name, {}), qs)
                 for c in CONSTANTS}
@@ -335,7 +351,8 @@ class BoundEngine:
             attained = float(self.dC_attained[idx])
         value = float(per_sample.max() if c.kind == "sup" else per_sample.min())
         terms = w_terms(self.w_terms[idx]) if c.name == "w_max" else None
-        return Bound(c.name, value, method, basis, at, per_sample, attained, terms)
+        split = w_split(self.w_split[idx]) if c.name == "w_max" else None
+        return Bound(c.name, value, method, basis, at, per_sample, attained, terms, split)
 
     def _method(self, name: str) -> tuple[Method, str]:
         offset = len(self.payload_positions) > 1
@@ -370,8 +387,10 @@ class BoundEngine:
                 return Method.SAMPLED, text + not_convex
             return (Method.VERTEX if self.params_exact else Method.SOUND), text
         if name == "w_max":
-            text = ("Norm inequality per configuration: ‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + "
-                    "‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d), each sup at vertices "
+            text = ("The smaller, per configuration, of the Neumann split around a reference "
+                    "inertia R, ‖w‖ ≤ ‖R⁻¹r‖ + η λmin(R)^-½‖L⁻¹r‖ with M_lo ⪯ M ⪯ M_hi "
+                    "(rctcert.bounds.residual), and the norm inequality ‖M⁻¹‖(sup‖ΔM q̈_d‖ "
+                    "+ ‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d); each sup at vertices "
                     "(or by the triangle inequality over the parameters).")
             return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
         raise KeyError(name)  # pragma: no cover
@@ -401,6 +420,17 @@ def _chunks(total: int, size: int) -> Iterator[tuple[int, int]]:
 
 def _by_joint(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
     return {n: float(v) for n, v in zip(names, values, strict=True)}
+
+
+def w_split_rows(norm: np.ndarray, split: np.ndarray) -> np.ndarray:
+    """``(N, 6)`` rows for :func:`w_split`: norm-inequality value, split value, split parts."""
+    return np.concatenate([norm[:, None], split.sum(axis=1)[:, None], split], axis=1)
+
+
+def w_split(row: np.ndarray) -> dict[str, float]:
+    """The two ‖w‖ bounds at one configuration and the split's parts (rad/s²)."""
+    keys = ("norm inequality", "Neumann split", *SPLIT_KEYS)
+    return {k: float(v) for k, v in zip(keys, row, strict=True)}
 
 
 def w_terms(row: np.ndarray) -> dict[str, float]:

@@ -207,6 +207,9 @@ def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
         entry["fp_allowance"] = allowance
     if b.attained is not None:
         entry["attained"] = b.attained
+    if b.split is not None:
+        split = r.details.get("w_split") if r is not None and r.improved else None
+        entry["split"] = dict(split if isinstance(split, dict) else b.split)
     if r is not None:
         entry.update(r.entry())  # sampled, refined, refined_at, refined_by, status, details
     entry.update(a.entry())

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
-from rctcert.bounds.engine import BoundEngine, default_workers, w_terms
+from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
 from rctcert.refine.result import DERIVED, Refinement
@@ -188,7 +188,9 @@ def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, 
     if name == "dC_max" and not engine.params_exact:
         return {"attained": float(chunk.values["_dC_attained"][row])}
     if name == "w_max":
-        return {"w_terms": w_terms(chunk.values["_w_terms"][row])}
+        rows = w_split_rows(chunk.values["_w_norm"][row:row + 1],
+                            chunk.values["_w_split"][row:row + 1])
+        return {"w_terms": w_terms(chunk.values["_w_terms"][row]), "w_split": w_split(rows[0])}
     return {}
 
 
