@@ -244,10 +244,15 @@ def test_refinement_record():
     assert refined_values(refs) == {k: v.value for k, v in refs.items()}
     w = refs["w_max"].details["w_terms"]
     assert len(w) == 4 and all(v >= 0 for v in w.values())
-    # w_terms add up to the w bound at its configuration (times ‖M⁻¹‖ there).
+    # w_terms add up to the norm-inequality bound at its configuration (times ‖M⁻¹‖ there);
+    # the value is the smaller of that and the Neumann split (issue 12).
     q = np.array([refs["w_max"].q[j] for j in engine.p.joint_names])[None, :]
     minv = engine.evaluate(q).values["Minv_max"][0]
-    assert minv * sum(w.values()) == pytest.approx(refs["w_max"].value, rel=1e-12)
+    split = refs["w_max"].details["w_split"]
+    assert minv * sum(w.values()) == pytest.approx(split["norm inequality"], rel=1e-12)
+    assert min(split["norm inequality"], split["Neumann split"]) == pytest.approx(
+        refs["w_max"].value, rel=1e-12)
+    assert refs["w_max"].value >= refs["w_max"].sampled
 
 
 # --------------------------------------------------------------------------------------

@@ -282,6 +282,8 @@ class ResidualBound:
         best = np.zeros(len(a))
         step = max(1, _BLOCK // max(1, len(pats) * a.shape[-1] * self.accel.shape[0]))
         n_k, n = dirs.shape[2], dirs.shape[3]
+        if n_k == 0:  # no uncertain parameter
+            return vector_norm(base).max(axis=1)
         flat_dirs = np.moveaxis(dirs, 2, 0).reshape(n_k, -1)  # (K, B·P·n): one GEMM below
         flat_base = base.reshape(-1)
         per = base.shape[1] * n

@@ -32,12 +32,12 @@ What is refined, per constant (``REFINED_BY`` holds the same text, for the certi
   at the worst velocity and parameter vertex of the start. Where the engine uses the
   sound triangle bound ``‖B‖ + Σ r_k‖C_k‖``, the NLP maximises that same expression's
   q-dependence, ``x₀ᵀBy₀ + Σ r_k x_kᵀC_k y_k`` with one unit pair per term.
-* ``w_max``: the engine's per-configuration bound
-  ``‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + friction)`` is a composition of sups;
-  with every discrete choice (velocity, acceleration and parameter vertex, payload
-  position, or the triangle bound) fixed at the start's worst, it is the smooth
-  ``(Σ norms in variational form) / (zᵀM_lo z)``, maximised jointly over q and the unit
-  vectors.
+* ``w_max``: the engine's per-configuration bound is the smaller of the Neumann split of
+  :mod:`rctcert.bounds.residual` and the norm inequality; it is not written as an NLP
+  (the ``w_max`` problem of :mod:`rctcert.refine.problems` smooths only the norm
+  inequality, a different quantity, and is no longer used by :func:`refine`). It is
+  refined by a batched compass search over q on the engine's value itself
+  (:mod:`rctcert.refine.direct`), never below the sampled value.
 * ``Minv_max = 1/σ`` and ``Mcinv_max = 1/σ_c`` follow from the refined ``sigma`` and
   ``sigma_c`` (same configuration).
 * A constant that does not depend on q (``M_c`` constant, no Coriolis in the controller)

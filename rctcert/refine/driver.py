@@ -12,6 +12,7 @@ import numpy as np
 
 from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
 from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
+from rctcert.refine.direct import STATUS, refine_w
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
 from rctcert.refine.result import DERIVED, Refinement
@@ -184,6 +185,24 @@ def _refine_one(engine: BoundEngine, prob: _Problem, bound: Bound, qs: np.ndarra
                       refined_at)
 
 
+def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
+              max_iter: int) -> Refinement:
+    """``w_max`` by the pattern search of :mod:`rctcert.refine.direct` (same quantity)."""
+    idx = pre.idx["w_max"]
+    sampled = float(bound.value)
+    best, q, batches, seconds = refine_w(engine, bound, qs, idx, max(1, max_iter // 2))
+    check = engine.evaluate(q[None, :])
+    refined = float(check.values["w_max"][0])  # the engine's value at q (= best)
+    refined_at = _at(engine, bound, q, {})
+    status = f"{STATUS}: {batches} batches"
+    if refined > sampled:
+        value, at, details = refined, refined_at, _details(engine, check, "w_max", 0)
+    else:
+        value, at, details = sampled, dict(bound.at), _sampled_details(engine, bound)
+    return Refinement("w_max", sampled, refined, value, dict(at["q"]), status, len(idx),
+                      seconds, at, None, (), details, refined_at)
+
+
 def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, Any]:
     if name == "dC_max" and not engine.params_exact:
         return {"attained": float(chunk.values["_dC_attained"][row])}
@@ -264,6 +283,9 @@ def _refine_named(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarr
     for name in names:
         t0 = time.perf_counter()
         bound = bounds[name]
+        if name == "w_max":
+            out.append(_refine_w(engine, bound, qs, pre, max_iter))
+            continue
         prob = _problem(engine, cache, name)
         if isinstance(prob, str):
             out.append(_unrefined(bound, prob, time.perf_counter() - t0))

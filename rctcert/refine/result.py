@@ -31,9 +31,9 @@ REFINED_BY: Mapping[str, str] = {
     "dC_max": "IPOPT over q at the start's worst velocity vertex (and parameter vertex when "
               "the engine enumerates them; else the triangle bound ‖B‖ + Σ r_k‖C_k‖ with one "
               "unit pair (x_k, y_k) per term).",
-    "w_max": "IPOPT over q of the engine's norm-inequality bound, each sup at the start's "
-             "worst vertex (or triangle bound) and each norm in variational form, divided "
-             "by min zᵀM_lo z.",
+    "w_max": "Compass search over q on the engine's own per-configuration ‖w‖ bound (the "
+             "smaller of the Neumann split and the norm inequality), every point re-evaluated "
+             "by the engine (rctcert.refine.direct); the NLP writes only the norm inequality.",
     "Mcdot_max": "IPOPT: max xᵀ(Σ_k q̇*_k ∂M_c/∂q_k)y over ‖x‖ = ‖y‖ = 1 and q, q̇* the "
                  "start's worst velocity vertex.",
     "kappa_life": "IPOPT: max (xᵀMx)/(yᵀM_c y) over ‖x‖ = ‖y‖ = 1 and q (‖M‖/λmin(M_c) at "
