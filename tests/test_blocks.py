@@ -99,9 +99,24 @@ def test_per_configuration_values_equal_the_whole_robots(tree) -> None:
     expected = whole.evaluate(qs).values
     got, _ = blocks.evaluate(qs)
     for c in CONSTANTS:
+        if c.name == "w_max":  # the Neumann split per block is not the whole robot's
+            continue
         np.testing.assert_allclose(got[c.name], expected[c.name], rtol=RTOL, atol=1e-12,
                                    err_msg=c.name)
     np.testing.assert_allclose(got["_w_terms"], expected["_w_terms"], rtol=RTOL, atol=1e-12)
+    np.testing.assert_allclose(got["_w_norm"], expected["_w_norm"], rtol=RTOL, atol=1e-12)
+    assert np.all(got["w_max"] <= got["_w_norm"] * (1 + 1e-12))
+
+
+def test_block_split_is_above_brute_force(tree) -> None:
+    """Each block's own reference (its own η) makes the split smaller than the whole
+    robot's; it must still lie above w = M(θ)⁻¹ r found by brute force (issue 12)."""
+    from test_w_bound import brute_force_w
+
+    problem, _, blocks, qs = tree
+    got, _ = blocks.evaluate(qs)
+    for i in np.argsort(-got["w_max"])[:2]:
+        assert brute_force_w(problem, qs[i], 200, seed=int(i)) <= got["w_max"][i]
 
 
 def test_bounds_equal_the_whole_robots_and_say_where(tree) -> None:
@@ -109,6 +124,10 @@ def test_bounds_equal_the_whole_robots_and_say_where(tree) -> None:
     expected = whole.run(qs, workers=1)
     got = blocks.run(qs, chunk=40)  # chunks that do not divide N
     for name, bound in expected.items():
+        if name == "w_max":
+            assert got[name].split is not None
+            assert got[name].value <= got[name].split["norm inequality"] * (1 + 1e-12)
+            continue
         assert got[name].value == pytest.approx(bound.value, rel=RTOL), name
         assert got[name].at["sample"] == bound.at["sample"], name
     assert got["M_max"].at["block"] == ["a_hip", "a_knee"]
@@ -145,8 +164,8 @@ def test_refined_constants_equal_the_whole_robots(tree, refined) -> None:
     from the same samples reach the same optimum here); ‖w‖'s combination is above it."""
     whole, got, _ = refined
     for c in CONSTANTS:
-        if c.name == "w_max":
-            assert got[c.name].value >= whole[c.name].value * (1 - 1e-9)
+        if c.name == "w_max":  # per-block split: its own upper combination
+            assert got[c.name].value >= got[c.name].sampled
             continue
         assert got[c.name].value == pytest.approx(whole[c.name].value, rel=1e-6), c.name
 
