@@ -92,11 +92,12 @@ def test_relaxed_theorem_uses_sigma_c_for_alpha(payload: Result) -> None:
                                   + alpha_c * v["w_max"] * math.sqrt(v["Mc_max"])
                                   + 0.5 * v["Mcdot_max"] * v["Mcinv_max"] + 3 * 2.0)
     assert cert["thresholds"]["k_relax"]["value"] == pytest.approx(k_relax, rel=1e-12)
-    # The issue's numbers (256 samples, seed 0): 48 873 1/s now, 38 525 before.
-    assert k_relax == pytest.approx(48873, rel=2e-3)
+    # The issue's numbers (256 samples, seed 0) were 48 873 1/s now, 38 525 before; with the
+    # Neumann-split ‖w‖ bound (issue 12) they are 7 179 and the value below.
+    assert k_relax == pytest.approx(7178.6, rel=2e-3)
     old = thresholds(v, mu=2.0, alpha=dict.fromkeys(("k_life", "k_relax", "k_original"),
                                                     alpha_m), n=2)["k_relax"].value
-    assert old == pytest.approx(38525, rel=2e-3)
+    assert old == pytest.approx(5967.6, rel=2e-3)
 
 
 def test_a_gain_between_the_old_and_the_new_threshold_fails(payload: Result) -> None:

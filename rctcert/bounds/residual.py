@@ -46,10 +46,11 @@ term by term: ``sup ‖A r‖ ≤ sup‖A(ΔM q̈_d + Δg)‖ + sup‖A ΔC q̇_
 * ``sup_{‖u‖ ≤ d} ‖A u‖ = ‖A‖₂ d``: ``d/λmin(R)`` and ``d λmin(R)^-½``.
 
 Since ``‖R⁻¹ r‖ ≤ λmin(R)^-½ ‖L⁻¹ r‖``, (iii) is at most ``(1 + η) λmin(R)^-½ sup‖L⁻¹r‖``;
-with no payload ``η = x`` and this is ``√(1 − x²)`` times the half-split ``λmin(M_lo)^-½
-sup‖L_lo⁻¹ r‖`` — (iii) is never worse than that, and its first term is close to the true
-worst case when η is small. The engine takes the smaller of (iii) and the norm inequality
-at each configuration (both sound).
+with no payload ``η = x`` and this equals the half-split ``λmin(M_lo)^-½ sup‖L_lo⁻¹ r‖``
+(from ``‖M⁻¹r‖ ≤ ‖M^-½‖‖M^-½r‖`` and ``rᵀM⁻¹r ≤ rᵀM_lo⁻¹r``), so (iii) is never worse than
+that, and its first term is close to the true worst case when η is small. The disturbance
+part is also bounded exactly by ``sup_θ ‖M(θ)⁻¹‖ d = d/λmin(M_lo)``; the smaller is used.
+The engine takes the smaller of (iii) and the norm inequality at each configuration (both sound).
 """
 
 from __future__ import annotations
