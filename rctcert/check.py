@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rctcert.bounds.blocks import BlockEngine, independent_blocks, refine_blocks
+from rctcert.bounds.blocks import BlockEngine, independent_blocks
 from rctcert.bounds.budget import use_blocks
 from rctcert.bounds.confidence import assess, sample_with_iid, stopping_looks
 from rctcert.bounds.constants import Bound
@@ -31,6 +31,7 @@ from rctcert.dynamics.symbolic import Basis
 from rctcert.options import CheckOptions, Resources
 from rctcert.problem import Problem, resolve
 from rctcert.refine import Refinement, refine
+from rctcert.refine.blocks import refine_blocks
 from rctcert.rounding import PROOF_TOLERANCE, eigenvalue_allowance, exceeds
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.status import Verdict

@@ -149,8 +149,8 @@ def test_kappa_life_is_not_the_largest_blocks(tree) -> None:
 # -- refinement per block, against the whole robot and brute force --------------------------
 @pytest.fixture(scope="module")
 def refined(tree):
-    from rctcert.bounds.blocks import refine_blocks
     from rctcert.refine import refine
+    from rctcert.refine.blocks import refine_blocks
 
     problem, whole, blocks, qs = tree
     whole_bounds = whole.run(qs, workers=1)

@@ -37,17 +37,15 @@ import numpy as np
 
 from rctcert.bounds.budget import check_vertex_budget
 from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef
+from rctcert.bounds.methods import method_of
+from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c, delta_g, delta_m_accel
 from rctcert.bounds.residual import SPLIT_KEYS, ResidualBound
 from rctcert.bounds.vertices import (
     box_vertices,
-    contract,
-    sign_patterns,
-    spectral_norm,
-    sup_norm_affine,
     vector_norm,
 )
 from rctcert.dynamics.controller import Controller
-from rctcert.dynamics.symbolic import Basis, BodyTerms, christoffel
+from rctcert.dynamics.symbolic import Basis, christoffel
 from rctcert.native.kernels import (
     available,
     sym_eig_extremes,
@@ -61,8 +59,8 @@ from rctcert.ties import worst_index
 EXACT_LIMIT = 1024
 """Matrix norms per configuration that vertex enumeration may cost before the sound bound
 is used instead (parameter vertices times velocity vertices). Vector norms are ~n² times
-cheaper than a spectral norm, so enumerations of vectors get :data:`VECTOR_FACTOR` times more."""
-VECTOR_FACTOR = 64
+cheaper than a spectral norm, so enumerations of vectors get
+:data:`~rctcert.bounds.parameters.VECTOR_FACTOR` times more."""
 
 
 
@@ -186,7 +184,7 @@ class BoundEngine:
         wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
 
         # ΔC over velocity vertices and the parameter box.
-        dc, dc_att, dc_which = self._delta_c(bt, gamma_c, payloads, v)
+        dc, dc_att, dc_which = delta_c(self, bt, gamma_c, payloads, v)
         worst_pos = worst_index(dc, axis=0)
         rows = np.arange(len(qs))
         vals["dC_max"] = dc.max(axis=0)
@@ -194,8 +192,8 @@ class BoundEngine:
         vals["_dC_attained"] = dc_att.max(axis=0)
 
         # w: the norm inequality, and the Neumann split (rctcert.bounds.residual); the smaller.
-        dma = self._delta_m_accel(bt, m0 - mc, payloads)
-        dg = self._delta_g(bt, g0 - gc, payloads)
+        dma = delta_m_accel(self, bt, m0 - mc, payloads)
+        dg = delta_g(self, bt, g0 - gc, payloads)
         vals["_w_norm"] = vals["Minv_max"] * (
             dma + vals["dC_max"] * self.qd_dot_norm + dg + self.friction_norm
         )
@@ -207,85 +205,6 @@ class BoundEngine:
             payloads=payloads)
         vals["w_max"] = np.minimum(vals["_w_norm"], split)
         return _Chunk(vals, wit)
-
-    @staticmethod
-    def _payload_options(payloads: list[BodyTerms]) -> list[BodyTerms | None]:
-        """The payload positions to maximise over, or [None] when there is no payload."""
-        return list(payloads) if payloads else [None]
-
-    def _param_terms(self, body: np.ndarray, payload: np.ndarray | None) -> np.ndarray:
-        """Stack the K body directions and the payload direction on axis 2."""
-        if payload is None:
-            payload = np.zeros_like(body[:, :, :1])
-        return np.concatenate([body, payload], axis=2)
-
-    def _delta_c(self, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerms],
-                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
-        gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
-        # C − C_c at the centre is gamma_b0 · q̇. The Christoffel symbols of the summed ∂M
-        # are computed as C_c's are, so that with a nominal C_c the difference is exactly 0
-        # (summing the bodies' symbols instead leaves rounding noise of 1e-15).
-        gamma_b0 = christoffel(bt.dM.sum(axis=1)) - gamma_c
-        r = self.radii  # (K + 1,): the bodies, then the payload mass
-        keep = np.flatnonzero(r > 0)
-        rows = np.arange(len(gamma_k))
-        # Sound bound: the body norms ‖Γ_k·v‖ do not depend on the payload position.
-        norm_k = None if self.params_exact else vertex_spectral_norms(gamma_k, v)  # (N, K, P)
-        out: list[np.ndarray] = []
-        att: list[np.ndarray] = []
-        which: list[np.ndarray] = []
-        for pt in self._payload_options(payloads):
-            gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
-            gamma_b = gamma_b0 + self.m_mid * gamma_p
-            if norm_k is None:  # exact: every parameter vertex, every velocity vertex
-                dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
-                dirs = dirs * r[keep][:, None, None, None]
-                corners = gamma_b[:, None] + np.moveaxis(
-                    np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
-                norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
-                worst = worst_index(norms, axis=1)
-                out.append(norms.max(axis=1))
-                att.append(norms[rows, worst])
-            else:  # sound: ‖B(v)‖ + Σ_k r_k ‖C_k(v)‖ per velocity vertex
-                value = vertex_spectral_norms(gamma_b, v) + np.einsum("k,bkp->bp", r[:-1], norm_k)
-                if pt is not None and r[-1] > 0:
-                    value = value + r[-1] * vertex_spectral_norms(gamma_p, v)
-                worst = worst_index(value, axis=1)
-                # Attained: the two uniform parameter vertices, at the worst velocity vertex.
-                total = np.einsum("k,bk...->b...", r[:-1], gamma_k) + r[-1] * gamma_p
-                c_b, c_t = (np.einsum("bilj,bj->bil", g, v[worst]) for g in (gamma_b, total))
-                out.append(value.max(axis=1))
-                att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
-            which.append(worst)
-        return np.stack(out), np.stack(att), np.stack(which)
-
-    def _delta_m_accel(self, bt: BodyTerms, dm_nom: np.ndarray, payloads: list[BodyTerms]
-                       ) -> np.ndarray:
-        """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration."""
-        a = self.accel_vertices
-        mk_a = contract(bt.M, a, out_axis=1)
-        base0 = contract(dm_nom, a, out_axis=1)
-        best = np.zeros(len(bt.M))
-        for pt in self._payload_options(payloads):
-            mp_a = None if pt is None else contract(pt.M[:, 0], a, out_axis=1)[:, :, None]
-            base = base0 if mp_a is None else base0 + self.m_mid * mp_a[:, :, 0]
-            res = sup_norm_affine(base, self._param_terms(mk_a, mp_a), self.radii, matrix=False,
-                                  exact_limit=self.exact_limit * VECTOR_FACTOR,
-                                  per_config=len(a), worst_over=1)
-            best = np.maximum(best, res.value)
-        return best
-
-    def _delta_g(self, bt: BodyTerms, dg_nom: np.ndarray, payloads: list[BodyTerms]) -> np.ndarray:
-        """Sup over parameters of ‖g − g_c‖ (gravity only), per configuration."""
-        best = np.zeros(len(bt.g))
-        for pt in self._payload_options(payloads):
-            gp = np.zeros_like(bt.g[:, :1]) if pt is None else pt.g
-            base = dg_nom if pt is None else dg_nom + self.m_mid * pt.g[:, 0]
-            res = sup_norm_affine(base, np.concatenate([bt.g, gp], axis=1), self.radii,
-                                  matrix=False, exact_limit=self.exact_limit * VECTOR_FACTOR)
-            best = np.maximum(best, res.value)
-        return best
 
     # -- the whole sample -----------------------------------------------------------------
     def run(self, qs: np.ndarray, *, chunk: int = 256, workers: int | None = None,
@@ -339,7 +258,7 @@ class BoundEngine:
             at["qdot"] = _by_joint(self.p.joint_names, self.velocity_vertices[wit["qdot"][idx]])
         if "payload_position" in wit and self.has_payload:
             at["payload_offset"] = self.payload_positions[wit["payload_position"][idx]].tolist()
-        method, basis = self._method(c.name)
+        method, basis = method_of(self, c.name)
         if c.name in ("M_max", "kappa_life", "kappa_relax") and self.has_payload:
             at["payload_mass"] = self.m_hi
         if self.x > 0 and c.name in ("M_max", "kappa_life", "kappa_relax"):
@@ -353,48 +272,6 @@ class BoundEngine:
         terms = w_terms(self.w_terms[idx]) if c.name == "w_max" else None
         split = w_split(self.w_split[idx]) if c.name == "w_max" else None
         return Bound(c.name, value, method, basis, at, per_sample, attained, terms, split)
-
-    def _method(self, name: str) -> tuple[Method, str]:
-        offset = len(self.payload_positions) > 1
-        if name in ("Mc_max", "sigma_c", "Mcinv_max"):
-            return Method.EXACT, ("The controller's model has no uncertain parameter: exact "
-                                  "at each q.")
-        if name in ("M_max", "kappa_life", "kappa_relax"):
-            upper = ("M is Loewner-increasing in every mass scale and in the payload mass, so "
-                     "the all-upper vertex is the worst")
-            return Method.VERTEX, upper + ("; λmax is convex in the payload position, so the "
-                                           "cube's corners are exact." if offset else ".")
-        if name in ("sigma", "Minv_max"):
-            if self.m_lo > 0 and offset:
-                return Method.SOUND, ("All mass scales at their lower end; the payload (only "
-                                      "adding inertia, but non-convex in its position) is "
-                                      "left out: a lower bound on λmin.")
-            return Method.VERTEX, ("M is Loewner-increasing in every parameter: the all-lower "
-                                   "vertex.")
-        if name in ("Cc_max", "Mcdot_max"):
-            return Method.VERTEX, ("Linear in q̇: exact at the vertices of the velocity box "
-                                   f"({len(self.velocity_vertices)} up to sign).")
-        not_convex = (" ΔC and ΔM q̈_d are quadratic in the payload position, so over its cube "
-                      "they are sampled at the centre and corners, not proven.")
-        if name == "dC_max":
-            if self.params_exact:
-                text = "Bilinear in (q̇, parameters): exact over the vertices of both boxes."
-            else:
-                text = ("Exact over the velocity vertices; over the parameter box, the "
-                        "triangle inequality ‖B‖ + Σ r_k‖C_k‖ (2^K vertices exceed the "
-                        f"budget of {self.exact_limit}).")
-            if offset:
-                return Method.SAMPLED, text + not_convex
-            return (Method.VERTEX if self.params_exact else Method.SOUND), text
-        if name == "w_max":
-            text = ("The smaller, per configuration, of the Neumann split around a reference "
-                    "inertia R, ‖w‖ ≤ ‖R⁻¹r‖ + η λmin(R)^-½‖L⁻¹r‖ with M_lo ⪯ M ⪯ M_hi "
-                    "(rctcert.bounds.residual), and the norm inequality ‖M⁻¹‖(sup‖ΔM q̈_d‖ "
-                    "+ ‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d); each sup at vertices "
-                    "(or by the triangle inequality over the parameters).")
-            return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
-        raise KeyError(name)  # pragma: no cover
-
 
 _WORKER_ENGINE: BoundEngine | None = None
 """The engine a forked worker evaluates with (inherited from the parent at fork)."""

@@ -72,7 +72,7 @@ class Refinement:
         refined_at: Where ``refined`` is attained, in the format of ``Bound.at`` (``None``
             if nothing was solved); ``refined_at["q"]`` is the configuration by joint.
         refined_by: How ``refined`` was obtained, when not :data:`REFINED_BY`'s text (the
-            block-wise combination of :func:`rctcert.bounds.blocks.refine_blocks`).
+            block-wise combination of :func:`rctcert.refine.blocks.refine_blocks`).
 
     """
 

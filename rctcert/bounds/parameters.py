@@ -1,0 +1,131 @@
+"""The worst case over the parameter box at each configuration: ΔC, ΔM q̈_d and Δg.
+
+The real robot's parameters (a scale per link, the payload mass) enter M, C and g linearly,
+so at each configuration the worst case over their box is a vertex maximum of an affine
+function's norm (:func:`rctcert.bounds.vertices.sup_norm_affine`): exact by enumeration
+within the engine's vertex budget, else the triangle inequality (sound, with the value
+reached at a real vertex beside it). The payload position inside its offset cube is
+enumerated at the cube's centre and corners. Each function takes the
+engine's sets (:class:`Sets`: radii, vertices, budget).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from rctcert.bounds.vertices import contract, sign_patterns, spectral_norm, sup_norm_affine
+from rctcert.dynamics.symbolic import BodyTerms, christoffel
+from rctcert.native.kernels import vertex_spectral_norms
+from rctcert.ties import worst_index
+
+
+class Sets(Protocol):
+    """What these arguments read of the engine: the sets other than q, and the budget."""
+
+    radii: np.ndarray
+    """Half-widths of the parameter box: one per inertial body (mass scale x), then the
+    payload mass's half-range (kg)."""
+    m_mid: float
+    """The payload mass range's centre, kg."""
+    m_lo: float
+    """Its lower end, kg."""
+    params_exact: bool
+    """Whether the parameter vertices fit the budget (else the triangle inequality)."""
+    exact_limit: int
+    """Matrix norms per configuration that vertex enumeration may cost."""
+    accel_vertices: np.ndarray
+    """Vertices of the q̈_d box, rad/s², ``(A, n)``."""
+    velocity_vertices: np.ndarray
+    """Vertices of the q̇ box up to sign, rad/s, ``(P, n)``."""
+    payload_positions: np.ndarray
+    """The payload offsets enumerated (the cube's centre and corners), m, ``(C, 3)``."""
+
+VECTOR_FACTOR = 64
+"""Vector norms are ~n² times cheaper than a spectral norm, so enumerations of vectors get
+this many times the engine's vertex budget."""
+
+
+def payload_options(payloads: list[BodyTerms]) -> list[BodyTerms | None]:
+    """The payload positions to maximise over, or [None] when there is no payload."""
+    return list(payloads) if payloads else [None]
+
+def param_terms(body: np.ndarray, payload: np.ndarray | None) -> np.ndarray:
+    """Stack the K body directions and the payload direction on axis 2."""
+    if payload is None:
+        payload = np.zeros_like(body[:, :, :1])
+    return np.concatenate([body, payload], axis=2)
+
+def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerms],
+        v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sup‖C − C_c‖ per (payload position, q): values, attained values, worst q̇ index."""
+    gamma_k = christoffel(bt.dM)  # (N, K, n, n, n)
+    # C − C_c at the centre is gamma_b0 · q̇. The Christoffel symbols of the summed ∂M
+    # are computed as C_c's are, so that with a nominal C_c the difference is exactly 0
+    # (summing the bodies' symbols instead leaves rounding noise of 1e-15).
+    gamma_b0 = christoffel(bt.dM.sum(axis=1)) - gamma_c
+    r = e.radii  # (K + 1,): the bodies, then the payload mass
+    keep = np.flatnonzero(r > 0)
+    rows = np.arange(len(gamma_k))
+    # Sound bound: the body norms ‖Γ_k·v‖ do not depend on the payload position.
+    norm_k = None if e.params_exact else vertex_spectral_norms(gamma_k, v)  # (N, K, P)
+    out: list[np.ndarray] = []
+    att: list[np.ndarray] = []
+    which: list[np.ndarray] = []
+    for pt in payload_options(payloads):
+        gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
+        gamma_b = gamma_b0 + e.m_mid * gamma_p
+        if norm_k is None:  # exact: every parameter vertex, every velocity vertex
+            dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
+            dirs = dirs * r[keep][:, None, None, None]
+            corners = gamma_b[:, None] + np.moveaxis(
+                np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+            norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
+            worst = worst_index(norms, axis=1)
+            out.append(norms.max(axis=1))
+            att.append(norms[rows, worst])
+        else:  # sound: ‖B(v)‖ + Σ_k r_k ‖C_k(v)‖ per velocity vertex
+            value = vertex_spectral_norms(gamma_b, v) + np.einsum("k,bkp->bp", r[:-1], norm_k)
+            if pt is not None and r[-1] > 0:
+                value = value + r[-1] * vertex_spectral_norms(gamma_p, v)
+            worst = worst_index(value, axis=1)
+            # Attained: the two uniform parameter vertices, at the worst velocity vertex.
+            total = np.einsum("k,bk...->b...", r[:-1], gamma_k) + r[-1] * gamma_p
+            c_b, c_t = (np.einsum("bilj,bj->bil", g, v[worst]) for g in (gamma_b, total))
+            out.append(value.max(axis=1))
+            att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
+        which.append(worst)
+    return np.stack(out), np.stack(att), np.stack(which)
+
+def delta_m_accel(e: Sets, bt: BodyTerms, dm_nom: np.ndarray,
+              payloads: list[BodyTerms]) -> np.ndarray:
+    """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration."""
+    a = e.accel_vertices
+    mk_a = contract(bt.M, a, out_axis=1)
+    base0 = contract(dm_nom, a, out_axis=1)
+    best = np.zeros(len(bt.M))
+    for pt in payload_options(payloads):
+        mp_a = None if pt is None else contract(pt.M[:, 0], a, out_axis=1)[:, :, None]
+        base = base0 if mp_a is None else base0 + e.m_mid * mp_a[:, :, 0]
+        res = sup_norm_affine(base, param_terms(mk_a, mp_a), e.radii, matrix=False,
+                              exact_limit=e.exact_limit * VECTOR_FACTOR,
+                              per_config=len(a), worst_over=1)
+        best = np.maximum(best, res.value)
+    return best
+
+def delta_g(e: Sets, bt: BodyTerms, dg_nom: np.ndarray, payloads: list[BodyTerms]
+        ) -> np.ndarray:
+    """Sup over parameters of ‖g − g_c‖ (gravity only), per configuration."""
+    best = np.zeros(len(bt.g))
+    for pt in payload_options(payloads):
+        gp = np.zeros_like(bt.g[:, :1]) if pt is None else pt.g
+        base = dg_nom if pt is None else dg_nom + e.m_mid * pt.g[:, 0]
+        res = sup_norm_affine(base, np.concatenate([bt.g, gp], axis=1), e.radii,
+                              matrix=False, exact_limit=e.exact_limit * VECTOR_FACTOR)
+        best = np.maximum(best, res.value)
+    return best
+
+
+__all__ = ["VECTOR_FACTOR", "Sets", "delta_c", "delta_g", "delta_m_accel", "param_terms",
+           "payload_options"]
