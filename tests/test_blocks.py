@@ -209,10 +209,12 @@ def test_tree_blocks_from_the_urdf_match_the_model(tree) -> None:
 def test_block_wise_velocity_choice_finds_the_exhaustive_worst(tree) -> None:
     """On the small tree, the block-by-block search reaches the worst screening score of
     every vertex of the whole velocity box, at every configuration screened."""
-    from rctcert.checks import states as st
+    from rctcert.checks import worst_states as st
+    from rctcert.checks.lmi import screen_gain
+    from rctcert.checks.state_model import StateModel
 
     problem, _, blocks, qs = tree
-    model = st.StateModel(problem)
+    model = StateModel(problem)
     bounds = blocks.run(qs)
     picks = {}
     for label, value in (("whole", None), ("blocks", blocks.blocks)):
@@ -225,7 +227,7 @@ def test_block_wise_velocity_choice_finds_the_exhaustive_worst(tree) -> None:
             vel = model.velocity_vertices()
             c2 = model.cor2(np.repeat(cands, len(vel), axis=0), np.tile(vel, (len(cands), 1)),
                             *(np.repeat(u, len(vel), axis=0) for u in up))
-            exhaustive = st.screen_gain(c2).reshape(len(cands), len(vel)).max(axis=1)
+            exhaustive = screen_gain(c2).reshape(len(cands), len(vel)).max(axis=1)
         else:
             _, by_block, scored = st._velocity_by_block(model, cands, *up)
     np.testing.assert_allclose(by_block, exhaustive, rtol=1e-9)

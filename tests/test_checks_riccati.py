@@ -16,7 +16,8 @@ import pytest
 
 from rctcert.check import check
 from rctcert.checks import riccati
-from rctcert.checks.states import StateModel, select_states
+from rctcert.checks.state_model import StateModel
+from rctcert.checks.worst_states import select_states
 from rctcert.spec import load_spec
 
 MU = 2.0

@@ -14,7 +14,7 @@ from rctcert.certificate.document import _clean
 from rctcert.check import Result, check
 from rctcert.checks import STATUSES, run_checks, sdp
 from rctcert.checks.empirical import minimal_gain
-from rctcert.checks.simulate import Trace
+from rctcert.checks.trace import Trace
 from rctcert.spec import load_spec
 
 

@@ -19,7 +19,8 @@ from scipy.optimize import minimize
 
 from rctcert.check import check
 from rctcert.checks import lmi, sdp
-from rctcert.checks.states import StateModel, select_states
+from rctcert.checks.state_model import StateModel
+from rctcert.checks.worst_states import select_states
 from rctcert.spec import load_spec
 
 # Tolerances.

@@ -26,7 +26,8 @@ from rctcert.checks.models import (
     real_model,
 )
 from rctcert.checks.plot import plot_trace
-from rctcert.checks.simulate import ScenarioConfig, draw_scenario, run_scenario
+from rctcert.checks.scenarios import ScenarioConfig, draw_scenario
+from rctcert.checks.simulate import run_scenario
 from rctcert.dynamics.symbolic import Basis, christoffel
 from rctcert.problem import Problem, resolve
 from rctcert.spec import load_spec, parse_spec

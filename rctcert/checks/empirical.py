@@ -18,7 +18,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from rctcert.checks.simulate import ScenarioConfig, Trace, run_scenario
+from rctcert.checks.scenarios import ScenarioConfig
+from rctcert.checks.simulate import run_scenario
+from rctcert.checks.trace import Trace
 from rctcert.problem import Problem
 from rctcert.status import CheckStatus
 

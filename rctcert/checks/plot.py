@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rctcert.checks.simulate import Trace
+from rctcert.checks.trace import Trace
 from rctcert.report.svg import PALETTE
 
 WIDTH, PANEL_HEIGHT, LEFT, RIGHT, TOP, GAP = 760, 170, 70, 20, 30, 40

@@ -1,17 +1,8 @@
 """Closed-loop runs: a real robot from the uncertainty set under the controller of eq. (8).
 
-One *scenario* is drawn from a seed (so that it can be replayed):
-
-* the real robot (:func:`rctcert.checks.models.draw_realisation`): even seeds a random
-  vertex of the parameter box (friction at its bounds), odd seeds a uniform interior point;
-* the desired trajectory: per joint a sum of sinusoids whose amplitudes are scaled so that
-  ``|q̇_d| ≤ fill·q̇_d,max``, ``|q̈_d| ≤ fill·q̈_d,max`` and ``q_d`` stays inside the region
-  shrunk by the initial-error range;
-* friction ``τ_f = −F_v q̇ − F_c tanh(q̇/ε_f)`` and a smooth disturbance with
-  ``‖d(t)‖ ≤ d̄`` (each joint a sum of sinusoids bounded by ``d̄/√n``);
-* the initial error, uniform in ``|e_i(0)| ≤ e₀``, ``|ė_i(0)| ≤ ė₀``.
-
-The real robot is integrated by pinocchio's forward dynamics (ABA) under
+A run replays a scenario (:mod:`rctcert.checks.scenarios`: the real robot, the desired
+trajectory, friction, disturbance and initial error, all drawn from a seed). The real robot
+is integrated by pinocchio's forward dynamics (ABA) under
 ``τ = M_c(q̈_d + k_v ė + μ k_v e) + C_c q̇ + g_c`` with a stiff integrator (SciPy BDF), and
 the living choice L(t) by :func:`rctcert.checks.riccati.integrate` along the run. A run
 records e, ė, s = ė + L e, ‖L − μI‖/μ and λmax(sym(M L − k_v M_c + C_c)), and checks
@@ -31,218 +22,18 @@ on a complete trace.
 
 from __future__ import annotations
 
-import csv
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from rctcert.checks.lmi import sym
-from rctcert.checks.models import (
-    ControllerModel,
-    Dynamics,
-    Realisation,
-    draw_realisation,
-    real_model,
-)
+from rctcert.checks.models import ControllerModel, Dynamics, real_model
 from rctcert.checks.riccati import RATIO_CAP, integrate
+from rctcert.checks.scenarios import ScenarioConfig, draw_scenario
+from rctcert.checks.trace import Trace
 from rctcert.problem import Problem
 from rctcert.rounding import eigenvalue_allowance
-
-KINDS = ("vertex", "interior")
-
-
-@dataclass(frozen=True)
-class ScenarioConfig:
-    """How scenarios are drawn and integrated.
-
-    Attributes:
-        error0: Initial position error range, ``|e_i(0)| ≤ error0`` (rad).
-        error_rate0: Initial velocity error range, ``|ė_i(0)| ≤ error_rate0`` (rad/s).
-        harmonics: Sinusoids per joint in the desired trajectory and the disturbance.
-        omega: Range of their angular frequencies (rad/s).
-        fill: Fraction of the q̇_d and q̈_d bounds the trajectory may use.
-        friction_eps: Velocity scale of the smooth Coulomb term (rad/s).
-        samples: Output times on a uniform grid (plus a geometric grid near t = 0).
-        settle: Time after T_b a run lasts when no duration is given (s).
-        rtol, atol: Integrator tolerances.
-
-    """
-
-    error0: float = 0.05
-    error_rate0: float = 0.1
-    harmonics: int = 3
-    omega: tuple[float, float] = (0.5, 3.0)
-    fill: float = 0.8
-    friction_eps: float = 0.01
-    samples: int = 601
-    settle: float = 2.0
-    rtol: float = 1e-7
-    atol: float = 1e-9
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {"error0_rad": self.error0, "error_rate0_rad_s": self.error_rate0,
-                "harmonics": self.harmonics, "omega_rad_s": list(self.omega),
-                "fill": self.fill, "friction_eps_rad_s": self.friction_eps,
-                "samples": self.samples, "settle_s": self.settle,
-                "rtol": self.rtol, "atol": self.atol}
-
-
-@dataclass(frozen=True)
-class Sinusoids:
-    """``x_i(t) = c_i + Σ_h a_ih sin(ω_ih t + φ_ih)`` and its derivatives."""
-
-    centre: np.ndarray
-    amp: np.ndarray
-    omega: np.ndarray
-    phase: np.ndarray
-
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Value, first and second time derivatives at t."""
-        arg = self.omega * t + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        return (self.centre + (self.amp * s).sum(axis=1),
-                (self.amp * self.omega * c).sum(axis=1),
-                -(self.amp * self.omega**2 * s).sum(axis=1))
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """Everything one run depends on, drawn from ``seed``."""
-
-    seed: int
-    real: Realisation
-    trajectory: Sinusoids
-    disturbance: Sinusoids
-    e0: np.ndarray
-    edot0: np.ndarray
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (the realisation and the initial error; the rest follows the seed)."""
-        return {"seed": self.seed, "real_robot": self.real.to_dict(),
-                "e0": self.e0.tolist(), "edot0": self.edot0.tolist()}
-
-
-def _sinusoids(rng: np.random.Generator, n: int, config: ScenarioConfig
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    h = config.harmonics
-    amp = rng.uniform(0.2, 1.0, size=(n, h))
-    omega = rng.uniform(*config.omega, size=(n, h))
-    phase = rng.uniform(0, 2 * np.pi, size=(n, h))
-    return amp, omega, phase
-
-
-def draw_scenario(problem: Problem, seed: int, config: ScenarioConfig | None = None
-                  ) -> Scenario:
-    """The scenario of ``seed`` (see the module docstring)."""
-    config = config or ScenarioConfig()
-    rng = np.random.default_rng([int(seed), 0x5C3])
-    n = problem.robot.dof
-    real = draw_realisation(problem, rng, KINDS[int(seed) % 2])
-
-    amp, omega, phase = _sinusoids(rng, n, config)
-    margin = 2 * config.error0
-    half = np.maximum(0.5 * (problem.q_max - problem.q_min) - margin, 0.0)
-    scale = np.min(np.stack([
-        config.fill * problem.qd_dot_max / (amp * omega).sum(axis=1),
-        config.fill * problem.qd_ddot_max / (amp * omega**2).sum(axis=1),
-        half / amp.sum(axis=1),
-    ]), axis=0)
-    amp = amp * scale[:, None]
-    reach = amp.sum(axis=1)
-    lo, hi = problem.q_min + margin + reach, problem.q_max - margin - reach
-    centre = np.where(hi > lo, rng.uniform(np.minimum(lo, hi), np.maximum(lo, hi)),
-                      problem.q_centre)
-    trajectory = Sinusoids(centre, amp, omega, phase)
-
-    d_amp, d_omega, d_phase = _sinusoids(rng, n, config)
-    level = problem.spec.uncertainty.disturbance * (1.0 if real.kind == "vertex"
-                                                    else rng.uniform(0, 1))
-    d_amp = d_amp / d_amp.sum(axis=1, keepdims=True) * level / math.sqrt(n)
-    disturbance = Sinusoids(np.zeros(n), d_amp, d_omega, d_phase)
-
-    e0 = rng.uniform(-config.error0, config.error0, size=n)
-    edot0 = rng.uniform(-config.error_rate0, config.error_rate0, size=n)
-    return Scenario(int(seed), real, trajectory, disturbance, e0, edot0)
-
-
-@dataclass
-class Trace:
-    """One closed-loop run: arrays over the output times, and its checks.
-
-    Attributes:
-        t: Times (s).
-        q, qdot: The real robot's state (T, n).
-        qd: Desired positions (T, n).
-        e, edot: Tracking error and its rate (T, n).
-        s: ``ė + L e`` (T, n).
-        L_ratio: ``‖L(t) − μI‖/μ`` (T,).
-        cor2_eig: ``λmax(sym(M L − k_v M_c + C_c))`` (T,), kg·m²/s.
-        s_norm: ``‖s(t)‖`` (T,).
-        tau: Controller torque (T, n).
-        s_measure: What the ultimate bound is checked on (T,), rad/s: ``‖s‖`` for the
-            living choice, ``‖M_c^½ s‖/√σ_c`` for the relaxed and original theorems.
-        checks: The run's verdicts and margins (see :func:`run_scenario`).
-        scenario: What the run was drawn from.
-
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    qdot: np.ndarray
-    qd: np.ndarray
-    e: np.ndarray
-    edot: np.ndarray
-    s: np.ndarray
-    L_ratio: np.ndarray
-    cor2_eig: np.ndarray
-    s_norm: np.ndarray
-    tau: np.ndarray
-    s_measure: np.ndarray
-    checks: dict[str, Any] = field(default_factory=dict)
-    scenario: dict[str, Any] = field(default_factory=dict)
-
-    ARRAYS = ("t", "q", "qdot", "qd", "e", "edot", "s", "L_ratio", "cor2_eig", "s_norm", "tau",
-              "s_measure")
-
-    @property
-    def passed(self) -> bool:
-        """All checks of the run passed."""
-        return bool(self.checks.get("passed", False))
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The time series by name."""
-        return {k: getattr(self, k) for k in self.ARRAYS}
-
-    def save_npz(self, path: str | Path) -> Path:
-        """Write the arrays (and the checks as JSON text) to a ``.npz`` file."""
-        import json
-
-        path = Path(path)
-        arrays: dict[str, Any] = dict(self.arrays())
-        arrays["meta"] = np.array(json.dumps({"checks": self.checks, "scenario": self.scenario}))
-        np.savez_compressed(path, **arrays)
-        return path
-
-    def save_csv(self, path: str | Path) -> Path:
-        """Write one row per output time, one column per scalar (``e_0``, ``e_1``, ...)."""
-        path = Path(path)
-        cols: list[tuple[str, np.ndarray]] = []
-        for name, arr in self.arrays().items():
-            if arr.ndim == 1:
-                cols.append((name, arr))
-            else:
-                cols.extend((f"{name}_{j}", arr[:, j]) for j in range(arr.shape[1]))
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow([c for c, _ in cols])
-            for i in range(len(self.t)):
-                writer.writerow([repr(float(a[i])) for _, a in cols])
-        return path
 
 
 def output_times(duration: float, kv: float, samples: int) -> np.ndarray:
@@ -397,3 +188,6 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
         checks["riccati_max_ratio"] = max(ric.max_ratio, RATIO_CAP)
     return Trace(t, q, v, qd, e, edot, s, ric.ratio, cor2, s_norm, tau, s_measure, checks,
                  {**sc.to_dict(), "config": config.to_dict()})
+
+
+__all__ = ["output_times", "reaching_time", "run_scenario"]

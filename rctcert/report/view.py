@@ -18,12 +18,12 @@ otherwise, so one renderer serves old and new certificates:
   ``simulation`` (and any other), each a mapping with ``status`` and scalar fields. A check
   may carry ``traces``: a list of runs (or a mapping label → run), a run being
   ``{"t": [s], "s_norm": [rad/s], "L_ratio": [‖L(t)−μI‖/μ], "cor2_eig": [kg·m²/s],
-  "seed" or "label", "T_b": s}`` (the array names of :class:`rctcert.checks.simulate.Trace`);
+  "seed" or "label", "T_b": s}`` (the array names of :class:`rctcert.checks.trace.Trace`);
   ``s_norm`` is drawn against the ultimate bound, ``L_ratio`` against Lemma 1's bound 1,
   ``cor2_eig`` against 0. Lists of strings (``problems``) become bullet lists, lists of
   mappings (``runs``) tables, nested mappings one line each;
 - thresholds such as ``k_sdp`` and ``k_empirical`` appear with the others;
-- ``tune``: the :meth:`rctcert.tune.TuneResult.to_dict` of a tuning run.
+- ``tune``: the :meth:`rctcert.tune_result.TuneResult.to_dict` of a tuning run.
 """
 
 from __future__ import annotations
