@@ -27,9 +27,9 @@ import statistics
 import time
 from pathlib import Path
 
-from rctcert.bounds.confidence import scenario_epsilon
 from rctcert.bounds.constants import CONSTANT_BY_NAME
 from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.scenario_bound import scenario_epsilon
 from rctcert.check import check
 from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve

@@ -19,11 +19,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rctcert.bounds.assessment import assess
 from rctcert.bounds.blocks import BlockEngine, independent_blocks, refine_blocks
 from rctcert.bounds.budget import use_blocks
-from rctcert.bounds.confidence import assess, sample_with_iid, stopping_looks
 from rctcert.bounds.constants import Bound
 from rctcert.bounds.engine import EXACT_LIMIT, BoundEngine
+from rctcert.bounds.iid_samples import sample_with_iid
+from rctcert.bounds.scenario_bound import stopping_looks
 from rctcert.certificate import Certificate
 from rctcert.certificate.build import Stages, checks_entry, document
 from rctcert.checks.inputs import CheckInputs, refined_witnesses
@@ -127,7 +129,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         if not opts.until_converged or 2 * count > opts.max_samples:
             break
         # The decision to double is taken on the Sobol points' history only, which leaves
-        # the iid set independent of it (confidence.sample_with_iid).
+        # the iid set independent of it (iid_samples.sample_with_iid).
         if all(assess(b, iid_mask).converged for b in bounds.values()):
             break
         count *= 2

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rctcert.bounds.confidence import (
+from rctcert.bounds.scenario_bound import (
     binomial_tail,
     joint_scenario_epsilon,
     scenario_epsilon,

@@ -7,17 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from rctcert.bounds.confidence import (
+from rctcert.bounds.assessment import (
     assess,
     converged,
     iid_worst,
     last_change,
     running_worst,
-    sample_with_iid,
-    scenario_confidence,
-    scenario_epsilon,
     statement,
 )
+from rctcert.bounds.iid_samples import sample_with_iid
+from rctcert.bounds.scenario_bound import scenario_confidence, scenario_epsilon
 from rctcert.samples import sample_region
 
 Q_MIN = np.array([-1.0, -2.0, 0.5])

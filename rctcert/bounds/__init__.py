@@ -5,6 +5,8 @@
 * :mod:`~rctcert.bounds.budget`: how many velocity vertices a configuration may cost.
 * :mod:`~rctcert.bounds.engine`: every constant at batches of configurations, in parallel.
 * :mod:`~rctcert.bounds.blocks`: the same per independent joint block of a tree robot.
-* :mod:`~rctcert.bounds.confidence`: what the sampled worst case says about the region
-  (scenario ε, extreme-value and sequential statements).
+* :mod:`~rctcert.bounds.scenario_bound`: the scenario bound's ε over N iid samples (one
+  constant or several at once, fixed or sequential counts).
+* :mod:`~rctcert.bounds.iid_samples`: Sobol points with an independent iid stream beside them.
+* :mod:`~rctcert.bounds.assessment`: one sampled bound's scenario statement and convergence.
 """

@@ -4,8 +4,10 @@
 tune): verdict and summary, ``basis`` (:mod:`rctcert.certificate.statements`), the robot
 and the spec it was run on, the sampling, every bound with how it was obtained, the
 thresholds and their comparison, the gains with α per theorem, the reaching-time table and
-the audit of the paper's printed formulas. :func:`checks_entry` adds the independent checks.
-Nothing here computes a number the certificate relies on; it only records them.
+the audit of the paper's printed formulas (each section from
+:mod:`rctcert.certificate.sections`); :func:`proof_entry` records the proof artefact and
+:func:`checks_entry` adds the independent checks. Nothing here computes a number the
+certificate relies on; it only records them.
 """
 
 from __future__ import annotations
@@ -15,21 +17,29 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from rctcert import __version__
-from rctcert.bounds.confidence import Assessment
+from rctcert.bounds.assessment import Assessment
 from rctcert.bounds.constants import Bound
 from rctcert.certificate import statements
 from rctcert.certificate.document import SCHEMA, timestamp, versions
+from rctcert.certificate.sections import (
+    audit_entry,
+    bound_entry,
+    comparison_entry,
+    reaching_entry,
+    threshold_entry,
+    w_terms_entry,
+)
 from rctcert.options import CheckOptions
 from rctcert.problem import Problem
 from rctcert.refine import Refinement
 from rctcert.status import Verdict
-from rctcert.theorems import THEOREM_KEYS, Robustness, Threshold, reaching_time_printed
+from rctcert.theorems import Robustness, Threshold
 
 PROOF_FILE = "proof.npz"
 """The proof artefact's file name, beside ``certificate.json``."""
 
 if TYPE_CHECKING:  # pragma: no cover
-    from rctcert.prove.proofset import ConstantProof, ProofSet
+    from rctcert.prove.proofset import ProofSet
 
 TRACE_POINTS = 200
 """Points kept per trace in the certificate (the full run is written by ``simulate``)."""
@@ -130,12 +140,12 @@ def document(s: Stages) -> dict[str, Any]:
             "over": "joint positions q in the region box; every other set is handled per "
                     "configuration (see bounds.*.method)",
         },
-        "bounds": {name: _bound_entry(b, s.assessments[name], s.refinements.get(name),
+        "bounds": {name: bound_entry(b, s.assessments[name], s.refinements.get(name),
                                       s.allowances.get(name, 0.0), proofs.get(name))
                    for name, b in s.bounds.items()},
-        "w_terms": _w_terms(s.bounds["w_max"], s.refinements.get("w_max")),
-        "thresholds": {name: _threshold_entry(t) for name, t in ths.items()},
-        "comparison": _comparison(ths),
+        "w_terms": w_terms_entry(s.bounds["w_max"], s.refinements.get("w_max")),
+        "thresholds": {name: threshold_entry(t) for name, t in ths.items()},
+        "comparison": comparison_entry(ths),
         "gains": {
             "kv": c.kv,
             "mu": c.mu,
@@ -145,8 +155,8 @@ def document(s: Stages) -> dict[str, Any]:
             "lyapunov": g.lyapunov.function,
             "by_theorem": {k: r.entry() for k, r in s.robustness.items()},
         },
-        "reaching_time": _reaching(g, c.mu),
-        "audit": _audit(ths, s.robustness["k_life"], c.mu),
+        "reaching_time": reaching_entry(g, c.mu),
+        "audit": audit_entry(ths, s.robustness["k_life"], c.mu),
         "versions": versions(),
         "command": s.command,
     }
@@ -192,48 +202,6 @@ def _trace_entry(trace: Any) -> dict[str, Any]:
     }
 
 
-def _bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
-                 allowance: float = 0.0, proof: ConstantProof | None = None) -> dict[str, Any]:
-    """One bound in the certificate: the value used, how it was obtained, what it rests on.
-
-    ``allowance`` is the rounding allowance taken off an eigenvalue lower bound
-    (:data:`LOWER_EIGEN_BOUNDS`); ``value`` is then the worse of sampled and refined, less it.
-    With a ``proof`` over q, ``value`` is the proven bound and ``proof`` says how it stands.
-    """
-    d = b.definition
-    improved = r is not None and r.improved
-    entry: dict[str, Any] = {
-        "value": (b.value if r is None else r.value) - allowance,
-        "symbol": d.symbol,
-        "unit": d.unit,
-        "kind": d.kind,
-        "at": r.at if improved and r is not None else b.at,
-        "method": b.method,
-        "over_q": ("sampled" if not improved else "sampled, then refined by NLP"
-                   if r is None or r.refined_at is not None else
-                   "sampled, then refined by NLP per block and bounded above by combining "
-                   "separate worst cases (refined_by)"),
-        "basis": b.basis,
-        "sampled": b.value,
-        "refined": None,
-    }
-    if allowance:
-        entry["fp_allowance"] = allowance
-    if b.attained is not None:
-        entry["attained"] = b.attained
-    if r is not None:
-        entry.update(r.entry())  # sampled, refined, refined_at, refined_by, status, details
-    entry.update(a.entry())
-    if proof is not None:
-        entry["value"] = proof.bound
-        entry["over_q"] = (f"proven over the whole region by branch and bound over q-cells "
-                           f"(status {proof.status}: "
-                           + ("gap target reached" if proof.status == "proven" else
-                              "budget spent first; the looser bound is still proven") + ")")
-        entry["proof"] = proof.entry()
-    return entry
-
-
 def proof_entry(proofs: ProofSet, sha256: str, spec_proof: Any) -> dict[str, Any]:
     """The certificate's ``proof``: the artefact that holds the leaves, and the budget used.
 
@@ -262,84 +230,6 @@ def proof_entry(proofs: ProofSet, sha256: str, spec_proof: Any) -> dict[str, Any
                       "(hashed here); `rctcert verify CERT --proof` re-evaluates each leaf "
                       "independently."),
     }
-
-
-def _threshold_entry(t: Threshold) -> dict[str, Any]:
-    entry = {
-        "value": t.value,
-        "title": t.title,
-        "formula": t.formula,
-        "terms": dict(t.terms),
-        "dominant": t.dominant,
-        "printed": t.printed,
-        "unit": "1/s",
-    }
-    if t.alpha is not None:
-        entry["alpha"] = t.alpha
-        entry["lyapunov"] = t.lyapunov
-    return entry
-
-
-def _w_terms(w: Bound, r: Refinement | None) -> dict[str, float]:
-    """The four parts of the ‖w‖ bound at its worst configuration, before ‖M⁻¹‖ (N·m)."""
-    parts = r.details.get("w_terms") if r is not None and r.improved else None
-    chosen = parts if isinstance(parts, dict) else w.terms
-    assert chosen is not None, "the w_max bound carries its terms"
-    return {k: float(v) for k, v in chosen.items()}
-
-
-def _comparison(ths: Mapping[str, Threshold]) -> dict[str, Any]:
-    vals = {k: ths[k].value for k in THEOREM_KEYS.values()}
-    lowest = min(vals, key=lambda k: vals[k])
-    return {
-        "lowest": lowest,
-        "values": vals,
-        "ratio_to_lowest": {k: v / vals[lowest] for k, v in vals.items()},
-        "note": (f"{lowest} gives the lowest threshold for this robot; "
-                 + ", ".join(f"{k} is {v / vals[lowest]:.3g}x" for k, v in vals.items()
-                             if k != lowest) + "."),
-    }
-
-
-def _reaching(g: Robustness, mu: float) -> dict[str, Any]:
-    ubar = g.ultimate_bound
-    rows = [{"s0_norm": k * ubar, "T_b": g.reaching_time(mu, k * ubar)}
-            for k in (2.0, 10.0, 100.0)]
-    p = g.lyapunov.metric
-    return {
-        "theorem": g.theorem,
-        "formula": (f"T_b = max(0, ln(α√‖{p}‖ ‖s(0)‖)/μ)  (s, theory.md; ‖s(0)‖ in rad/s; "
-                    f"{g.lyapunov.function}, the gating theorem's)"),
-        "table": rows,
-    }
-
-
-def _audit(ths: Mapping[str, Threshold], life: Robustness, mu: float) -> list[dict[str, Any]]:
-    s0 = 10.0 * life.ultimate_bound
-    return [
-        {
-            "quantity": "k_life",
-            "consistent": ths["k_life"].value,
-            "printed": ths["k_life_printed"].value,
-            "note": "eq. (24) adds ‖ΔC‖ (kg·m²/s) to terms in 1/s; the consistent term is "
-                    "‖ΔC‖‖M^-½‖/√σ (theory.md, Lemma 1).",
-        },
-        {
-            "quantity": "k_1",
-            "consistent": ths["k_1"].value,
-            "printed": ths["k_1_printed"].value,
-            "note": "eq. (31), same term as eq. (24).",
-        },
-        {
-            "quantity": f"T_b at ‖s(0)‖ = {s0:.3g} rad/s",
-            "consistent": life.reaching_time(mu, s0),
-            "printed": reaching_time_printed(life.alpha, mu, life.norm, s0),
-            "note": "eq. (70) ‖M^½s(0)‖/(μα²) is not a time; the consistent form follows from "
-                    "V̇ ≤ −2μV outside the ball (theory.md, Lemma 2; living choice, "
-                    "V = ½ sᵀ M s, its α and s̄).",
-        },
-    ]
-
 
 
 __all__ = ["PROOF_FILE", "TRACE_POINTS", "Stages", "checks_entry", "document", "proof_entry"]

@@ -12,8 +12,12 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rctcert.bounds.confidence import DEFAULT_CONFIDENCE, joint_scenario_epsilon, scenario_epsilon
 from rctcert.bounds.constants import Bound
+from rctcert.bounds.scenario_bound import (
+    DEFAULT_CONFIDENCE,
+    joint_scenario_epsilon,
+    scenario_epsilon,
+)
 from rctcert.problem import Problem
 from rctcert.status import Verdict
 from rctcert.theorems import Threshold
