@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rctcert.certificate.verify import bound_values
+from rctcert.certificate.recompute import bound_values
 from rctcert.errors import InputError
 from rctcert.theorems import THEOREM_KEYS, gating, thresholds
-from rctcert.tune import TuneResult, minimise_over_mu, threshold_vs_ultimate_bound, tune
+from rctcert.tune import minimise_over_mu, threshold_vs_ultimate_bound, tune
+from rctcert.tune_result import TuneResult
 
 SAMPLES = 256
 

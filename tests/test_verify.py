@@ -82,7 +82,7 @@ def test_a_hand_edited_bound_fails(run: tuple[Path, dict[str, Any]], tmp_path: P
 
 def test_a_consistently_edited_bound_is_caught_by_history_or_digest(
         run: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
-    from rctcert.certificate.verify import recompute_thresholds
+    from rctcert.certificate.recompute import recompute_thresholds
 
     _, cert = run
     edited = seal(cert)

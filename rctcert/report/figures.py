@@ -15,7 +15,7 @@ from typing import Any
 
 from markupsafe import Markup
 
-from rctcert.certificate.verify import bound_values
+from rctcert.certificate.recompute import bound_values
 from rctcert.report import svg
 from rctcert.report.numbers import as_float, num
 from rctcert.theorems import THEOREM_KEYS, thresholds
