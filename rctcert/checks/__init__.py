@@ -11,6 +11,7 @@
 * :mod:`~rctcert.checks.simulate`: one closed-loop run of a scenario, and its checks.
 * :mod:`~rctcert.checks.trace`: a run's record and its files; :mod:`~rctcert.checks.plot`
   draws one as SVG.
+* :mod:`~rctcert.checks.workers`: independent runs in parallel worker processes, in order.
 * :mod:`~rctcert.checks.empirical`: the empirical minimal gain.
 * :mod:`~rctcert.checks.entries`: the certificate entry of each check.
 * :mod:`~rctcert.checks.run`: :func:`run_checks`, which runs them all.

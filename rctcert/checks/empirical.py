@@ -7,7 +7,9 @@ pass (the lowest closed-form threshold), raises it by 10× until it passes (at m
 ``max_raise`` times), lowers it by 10× until it fails, then bisects in log k_v until the
 bracket is narrower than ``rtol``. It assumes that passing is monotone in k_v, which a
 bisection cannot verify; the bracket is reported, and the scenarios are fixed by their
-seeds, so the value is reproducible.
+seeds, so the value is reproducible. A gain's runs go to worker processes a batch at a time
+(:class:`rctcert.checks.workers.RunPool`), read in the sequential order, so the result, the
+evaluations and the run count are those of one run after another.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Any
 from rctcert.checks.scenarios import ScenarioConfig
 from rctcert.checks.simulate import run_scenario
 from rctcert.checks.trace import Trace
+from rctcert.checks.workers import RunPool
 from rctcert.problem import Problem
 from rctcert.status import CheckStatus
 
@@ -60,7 +63,7 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
                  seeds: list[int], k_start: float, metric: str = "M", rtol: float = RTOL,
                  k_floor: float = 1e-3, max_raise: int = 3,
                  config: ScenarioConfig | None = None,
-                 runner: Runner | None = None) -> EmpiricalGain:
+                 runner: Runner | None = None, workers: int | None = None) -> EmpiricalGain:
     """Bisect k_v for the smallest gain at which every scenario of ``seeds`` passes.
 
     Args:
@@ -77,6 +80,10 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
         max_raise: Times k_start may be raised by 10× to find a passing gain.
         config: Scenario settings.
         runner: ``(k_v, seed) -> Trace``; default :func:`run_scenario` (tests replace it).
+        workers: Worker processes for a gain's runs (see
+            :func:`rctcert.checks.workers.usable_workers`); default the usable cores with
+            the default runner, and none (this process) with a given runner, which need not
+            survive a fork.
 
     """
     t0 = time.perf_counter()
@@ -90,21 +97,36 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
     order = list(seeds)
     errors: list[str] = []
 
-    def passes(kv: float) -> bool:
-        for seed in list(order):
-            trace = run(kv, seed)
-            out.runs += 1
-            if not trace.checks.get("integrator", "ok") == "ok":
-                errors.append(f"k_v = {kv:.4g}, seed {seed}: {trace.checks['integrator']}")
-            if not trace.passed:
-                order.remove(seed)
-                order.insert(0, seed)  # the next gain tries the hardest scenario first
-                out.evaluations.append((kv, False, seed, [
-                    name for name in CRITERIA if not trace.checks.get(name, False)]))
-                return False
+    def one(arg: tuple[float, int]) -> Trace:
+        return run(*arg)
+
+    def passes(kv: float, pool: RunPool[tuple[float, int], Trace]) -> bool:
+        pending = list(order)
+        while pending:  # a batch per round of workers, read in order: as run one by one
+            batch, pending = pending[:pool.workers], pending[pool.workers:]
+            for seed, trace in zip(batch, pool.map([(kv, s) for s in batch]), strict=True):
+                out.runs += 1
+                if not trace.checks.get("integrator", "ok") == "ok":
+                    errors.append(f"k_v = {kv:.4g}, seed {seed}: {trace.checks['integrator']}")
+                if not trace.passed:
+                    order.remove(seed)
+                    order.insert(0, seed)  # the next gain tries the hardest scenario first
+                    out.evaluations.append((kv, False, seed, [
+                        name for name in CRITERIA if not trace.checks.get(name, False)]))
+                    return False
         out.evaluations.append((kv, True, None, []))
         return True
 
+    with RunPool(one, len(order), workers if workers is not None
+                 else None if runner is None else 1) as pool:
+        return _bisect(lambda kv: passes(kv, pool), out, k_start, rtol=rtol, k_floor=k_floor,
+                       max_raise=max_raise, t0=t0, errors=errors)
+
+
+def _bisect(passes: Callable[[float], bool], out: EmpiricalGain, k_start: float, *,
+            rtol: float, k_floor: float, max_raise: int, t0: float, errors: list[str]
+            ) -> EmpiricalGain:
+    """Raise k_v by 10× until it passes, lower it until it fails, then bisect in log k_v."""
     k_pass: float | None = None
     k = k_start
     for _ in range(max_raise + 1):

@@ -33,6 +33,7 @@ from rctcert.checks.scenarios import ScenarioConfig
 from rctcert.checks.simulate import run_scenario
 from rctcert.checks.state_model import StateModel, States
 from rctcert.checks.trace import Trace
+from rctcert.checks.workers import map_runs
 from rctcert.checks.worst_states import DEFAULT_STATES, select_states
 from rctcert.status import CheckStatus
 
@@ -72,8 +73,8 @@ class ChecksReport:
 
 def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, riccati: bool = True,
                scenarios: int = 0, seed: int = 0, empirical: bool = False,
-               states: int = DEFAULT_STATES, config: ScenarioConfig | None = None
-               ) -> ChecksReport:
+               states: int = DEFAULT_STATES, config: ScenarioConfig | None = None,
+               workers: int | None = None) -> ChecksReport:
     """Run the independent checks on the pipeline's stage results.
 
     Args:
@@ -87,6 +88,9 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         empirical: Also bisect k_v for the empirical minimal gain (needs ``scenarios``).
         states: How many worst states the SDP and the frozen Riccati use.
         config: Scenario settings.
+        workers: Worker processes the scenario runs (and the empirical bisection's runs
+            at each gain) are spread over; default the usable cores
+            (:func:`rctcert.checks.workers.usable_workers`). The results do not depend on it.
 
     """
     report = ChecksReport()
@@ -133,9 +137,13 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
     if scenarios > 0:
         t0 = time.perf_counter()
         if kv is not None:
-            report.traces = [run_scenario(problem, kv, mu, gr.alpha, s, sigma=gr.sigma,
-                                          metric=gr.lyapunov.metric, config=config)
-                             for s in seeds]
+            gain = kv
+
+            def one(s: int) -> Trace:
+                return run_scenario(problem, gain, mu, gr.alpha, s, sigma=gr.sigma,
+                                    metric=gr.lyapunov.metric, config=config)
+
+            report.traces = map_runs(one, seeds, workers)  # in the order of the seeds
         sim, traj = simulation_entries(report.traces, seeds, kv, config or ScenarioConfig(), gr)
         report.timings["simulation"] = time.perf_counter() - t0
         report.checks["riccati_trajectories"] = traj
@@ -144,7 +152,7 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
             start = min(result.thresholds[k].value for k in THEOREMS)
             emp = minimal_gain(problem, mu=mu, alpha=gr.alpha, sigma=gr.sigma,
                                metric=gr.lyapunov.metric, seeds=seeds, k_start=start,
-                               config=config)
+                               config=config, workers=workers)
             others = {k: result.thresholds[k].value for k in THEOREMS}
             if "k_sdp" in report.thresholds and report.thresholds["k_sdp"]["value"]:
                 others["k_sdp"] = report.thresholds["k_sdp"]["value"]
