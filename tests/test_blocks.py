@@ -129,11 +129,11 @@ def test_bounds_equal_the_whole_robots_and_say_where(tree) -> None:
             assert got[name].value <= got[name].split["norm inequality"] * (1 + 1e-12)
             continue
         assert got[name].value == pytest.approx(bound.value, rel=RTOL), name
-        assert got[name].at["sample"] == bound.at["sample"], name
-    assert got["M_max"].at["block"] == ["a_hip", "a_knee"]
-    assert got["sigma_c"].at["block"] == ["b_hip", "b_knee"]
+        assert got[name].at.sample == bound.at.sample, name
+    assert got["M_max"].at.block == ("a_hip", "a_knee")
+    assert got["sigma_c"].at.block == ("b_hip", "b_knee")
     assert "block" in got["dC_max"].basis and got["dC_max"].method == expected["dC_max"].method
-    qdot = got["Cc_max"].at["qdot"]
+    qdot = got["Cc_max"].at.qdot
     assert set(qdot) == {"a_hip", "a_knee", "b_hip", "b_knee"}
 
 

@@ -236,7 +236,7 @@ def test_refinement_record():
     # The refined witness has the Bound.at format, fixed vertex fields included.
     m = refs["M_max"]
     assert m.improved and m.at == m.refined_at
-    assert m.refined_at["mass_scale"] == bounds["M_max"].at["mass_scale"]
+    assert m.refined_at["mass_scale"] == bounds["M_max"].at.mass_scale
     assert "sample" not in m.refined_at and m.refined_q == m.refined_at["q"]
     entry = r.entry()
     assert {"sampled", "refined", "refined_by", "refine_status", "refined_at"} <= set(entry)

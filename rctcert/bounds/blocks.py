@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from rctcert.bounds.constants import CONSTANTS, Bound
+from rctcert.bounds.constants import CONSTANTS, Bound, Witness
 from rctcert.bounds.engine import (
     EXACT_LIMIT,
     BoundEngine,
@@ -263,7 +263,8 @@ class BlockEngine:
         terms = w_terms(w_rows[0][idx]) if name == "w_max" else None
         split = w_split(w_rows[1][idx]) if name == "w_max" else None
         value = float(per_sample.max() if kind == "sup" else per_sample.min())
-        return Bound(name, value, method, basis, at, per_sample, attained, terms, split)
+        return Bound(name, value, method, basis, Witness.from_dict(at), per_sample, attained, terms,
+                     split)
 
     def _method(self, name: str) -> tuple[Method, str]:
         methods = [method_of(e, name) for e in self.engines]

@@ -9,7 +9,8 @@ compute them are :mod:`rctcert.bounds.engine` and :mod:`rctcert.bounds.blocks`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,61 @@ W_KEYS = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v 
 
 
 @dataclass(frozen=True)
+class Witness:
+    """Where a bound's worst case was attained: a sampled configuration and the vertex there.
+
+    Attributes:
+        sample: Index of the configuration in the samples.
+        q: The configuration by joint name (rad, or m for prismatic joints).
+        block: For a tree robot computed per block, the joints of the block that attained
+            it; None for one block.
+        qdot: The velocity vertex by joint (rad/s), for the constants that depend on q̇.
+        payload_offset: The payload position in its offset cube (m, payload frame).
+        payload_mass: The payload mass of the vertex (kg).
+        mass_scale: The links' scale at the vertex (1 ± x).
+
+    """
+
+    sample: int
+    q: Mapping[str, float]
+    block: tuple[str, ...] | None = None
+    qdot: Mapping[str, float] | None = None
+    payload_offset: tuple[float, ...] | None = None
+    payload_mass: float | None = None
+    mass_scale: float | None = None
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Witness:
+        """From the certificate's ``bounds.<k>.at`` form (the keys of :meth:`to_dict`)."""
+        unknown = set(d) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ValueError(f"not fields of a witness: {sorted(unknown)}")
+
+        def maybe_tuple(v: Any) -> tuple[Any, ...] | None:
+            return None if v is None else tuple(v)
+
+        return cls(sample=int(d["sample"]), q=dict(d["q"]), block=maybe_tuple(d.get("block")),
+                   qdot=None if d.get("qdot") is None else dict(d["qdot"]),
+                   payload_offset=maybe_tuple(d.get("payload_offset")),
+                   payload_mass=d.get("payload_mass"), mass_scale=d.get("mass_scale"))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The certificate's ``bounds.<k>.at``: the fields that apply, lists for tuples."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            out[f.name] = (list(v) if isinstance(v, tuple) else
+                           dict(v) if isinstance(v, Mapping) else v)
+        return out
+
+    def configuration(self, joint_names: Sequence[str]) -> np.ndarray:
+        """Q as an array in ``joint_names`` order."""
+        return np.array([self.q[j] for j in joint_names], dtype=float)
+
+
+@dataclass(frozen=True)
 class Bound:
     """One bound constant over the region.
 
@@ -62,7 +118,7 @@ class Bound:
             inside its offset cube, is only enumerated at points). Over q the value is
             always sampled.
         basis: One sentence saying what the method rests on.
-        at: Where the worst case was found: ``q`` (by joint), and the vertex where it applies.
+        at: Where the worst case was found (:class:`Witness`).
         per_sample: The per-configuration values, in sample order (not serialised).
         attained: For ``sound`` bounds, the value reached at an actual vertex at the same q.
         terms: The parts of the bound at its worst configuration, by name: for ``w_max``
@@ -78,7 +134,7 @@ class Bound:
     value: float
     method: Method
     basis: str
-    at: dict[str, Any]
+    at: Witness
     per_sample: np.ndarray = field(repr=False)
     attained: float | None = None
     terms: dict[str, float] | None = None

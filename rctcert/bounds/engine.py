@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.bounds.budget import check_vertex_budget
-from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef
+from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef, Witness
 from rctcert.bounds.methods import method_of
 from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c, delta_g, delta_m_accel
 from rctcert.bounds.residual import SPLIT_KEYS, ResidualBound
@@ -271,7 +271,8 @@ class BoundEngine:
         value = float(per_sample.max() if c.kind == "sup" else per_sample.min())
         terms = w_terms(self.w_terms[idx]) if c.name == "w_max" else None
         split = w_split(self.w_split[idx]) if c.name == "w_max" else None
-        return Bound(c.name, value, method, basis, at, per_sample, attained, terms, split)
+        return Bound(c.name, value, method, basis, Witness.from_dict(at), per_sample, attained,
+                     terms, split)
 
 _WORKER_ENGINE: BoundEngine | None = None
 """The engine a forked worker evaluates with (inherited from the parent at fork)."""

@@ -38,7 +38,7 @@ def bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
         "symbol": d.symbol,
         "unit": d.unit,
         "kind": d.kind,
-        "at": r.at if improved and r is not None else b.at,
+        "at": r.at if improved and r is not None else b.at.to_dict(),
         "method": b.method,
         "over_q": ("sampled" if not improved else "sampled, then refined by NLP"
                    if r is None or r.refined_at is not None else

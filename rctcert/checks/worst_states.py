@@ -58,7 +58,7 @@ def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.
     qs: list[np.ndarray] = []
     origin: list[str] = []
     for name, b in result_bounds.items():
-        qs.append(np.array([b.at["q"][j] for j in names], dtype=float))
+        qs.append(b.at.configuration(names))
         origin.append(f"witness:{name}")
     for label, q in (extra or {}).items():
         qs.append(np.asarray(q, dtype=float))

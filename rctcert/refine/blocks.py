@@ -88,8 +88,8 @@ def refine_blocks(engine: BlockEngine, bounds: dict[str, Bound], qs: np.ndarray,
         statuses = [per[k][name].status for k in range(nb)]
         tried = sum(per[k][name].starts_tried for k in range(nb))
         if all(st.startswith(NOT_REFINED) for st in statuses):
-            out[name] = Refinement(name, b.value, b.value, b.value, dict(b.at["q"]),
-                                   statuses[0], 0, 0.0, dict(b.at))
+            out[name] = Refinement(name, b.value, b.value, b.value, dict(b.at.q),
+                                   statuses[0], 0, 0.0, b.at.to_dict())
             continue
         if name == "kappa_life":
             cands = [compose(["M_max" if m != j else "kappa_life" for m in range(nb)])
@@ -108,10 +108,10 @@ def refine_blocks(engine: BlockEngine, bounds: dict[str, Bound], qs: np.ndarray,
                    "re-evaluated there. Each block's: ")
             src = [name]
         found = worst_at(name, cands)
-        at = {k: v for k, v in found.at.items() if k != "sample"}
+        at = {k: v for k, v in found.at.to_dict().items() if k != "sample"}
         refined = float(found.value)
         worse = refined > b.value if b.definition.kind == "sup" else refined < b.value
-        value, where = (refined, at) if worse else (b.value, dict(b.at))
+        value, where = (refined, at) if worse else (b.value, b.at.to_dict())
         k_worst = _block_of(engine, found)
         details: dict[str, Any] = {}
         if name == "dC_max" and b.attained is not None:
@@ -127,15 +127,15 @@ def refine_blocks(engine: BlockEngine, bounds: dict[str, Bound], qs: np.ndarray,
     for name, src_name in DERIVED.items():
         b, source = bounds[name], out[src_name]
         if source.refined_at is None:
-            out[name] = Refinement(name, b.value, b.value, b.value, dict(b.at["q"]),
+            out[name] = Refinement(name, b.value, b.value, b.value, dict(b.at.q),
                                    f"derived from {src_name}: {source.status}", 0, 0.0,
-                                   dict(b.at))
+                                   b.at.to_dict())
             continue
         q = np.array([source.refined_at["q"][j] for j in names])
         found = worst_at(name, [q])
-        at = {k: v for k, v in found.at.items() if k != "sample"}
+        at = {k: v for k, v in found.at.to_dict().items() if k != "sample"}
         refined = float(found.value)
-        value, where = (refined, at) if refined > b.value else (b.value, dict(b.at))
+        value, where = (refined, at) if refined > b.value else (b.value, b.at.to_dict())
         out[name] = Refinement(name, b.value, refined, value, dict(where["q"]),
                                f"derived from {src_name}: {source.status}",
                                source.starts_tried, 0.0, where, None, (), {}, at)
@@ -170,7 +170,7 @@ def _w_combined(engine: BlockEngine, b: Bound, out: dict[str, Refinement],
         "w_split": {"norm inequality": float(sum(parts) / sigma),
                     "Neumann split": float(split_parts.sum()),
                     **dict(zip(SPLIT_KEYS, split_parts.tolist(), strict=True))},
-        "w_at_witnesses": {"value": float(at_w.value), "q": at_w.at["q"]},
+        "w_at_witnesses": {"value": float(at_w.value), "q": dict(at_w.at.q)},
     }
     text = (f"Per dynamically independent block ({nb} blocks; {_BOX}): an upper combination, "
             "not attained at one configuration. ‖w‖ ≤ ‖M⁻¹‖((Σ_k sup‖ΔM_k q̈_d,k‖²)^½ + "
@@ -184,18 +184,18 @@ def _w_combined(engine: BlockEngine, b: Bound, out: dict[str, Refinement],
             "its worst over the same configurations, combined as per configuration; the "
             "smaller of the two upper combinations is kept.")
     value = max(refined, b.value)
-    return Refinement("w_max", b.value, refined, value, dict(b.at["q"]),
+    return Refinement("w_max", b.value, refined, value, dict(b.at.q),
                       "per block: upper combination", 0, 0.0,
-                      {**b.at, "combined": "upper combination of separate worst cases, "
+                      {**b.at.to_dict(), "combined": "upper combination of separate worst cases, "
                        "not attained at one configuration (refined_by)"} if refined > b.value
-                      else dict(b.at), None, (), details, None, text)
+                      else b.at.to_dict(), None, (), details, None, text)
 
 
 def _block_of(engine: BlockEngine, b: Bound) -> int:
-    joints = b.at.get("block")
+    joints = b.at.block
     names = engine.p.joint_names
     for k, idx in enumerate(engine.blocks):
-        if joints == [names[i] for i in idx]:
+        if joints == tuple(names[i] for i in idx):
             return k
     return 0
 

@@ -60,7 +60,7 @@ def _at(engine: BoundEngine, bound: Bound, q: np.ndarray, wit: Mapping[str, int]
     """
     name = bound.name
     names = engine.p.joint_names
-    at: dict[str, Any] = {k: v for k, v in bound.at.items()
+    at: dict[str, Any] = {k: v for k, v in bound.at.to_dict().items()
                           if k not in ("sample", "q", "qdot", "payload_offset")}
     at["q"] = {j: float(v) for j, v in zip(names, q, strict=True)}
     if name in ("Cc_max", "Mcdot_max", "dC_max") and "qdot" in wit:
@@ -171,15 +171,15 @@ def _refine_one(engine: BoundEngine, prob: _Problem, bound: Bound, qs: np.ndarra
     tried = len(idx)
     if best_val is None:
         status = next((s for s in statuses if s), "failed: no start")
-        return Refinement(name, sampled, sampled, sampled, dict(bound.at["q"]), status, tried,
-                          time.perf_counter() - t0, dict(bound.at), None, tuple(statuses),
+        return Refinement(name, sampled, sampled, sampled, dict(bound.at.q), status, tried,
+                          time.perf_counter() - t0, bound.at.to_dict(), None, tuple(statuses),
                           _sampled_details(engine, bound))
     assert best_q is not None and best_wit is not None
     refined_at = _at(engine, bound, best_q, best_wit)
     if _worse(kind, best_val, sampled):
         value, at = best_val, refined_at
     else:
-        value, at, details = sampled, dict(bound.at), _sampled_details(engine, bound)
+        value, at, details = sampled, bound.at.to_dict(), _sampled_details(engine, bound)
     return Refinement(name, sampled, best_val, value, dict(at["q"]), best_status, tried,
                       time.perf_counter() - t0, at, best_nlp, tuple(statuses), details,
                       refined_at)
@@ -198,7 +198,7 @@ def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
     if refined > sampled:
         value, at, details = refined, refined_at, _details(engine, check, "w_max", 0)
     else:
-        value, at, details = sampled, dict(bound.at), _sampled_details(engine, bound)
+        value, at, details = sampled, bound.at.to_dict(), _sampled_details(engine, bound)
     return Refinement("w_max", sampled, refined, value, dict(at["q"]), status, len(idx),
                       seconds, at, None, (), details, refined_at)
 
@@ -217,14 +217,14 @@ def _sampled_details(engine: BoundEngine, bound: Bound) -> dict[str, Any]:
     if bound.name == "dC_max" and bound.attained is not None:
         return {"attained": bound.attained}
     if bound.name == "w_max":
-        q = np.array(list(bound.at["q"].values()))[None, :]
+        q = np.array(list(bound.at.q.values()))[None, :]
         return _details(engine, engine.evaluate(q), "w_max", 0)
     return {}
 
 
 def _unrefined(bound: Bound, status: str, seconds: float = 0.0) -> Refinement:
-    return Refinement(bound.name, bound.value, bound.value, bound.value, dict(bound.at["q"]),
-                      status, 0, seconds, dict(bound.at), None, (), {})
+    return Refinement(bound.name, bound.value, bound.value, bound.value, dict(bound.at.q),
+                      status, 0, seconds, bound.at.to_dict(), None, (), {})
 
 
 def _derived(engine: BoundEngine, name: str, bound: Bound, source: Refinement) -> Refinement:
@@ -240,7 +240,7 @@ def _derived(engine: BoundEngine, name: str, bound: Bound, source: Refinement) -
     if refined > sampled:
         value, at = refined, refined_at
     else:
-        value, at = sampled, dict(bound.at)
+        value, at = sampled, bound.at.to_dict()
     nlp = None if not source.nlp_value else 1.0 / source.nlp_value
     return Refinement(name, sampled, refined, value, dict(at["q"]), status,
                       source.starts_tried, time.perf_counter() - t0, at, nlp,
