@@ -5,9 +5,10 @@
 
 The chain is issue 13's: revolute joints with alternating axes (z, y, z, y, …), links of
 0.25 m whose masses decrease from 2 kg (×0.85 per link, rod-like inertias), limits ±π rad
-and 2 rad/s; the spec has a 20 % mass scale, a 0–1 kg payload at the last link, viscous and
-Coulomb friction, a 0.5 N·m disturbance, ``--samples`` Sobol samples and the default checks
-(refinement, SDP, Riccati, 4 closed-loop scenarios). Each run is
+and 2 rad/s; the spec has a 4 rad/s² trajectory acceleration bound, a 20 % mass scale, a
+0–1 kg payload at the last link, viscous and Coulomb friction, a 0.5 N·m disturbance,
+``--samples`` Sobol samples and the default checks (refinement, SDP, Riccati, 4 closed-loop
+scenarios). Each run is
 ``rctcert check chainN.urdf --spec spec.toml --no-cache --no-html`` as a new user would type
 it, measured in a fresh interpreter (``benchmarks/bench_blocks.py``'s ``measure``: wall
 seconds, and the max RSS of the command and its worker processes). Per DoF it prints the
@@ -61,6 +62,9 @@ def chain_urdf(n: int) -> str:
 
 
 SPEC = """\
+[trajectory]
+qddot_max = 4.0
+
 [uncertainty]
 mass_scale = 0.2
 payload_mass = [0.0, 1.0]
