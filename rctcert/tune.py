@@ -184,7 +184,8 @@ def tune(cert: Mapping[str, Any], *, theorem: str = "best", ultimate_bound: floa
     gains = {name: solve(name, ubar) for name in names}
     feasible = [g for g in gains.values() if g.feasible]
     best = min(feasible, key=lambda g: g.kv) if feasible else None
-    grid = sorted({*np.geomspace(ubar / 10, ubar * 10, tradeoff_points).tolist(), ubar})
+    grid = (sorted({*np.geomspace(ubar / 10, ubar * 10, tradeoff_points).tolist(), ubar})
+            if math.isfinite(ubar) else [])
     trade = {THEOREM_KEYS[name]: tuple((u, g.threshold, g.mu) for u in grid
                                        for g in [solve(name, u)] if math.isfinite(g.threshold))
              for name in names}

@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import json
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from rctcert.certificate.verify import verify
 from rctcert.cli import app
 from rctcert.options import CheckOptions, Resources
 from rctcert.prove.proofset import ProofSet, content_sha256
+from rctcert.report import render_html
 from rctcert.spec import load_spec
 
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "planar_2link.toml"
@@ -210,3 +212,7 @@ def test_a_proof_without_a_positive_sigma_proves_no_gain(tmp_path: Path) -> None
     path = run.write(tmp_path / "out")
     rep = verify(path, proof=True)
     assert rep.ok, rep.render()
+    with warnings.catch_warnings():  # no NaN arithmetic on the way to the report
+        warnings.simplefilter("error", RuntimeWarning)
+        html = render_html(json.loads(path.read_text()))
+    assert "no finite ultimate bound" in html

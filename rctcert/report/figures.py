@@ -96,6 +96,9 @@ def tradeoff(cert: Mapping[str, Any]) -> dict[str, Any]:
     """Each theorem's threshold against the ultimate bound, and the tuned gain (if any)."""
     try:
         ubar = float(cert["gains"]["ultimate_bound"])
+        if not math.isfinite(ubar):
+            return {"svg": None, "reason": "no finite ultimate bound: σ or σ_c has no positive "
+                                           "lower bound (basis.proof)"}
         grid = [ubar * 10 ** (k / 10) for k in range(-10, 11)]
         curves = threshold_vs_ultimate_bound(cert, grid)
         tuned = tune(cert, tradeoff_points=0)
