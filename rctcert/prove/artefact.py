@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 
 from rctcert.problem import Problem
-from rctcert.prove.bnb import LAMBDA_MAX
+from rctcert.prove.bnb import LAMBDA_MAX, Mapper
 from rctcert.prove.constants import _meta, derive
 from rctcert.prove.family import Family
+from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ProofSet, Search, plan
 from rctcert.prove.recheck import MAX_PROBLEMS
 from rctcert.prove.recheck import recheck as recheck_proof
@@ -40,8 +41,13 @@ SPEC_KEYS = ("urdf_sha256", "joints", "q_min", "q_max", "mass_scale", "payload_m
              "controller_inertia")
 
 
-def recheck(artefact: ProofSet, problem: Problem) -> list[str]:
-    """Differences between ``artefact`` and a fresh evaluation of its leaves for ``problem``."""
+def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
+            ) -> list[str]:
+    """Differences between ``artefact`` and a fresh evaluation of its leaves for ``problem``.
+
+    ``workers`` local processes evaluate the leaves (default: the usable cores); the result
+    does not depend on it.
+    """
     out: list[str] = []
     models = Models(problem)
     fresh_meta = _meta(problem, models, float(artefact.meta.get("gap_target", 0.05)), "")
@@ -53,15 +59,17 @@ def recheck(artefact: ProofSet, problem: Problem) -> list[str]:
     if set(needed) != set(artefact.searches):
         out.append(f"searches: the proof has {sorted(artefact.searches)}, the problem needs "
                    f"{sorted(needed)}")
-    for key, want in needed.items():
-        got = artefact.searches.get(key)
-        if got is None or got.proof is None:
-            continue
-        if got.digest != want.digest:
-            out.append(f"search {key}: model digest {got.digest[:16]}… is not the problem's "
-                       f"{want.digest[:16]}…")
-            continue
-        out += _search(key, want, got, problem)
+    families = {key: Family.of(want.specs) for key, want in needed.items()}
+    with Evaluator(families, workers=workers) as ev:
+        for key, want in needed.items():
+            got = artefact.searches.get(key)
+            if got is None or got.proof is None:
+                continue
+            if got.digest != want.digest:
+                out.append(f"search {key}: model digest {got.digest[:16]}… is not the "
+                           f"problem's {want.digest[:16]}…")
+                continue
+            out += _search(key, want, got, problem, families[key], ev.mapper(key))
     if out:
         return out
     derived = derive(problem, models, dict(artefact.searches), 0.0)
@@ -77,29 +85,22 @@ def recheck(artefact: ProofSet, problem: Problem) -> list[str]:
     return out
 
 
-def _search(key: str, want: Search, got: Search, problem: Problem) -> list[str]:
+def _search(key: str, want: Search, got: Search, problem: Problem, family: Family,
+            mapper: Mapper) -> list[str]:
     proof = got.proof
     assert proof is not None
     out: list[str] = []
     if got.quantity != want.quantity or proof.quantity != want.quantity:
         return [f"search {key}: quantity {proof.quantity!r} is not {want.quantity!r}"]
-    family = Family.of(want.specs)
-    r = recheck_proof(family, proof, problem.q_min, problem.q_max)
+    r = recheck_proof(family, proof, problem.q_min, problem.q_max, mapper=mapper)
     out += [f"search {key}: {p}" for p in r.problems]
     if r.problems or not len(proof.leaves[0]):
         return out
-    # The recorded per-leaf bounds against fresh ones (recheck_proof evaluated them too,
-    # but reports only the worst; evaluate again, leaf by leaf, in the search's chunks).
-    from rctcert.prove import intervals as iv
-    from rctcert.prove.bnb import chunked, concat_bounds
-
-    lo, hi, recorded = proof.leaves
-    c = 0.5 * lo + 0.5 * hi
-    rad = np.maximum(iv.up(hi - c), iv.up(c - lo))
+    # The recorded per-leaf bounds against the fresh ones recheck_proof computed.
+    recorded = proof.leaves[2]
+    fresh = r.fresh
+    assert fresh is not None  # complete whenever no problem was found
     sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
-    b = concat_bounds([family(cc, rr, lower=sign < 0, upper=sign > 0)
-                       for cc, rr in chunked(c, rad)])
-    fresh = b.lam_max if sign > 0 else b.lam_min
     scale = np.maximum(np.abs(fresh), np.abs(recorded))
     unsafe = sign * (recorded - fresh) < 0
     off = unsafe | (np.abs(recorded - fresh) > LEAF_RTOL * scale)

@@ -23,7 +23,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.bnb import LAMBDA_MAX, Proof, as_family, chunked, concat_bounds, search_box
+from rctcert.prove.bnb import (
+    LAMBDA_MAX,
+    Mapper,
+    Proof,
+    as_family,
+    chunked,
+    concat_bounds,
+    search_box,
+)
 from rctcert.prove.cell import CellBounder
 from rctcert.prove.family import Family
 from rctcert.prove.model import MassModel
@@ -43,6 +51,8 @@ class Recheck:
         bound: The bound recomputed from the leaves (kg·m²); on the safe side of the
             proof's whenever ``ok``.
         leaves: Leaves checked.
+        fresh: The recomputed bound of every leaf, in leaf order (λmax for a sup, λmin
+            for an inf, kg·m²); None when the check stopped before evaluating them all.
 
     """
 
@@ -50,6 +60,7 @@ class Recheck:
     problems: tuple[str, ...]
     bound: float
     leaves: int
+    fresh: np.ndarray | None = None
 
 
 def _tiling_problem(lo: np.ndarray, hi: np.ndarray, leaf_lo: np.ndarray,
@@ -85,7 +96,8 @@ def _tiling_problem(lo: np.ndarray, hi: np.ndarray, leaf_lo: np.ndarray,
 
 
 def recheck(model: MassModel | Family, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
-            batch: int = 4096, bounder: CellBounder | None = None) -> Recheck:
+            batch: int = 4096, bounder: CellBounder | None = None,
+            mapper: Mapper | None = None) -> Recheck:
     """Verify ``proof`` for ``model`` over the region ``q_min ≤ q ≤ q_max`` (rad or m).
 
     Args:
@@ -97,6 +109,9 @@ def recheck(model: MassModel | Family, proof: Proof, q_min: np.ndarray, q_max: n
         q_max: Upper corner.
         batch: Leaves evaluated at once.
         bounder: A :class:`CellBounder` of ``model`` to reuse.
+        mapper: Evaluates chunks of cells, e.g. on worker processes
+            (:meth:`rctcert.prove.parallel.Evaluator.mapper`); default: in this process.
+            The leaves and their bounds do not depend on it.
 
     """
     family = as_family(model, bounder)
@@ -118,17 +133,23 @@ def recheck(model: MassModel | Family, proof: Proof, q_min: np.ndarray, q_max: n
         problems.append(f"the leaves do not tile the box: {tiling}")
     sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
     worst = -np.inf
+    scores: list[np.ndarray] = []
     for start in range(0, len(leaf_lo), batch):
         c_lo, c_hi = leaf_lo[start:start + batch], leaf_hi[start:start + batch]
         c = 0.5 * c_lo + 0.5 * c_hi
         r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))
-        b = concat_bounds([family(cc, rr, lower=sign < 0, upper=sign > 0)
-                           for cc, rr in chunked(c, r)])
+        chunks = list(chunked(c, r))
+        parts = (mapper(chunks, sign < 0, sign > 0) if mapper is not None else
+                 [family(cc, rr, lower=sign < 0, upper=sign > 0) for cc, rr in chunks])
+        b = concat_bounds(parts)
         s = b.lam_max if sign > 0 else -b.lam_min
+        scores.append(s)
         worst = max(worst, float(s.max()))
         for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
             problems.append(f"leaf {start + k}: its bound {sign * s[k]:.10g} is beyond the "
                             f"proven {proof.bound:.10g}")
         if len(problems) >= MAX_PROBLEMS:
             break
-    return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo))
+    complete = sum(len(s) for s in scores) == len(leaf_lo)
+    fresh = sign * np.concatenate(scores) if complete and scores else None
+    return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo), fresh)
