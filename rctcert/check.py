@@ -184,7 +184,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
     inputs = CheckInputs(problem, qs, bounds, ths, g,
                          refined_witnesses(refinements, problem.joint_names), basis)
     if opts.sdp or opts.riccati or opts.scenarios:
-        data.update(_run_checks(inputs, opts, data["thresholds"], timings, seed=s.seed))
+        data.update(_run_checks(inputs, opts, data["thresholds"], timings, seed=s.seed,
+                                workers=(resources or Resources()).workers))
     return Result(problem, qs, bounds, ths, Certificate(data), inputs, timings, basis, rob, gate,
                   proofs)
 
@@ -220,14 +221,15 @@ def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources
 
 
 def _run_checks(inputs: CheckInputs, opts: CheckOptions, stored: Mapping[str, Any],
-                timings: dict[str, float], *, seed: int) -> dict[str, Any]:
+                timings: dict[str, float], *, seed: int, workers: int | None = None
+                ) -> dict[str, Any]:
     """The certificate's ``checks`` and its ``thresholds`` with k_sdp (and k_empirical)."""
     from rctcert.checks import run_checks  # cvxpy and scipy's integrators load only here
 
     t0 = time.perf_counter()
     rep = run_checks(inputs, kv=inputs.problem.spec.controller.kv, sdp=opts.sdp,
                      riccati=opts.riccati, scenarios=opts.scenarios, seed=seed,
-                     empirical=opts.empirical and opts.scenarios > 0)
+                     empirical=opts.empirical and opts.scenarios > 0, workers=workers)
     timings.update({f"checks.{k}": v for k, v in rep.timings.items()})
     timings["checks"] = time.perf_counter() - t0
     return checks_entry(rep, stored)

@@ -45,7 +45,8 @@ class Resources:
     (The certificate records where the proof's cells ran, ``proof.evaluated_on``.)
 
     Attributes:
-        workers: Local worker processes for the proof's cells (default: the usable cores).
+        workers: Local worker processes for the proof's cells and the closed-loop scenario
+            runs (default: the usable cores; ``RCTCERT_WORKERS`` sets that default).
         scheduler: Address of a Dask distributed scheduler (``tcp://host:8786``) that
             evaluates the proof's cells instead of local processes; needs
             ``pip install rctcert[cluster]``.

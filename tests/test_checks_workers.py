@@ -78,3 +78,25 @@ def test_parallel_bisection_equals_the_sequential_one(result: Result) -> None:
         assert out[w].evaluations == out[1].evaluations
         assert (out[w].runs, out[w].value, out[w].bracket) == (out[1].runs, out[1].value,
                                                                 out[1].bracket)
+
+
+def test_check_passes_its_workers_to_the_scenario_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``check --workers N`` sizes the scenario runs too, and the certificate's checks agree."""
+    import rctcert.checks.run as run_module
+    from rctcert.options import CheckOptions, Resources
+
+    seen: list[int | None] = []
+    original = run_module.run_checks
+
+    def spy(*args: object, **kwargs: object) -> object:
+        seen.append(kwargs.get("workers"))  # type: ignore[arg-type]
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr("rctcert.checks.run_checks", spy)
+    spec = load_spec(Path(__file__).resolve().parents[1] / "specs" / "planar_2link.toml",
+                     {"sampling.samples": 64})
+    opts = CheckOptions(sdp=False, riccati=False, scenarios=2, refine=False)
+    one = check(spec, options=opts, resources=Resources(workers=1))
+    two = check(spec, options=opts, resources=Resources(workers=2))
+    assert seen == [1, 2]
+    assert one.certificate.data["checks"] == two.certificate.data["checks"]

@@ -66,7 +66,8 @@ def check(
     proof_seconds: Annotated[float | None, typer.Option(
         help="Time budget of the proof (s); overrides [proof].seconds.")] = None,
     workers: Annotated[int | None, typer.Option(
-        min=1, help="Local processes for the proof's cells (default: the usable cores).")]
+        min=1, help="Local processes for the proof's cells and the scenario runs (default: "
+        "the usable cores).")]
     = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Dask scheduler address (tcp://host:8786) to evaluate the proof's cells on "
