@@ -34,7 +34,7 @@ from rctcert.options import CheckOptions, Resources
 from rctcert.problem import Problem, resolve
 from rctcert.refine import Refinement, refine
 from rctcert.refine.blocks import refine_blocks
-from rctcert.rounding import PROOF_TOLERANCE, eigenvalue_allowance, exceeds
+from rctcert.rounding import eigenvalue_allowance, exceeds, refuted
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.status import Verdict
 from rctcert.theorems import Robustness, Threshold, gating, robustness, thresholds
@@ -212,7 +212,7 @@ def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources
     for name, p in proofs.constants.items():
         seen = computed[name]
         sup = p.kind == "sup"
-        if (seen - p.bound if sup else p.bound - seen) > PROOF_TOLERANCE * abs(seen):
+        if refuted(p.bound, seen, sup=sup):
             raise RuntimeError(
                 f"refuted proof: {name} was proven {'≤' if sup else '≥'} {p.bound!r} over the "
                 f"region, but {seen!r} is attained at a sampled or refined configuration. "

@@ -54,4 +54,15 @@ def exceeds(kv: float, threshold: float) -> bool:
     return kv > threshold * (1.0 + THRESHOLD_RTOL)
 
 
-__all__ = ["EPS", "THRESHOLD_RTOL", "eigenvalue_allowance", "exceeds"]
+def refuted(bound: float, seen: float, *, sup: bool) -> bool:
+    """True when ``seen``, a value attained at a real configuration, beats a proven ``bound``.
+
+    For a sup the bound must be at least every attained value, for an inf at most, up to
+    :data:`PROOF_TOLERANCE` relative to ``seen``. An infinite bound is never refuted.
+    """
+    beyond = seen - bound if sup else bound - seen
+    return bool(beyond > PROOF_TOLERANCE * abs(seen))
+
+
+__all__ = ["EPS", "PROOF_TOLERANCE", "THRESHOLD_RTOL", "eigenvalue_allowance", "exceeds",
+           "refuted"]

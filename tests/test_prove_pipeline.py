@@ -216,3 +216,13 @@ def test_a_proof_without_a_positive_sigma_proves_no_gain(tmp_path: Path) -> None
         warnings.simplefilter("error", RuntimeWarning)
         html = render_html(json.loads(path.read_text()))
     assert "no finite ultimate bound" in html
+
+
+def test_a_sample_beyond_a_proven_bound_refutes_it() -> None:
+    from rctcert.rounding import PROOF_TOLERANCE, refuted
+
+    assert refuted(1.0, 1.0 + 10 * PROOF_TOLERANCE, sup=True)
+    assert not refuted(1.0, 1.0 + 0.5 * PROOF_TOLERANCE, sup=True)  # the models' rounding
+    assert refuted(0.5, 0.4, sup=False) and not refuted(0.4, 0.5, sup=False)
+    assert not refuted(float("inf"), 1e300, sup=True)
+    assert not refuted(float("-inf"), 1e-3, sup=False)

@@ -19,7 +19,7 @@ from rctcert.certificate.recompute import (
     recompute_robustness,
     recompute_thresholds,
 )
-from rctcert.rounding import PROOF_TOLERANCE, exceeds
+from rctcert.rounding import exceeds, refuted
 from rctcert.status import Verdict
 from rctcert.theorems import THEOREM_KEYS, gating, reaching_time_printed
 
@@ -145,8 +145,7 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
         bound = (as_float(stored_bound) if stored_bound is not None
                  else math.inf if sup else -math.inf)
         rep._expect(f"bounds.{name}.value", as_float(b["value"]), bound, "the proven bound")
-        beaten = bound < expected if sup else bound > expected
-        if beaten and not math.isclose(bound, expected, rel_tol=PROOF_TOLERANCE):
+        if refuted(bound, expected, sup=sup):
             rep.mismatches.append(Mismatch(f"bounds.{name}.proof.bound", bound, expected,
                                            "a proven bound beaten by a value attained at a "
                                            "sampled or refined configuration: refuted"))
