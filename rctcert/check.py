@@ -66,7 +66,7 @@ class Result:
         basis: The model evaluator the bounds were computed with (reused by the checks).
         robustness: α, ultimate bound and reaching time per theorem (threshold key).
         gate: The gating threshold's key.
-        proofs: The proof over q of the M-family constants (``--prove``), else None.
+        proofs: The proof over q of the constants it covers (``--prove``), else None.
 
     """
 
@@ -192,7 +192,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
 
 def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources,
            progress: Progress | None) -> ProofSet:
-    """The M-family constants proven over the region (``--prove``), checked against samples.
+    """The constants proven over the region (``--prove``), checked against the samples.
 
     A proven bound below a value attained at a sampled or refined configuration (above it,
     for σ) would be a refuted proof: it stops the run instead of certifying anything. The

@@ -22,7 +22,7 @@ class CheckOptions:
         until_converged: Double the sample count until every constant's last doubling
             moved it by at most 1 %, or ``max_samples`` is reached.
         max_samples: Cap of the Sobol count (the iid set has as many again).
-        prove: Prove the M-family constants over the whole q-box by branch and bound
+        prove: Prove the M-family and velocity constants over the whole q-box by B&B
             (``[proof]`` of the spec sets the gap and the budget); the thresholds and the
             verdict then use the proven bounds.
 

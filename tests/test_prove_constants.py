@@ -14,11 +14,13 @@ from rctcert.problem import resolve
 from rctcert.prove.artefact import recheck
 from rctcert.prove.bnb import LAMBDA_MAX
 from rctcert.prove.constants import prove_constants
+from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY
 from rctcert.prove.proofset import ProofSet, ProofStatus
 from rctcert.prove.targets import with_payload
 from rctcert.spec import load_spec
 
 GAP = 0.05
+VELOCITY_KEYS = (CC_KEY, MCDOT_KEY, DC_KEY)
 FLOAT_TOL = 1e-12
 
 
@@ -57,7 +59,8 @@ def planar_truth() -> dict[str, tuple[float, float]]:
 def test_planar_constants_against_closed_form() -> None:
     ps = planar_proof()
     truth = planar_truth()
-    assert set(ps.constants) == set(truth)
+    # the M family here; the velocity constants: tests/test_prove_velocity.py
+    assert set(truth) <= set(ps.constants)
     for name, t in truth.items():
         c = ps.constants[name]
         assert c.status == ProofStatus.PROVEN, name
@@ -80,7 +83,7 @@ def test_random_points_inside_leaves_never_beyond_the_leaf_bound() -> None:
     rng = np.random.default_rng(1)
     m_plus = ps.meta["m_plus"]
     for key, s in ps.searches.items():
-        if key == "relax_max":
+        if key == "relax_max" or key in VELOCITY_KEYS:  # velocity: test_prove_velocity.py
             continue
         model = with_payload(p, m_plus, np.zeros(3)) if key == "upper_max" else p.robot.model
         data = model.createData()

@@ -30,7 +30,8 @@ from rctcert.spec import load_spec
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "planar_2link.toml"
 QUICK = CheckOptions(sdp=False, riccati=False, scenarios=0, refine=False, prove=True)
 M_FAMILY = ("M_max", "sigma", "Minv_max", "Mc_max", "sigma_c", "Mcinv_max", "kappa_life",
-            "kappa_relax")
+            "kappa_relax", "Cc_max", "Mcdot_max", "dC_max")
+"""Every constant proven on planar_2link (the M family and the velocity constants)."""
 
 
 @functools.cache
@@ -50,7 +51,7 @@ def test_the_verdict_rests_on_the_proven_bounds() -> None:
     cert = proven_run().certificate.data
     assert cert["run"]["prove"] is True
     assert cert["basis"]["proof"]["proven"] == list(M_FAMILY)
-    assert set(cert["basis"]["proof"]["sampled"]) == {"Cc_max", "dC_max", "w_max", "Mcdot_max"}
+    assert cert["basis"]["proof"]["sampled"] == ["w_max"]  # the one constant not proven
     for name in M_FAMILY:
         b = cert["bounds"][name]
         p = b["proof"]
@@ -64,8 +65,8 @@ def test_the_verdict_rests_on_the_proven_bounds() -> None:
             assert p["bound"] <= b["sampled"] and p["bound"] <= p["attained"], name
         assert "fp_allowance" not in b
         assert b["over_q"].startswith("proven over the whole region")
-    for name in ("Cc_max", "w_max"):
-        assert "proof" not in cert["bounds"][name]
+    assert "proof" not in cert["bounds"]["w_max"]
+    assert "w_max" in cert["basis"]["proof"]["statement"].split("Not proven:")[1]
     assert "proven over q (basis.proof)" in cert["summary"]
     assert any("proven over q" in a for a in cert["basis"]["assumptions"])
 

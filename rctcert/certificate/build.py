@@ -69,7 +69,7 @@ class Stages:
         blocks: Joint names per independent block, or None for one block.
         options: The run options.
         command: The command line to record.
-        proofs: The proof over q of the M-family constants (``--prove``), else None.
+        proofs: The proof over q of the constants it covers (``--prove``), else None.
 
     """
 
@@ -206,7 +206,7 @@ def proof_entry(proofs: ProofSet, sha256: str, spec_proof: Any) -> dict[str, Any
     """The certificate's ``proof``: the artefact that holds the leaves, and the budget used.
 
     Args:
-        proofs: The proof of the M-family constants.
+        proofs: The proof of the constants over q.
         sha256: Content SHA-256 of the artefact (:meth:`ProofSet.write` writes the same).
         spec_proof: ``spec.proof`` (gap target and budget).
 

@@ -121,7 +121,12 @@ def proof(proven: Sequence[str], sampled: Sequence[str]) -> dict[str, Any]:
             "arithmetic with every operation rounded outward (sin and cos included) on a "
             "body-frame CRBA of M whose constants are the pinocchio model's, rounded once "
             "when the graph is built; the parameter set enters through its Loewner-extreme "
-            "vertices. A proof whose status is budget proves its looser bound. Not proven: "
+            "vertices. The velocity constants (Cc_max, Mcdot_max, dC_max, where proven) are "
+            "bounded per cell at every vertex of the velocity box (their norms are convex "
+            "in q̇) from interval enclosures of ∂M/∂q (mean-value form with an interval "
+            "Hessian, intersected with the interval hull), each norm bounded by ‖mid‖ "
+            "(certified) + ‖rad‖; dC_max by the triangle inequality over the parameter box. "
+            "A proof whose status is budget proves its looser bound. Not proven: "
             f"{', '.join(sampled)} (sampled over q, as basis.scenario states), and the "
             "checks, which run at sampled states. The leaf cells are in the proof artefact "
             "(proof.artifact), which `rctcert verify --proof` re-evaluates."),

@@ -58,9 +58,10 @@ def check(
         "(default: certify it with a warning); overrides strict_inertia in the spec.")]
     = False,
     prove: Annotated[bool, typer.Option(
-        "--prove", help="Prove the M-family constants (‖M‖, σ, ‖M_c‖, σ_c, κ) over the whole "
-        "region by branch and bound; [proof] of the spec sets the gap and the budget. Writes "
-        "proof.npz beside the certificate.")] = False,
+        "--prove", help="Prove the M-family constants (‖M‖, σ, ‖M_c‖, σ_c, κ) and the "
+        "velocity ones (‖C_c‖, ‖Ṁ_c‖, ‖ΔC‖) over the whole region by branch and bound; "
+        "[proof] of the spec sets the gap and the budget. Writes proof.npz beside the "
+        "certificate.")] = False,
     proof_gap: Annotated[float | None, typer.Option(
         help="Target gap of each proof (fraction); overrides [proof].gap.")] = None,
     proof_seconds: Annotated[float | None, typer.Option(

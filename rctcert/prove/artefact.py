@@ -27,18 +27,19 @@ import numpy as np
 from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MAX, Mapper
 from rctcert.prove.constants import _meta, derive
-from rctcert.prove.family import Family
+from rctcert.prove.family import CellFamily
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ProofSet, Search, plan
 from rctcert.prove.recheck import MAX_PROBLEMS
 from rctcert.prove.recheck import recheck as recheck_proof
 from rctcert.prove.targets import Models
+from rctcert.prove.velocity import build_family
 
 LEAF_RTOL = 1e-9
 """Relative agreement required between a recorded and a recomputed per-leaf bound."""
 SPEC_KEYS = ("urdf_sha256", "joints", "q_min", "q_max", "mass_scale", "payload_mass",
              "payload_offset", "payload_frame", "payload_positions", "m_plus", "m_minus",
-             "controller_inertia")
+             "controller_inertia", "controller_coriolis", "qdot_max")
 
 
 def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
@@ -59,7 +60,7 @@ def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
     if set(needed) != set(artefact.searches):
         out.append(f"searches: the proof has {sorted(artefact.searches)}, the problem needs "
                    f"{sorted(needed)}")
-    families = {key: Family.of(want.specs) for key, want in needed.items()}
+    families = {key: build_family(want.specs) for key, want in needed.items()}
     with Evaluator(families, workers=workers) as ev:
         for key, want in needed.items():
             got = artefact.searches.get(key)
@@ -85,7 +86,7 @@ def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
     return out
 
 
-def _search(key: str, want: Search, got: Search, problem: Problem, family: Family,
+def _search(key: str, want: Search, got: Search, problem: Problem, family: CellFamily,
             mapper: Mapper) -> list[str]:
     proof = got.proof
     assert proof is not None

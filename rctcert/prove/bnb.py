@@ -30,7 +30,7 @@ from scipy.optimize import minimize
 
 from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounder, CellBounds
-from rctcert.prove.family import Family
+from rctcert.prove.family import CellFamily, Family
 from rctcert.prove.model import MassModel
 
 LAMBDA_MAX = "lambda_max"
@@ -90,7 +90,7 @@ class Proof:
     leaves: tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def search_box(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray
+def search_box(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
     """The box the search covers, in the active joints, with periods reduced.
 
@@ -107,9 +107,10 @@ def search_box(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray
     return lo, hi
 
 
-def as_family(model: MassModel | Family, bounder: CellBounder | None = None) -> Family:
-    """``model`` itself if it is a :class:`Family`, else the family of that one model."""
-    if isinstance(model, Family):
+def as_family(model: MassModel | CellFamily, bounder: CellBounder | None = None
+              ) -> CellFamily:
+    """``model`` itself if it is a family, else the :class:`Family` of that one model."""
+    if not isinstance(model, MassModel):
         return model
     return Family([model], bounders=None if bounder is None else [bounder])
 
@@ -128,7 +129,7 @@ def chunked(c: np.ndarray, r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]
     return [(c[k:k + CHUNK], r[k:k + CHUNK]) for k in range(0, len(c), CHUNK)]
 
 
-def prove(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,
+def prove(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,
           gap: float = 0.05, seconds: float | None = None, max_cells: int | None = None,
           batch: int = 512, bounder: CellBounder | None = None,
           mapper: Mapper | None = None) -> Proof:
@@ -238,13 +239,13 @@ def prove(model: MassModel | Family, q_min: np.ndarray, q_max: np.ndarray, quant
     )
 
 
-def _value(family: Family, sign: float, q: np.ndarray) -> float:
+def _value(family: CellFamily, sign: float, q: np.ndarray) -> float:
     """sign·λ_max or −λ_min of M(q) (the worst member), in floating point."""
     lam_min, lam_max = family.eigenvalues(q)
     return sign * (lam_max if sign > 0 else lam_min)
 
 
-def _into_region(model: Family, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
+def _into_region(model: CellFamily, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
                  ) -> np.ndarray:
     """The full configuration of an active-joint point, moved into [q_min, q_max]."""
     q = np.array(q_min, dtype=float)
@@ -259,7 +260,7 @@ def _into_region(model: Family, point: np.ndarray, q_min: np.ndarray, q_max: np.
     return q
 
 
-def _polish(model: Family, sign: float, start: np.ndarray,
+def _polish(model: CellFamily, sign: float, start: np.ndarray,
             lo: np.ndarray, hi: np.ndarray) -> tuple[float, np.ndarray]:
     """A local maximum of sign·λ(M(q)) near ``start``, in floating point, inside the box."""
     act = list(model.active)

@@ -33,11 +33,12 @@ import numpy as np
 
 from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, prove
+from rctcert.prove.ctargets import derive_velocity
 from rctcert.prove.eig import lambda_min_point
-from rctcert.prove.family import Family
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
 from rctcert.prove.targets import Models, scale_down, scale_up
+from rctcert.prove.velocity import build_family
 
 ProgressFn = Callable[[str, float, float, int], None]
 """Called as ``progress(search, bound, attained, cells)`` after a search finishes."""
@@ -62,7 +63,7 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     start = time.perf_counter()
     models = Models(problem)
     searches = plan(models)
-    families = {k: Family.of(s.specs) for k, s in searches.items()}
+    families = {k: build_family(s.specs) for k, s in searches.items()}
     done: dict[str, Search] = {}
     with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
         order = sorted(searches, key=lambda k: searches[k].quantity == LAMBDA_MIN)
@@ -90,6 +91,8 @@ def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str,
         "mass_scale": float(u.mass_scale), "payload_mass": [models.m_lo, models.m_hi],
         "payload_offset": float(u.payload_offset), "payload_frame": problem.robot.payload_frame,
         "payload_positions": models.positions.tolist(), "m_plus": models.m_plus,
+        "controller_coriolis": problem.spec.controller.coriolis,
+        "qdot_max": problem.qdot_max.tolist(),
         "m_minus": models.m_minus, "controller_inertia": problem.spec.controller.inertia,
         "gap_target": gap, "evaluated_on": where,
     }
@@ -99,7 +102,8 @@ def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray |
            problem: Problem, rests: list[Search], basis: str, factor: float = 1.0
            ) -> ConstantProof:
     ok = all(s.result.status == PROVEN for s in rests)
-    g = abs(bound - attained) / abs(attained) if attained not in (0.0,) else np.inf
+    g = (abs(bound - attained) / abs(attained) if attained != 0 else
+         (0.0 if bound == 0 else np.inf))
     history = tuple((t, factor * b, factor * a, c) for s in rests[:1]
                     for t, b, a, c in s.result.history)
     return ConstantProof(
@@ -162,6 +166,7 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["Mcinv_max"] = _inv(out["sigma_c"], "Mcinv_max")
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
+    out.update(derive_velocity(problem, models, done, _const, _point))
     return out
 
 
@@ -171,8 +176,9 @@ def _scale_down(f: float, v: float) -> float:
 
 
 def _point(name: str, kind: str, bound: float, value: float, basis: str) -> ConstantProof:
+    gap = abs(bound - value) / abs(value) if value != 0 else (0.0 if bound == 0 else np.inf)
     return ConstantProof(name=name, kind=kind, status=ProofStatus.PROVEN, bound=bound,
-                         attained=value, at={}, gap=abs(bound - value) / abs(value), cells=0,
+                         attained=value, at={}, gap=gap, cells=0,
                          seconds=0.0, history=(), basis=basis, searches=())
 
 

@@ -20,13 +20,35 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
 
 from rctcert.prove.cell import CellBounder, CellBounds
 from rctcert.prove.model import MassModel
+
+
+class CellFamily(Protocol):
+    """What the branch and bound, the re-check and the evaluators need of a family.
+
+    :class:`Family` (eigenvalues of matrix functions) and
+    :class:`~rctcert.prove.velocity.VelocityFamily` (norms of velocity-linear matrices)
+    implement it.
+    """
+
+    n: int
+    revolute: tuple[bool, ...]
+    active: tuple[int, ...]
+
+    def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
+                 upper: bool = True) -> CellBounds:
+        """Per-cell bounds over the cells ``centre ± radius`` (N, d) in the active joints."""
+        ...
+
+    def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
+        """(inf side, sup side) of the bounded quantity at q (n), floating point."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,9 @@ from rctcert.bounds.engine import default_workers
 from rctcert.errors import InputError
 from rctcert.prove.bnb import Mapper
 from rctcert.prove.cell import CellBounds
-from rctcert.prove.family import Family
+from rctcert.prove.family import CellFamily
 
-_FAMILIES: Mapping[str, Family] = {}
+_FAMILIES: Mapping[str, CellFamily] = {}
 """The families a forked worker evaluates with (inherited from the parent at fork)."""
 
 Job = tuple[str, np.ndarray, np.ndarray, bool, bool]
@@ -43,7 +43,7 @@ def _evaluate_local(job: Job) -> CellBounds:
     return _FAMILIES[key](c, r, lower=lower, upper=upper)
 
 
-def _evaluate_remote(family: Family, c: np.ndarray, r: np.ndarray, lower: bool,
+def _evaluate_remote(family: CellFamily, c: np.ndarray, r: np.ndarray, lower: bool,
                      upper: bool) -> CellBounds:
     return family(c, r, lower=lower, upper=upper)
 
@@ -62,7 +62,7 @@ class Evaluator:
 
     """
 
-    def __init__(self, families: Mapping[str, Family], *, workers: int | None = None,
+    def __init__(self, families: Mapping[str, CellFamily], *, workers: int | None = None,
                  scheduler: Any = None):
         self.families = dict(families)
         self.workers = max(1, default_workers() if workers is None else int(workers))

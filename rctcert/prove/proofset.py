@@ -21,8 +21,10 @@ from typing import Any
 import numpy as np
 
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
+from rctcert.prove.ctargets import velocity_specs
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.targets import Models, digest, relative
+from rctcert.prove.velocity import VelocitySpec
 
 RELAX_MAX_DOF = 3
 """Largest dof for which κ_relax of a nominal controller with a payload is searched per
@@ -96,7 +98,7 @@ class Search:
 
     key: str
     quantity: str
-    specs: tuple[MatrixSpec, ...]
+    specs: tuple[MatrixSpec | VelocitySpec, ...]
     digest: str
     proof: Proof | None = None
 
@@ -109,7 +111,10 @@ class Search:
 
 
 def plan(models: Models) -> dict[str, Search]:
-    """The searches a Problem needs (see :mod:`rctcert.prove.constants`), not yet run."""
+    """The searches a Problem needs (see :mod:`rctcert.prove.constants`), not yet run.
+
+    The M family's first, then the velocity constants' (sups: run before the inf ones).
+    """
     out: dict[str, Search] = {}
 
     def add(key: str, quantity: str, names_exprs: list[tuple[str, Any]]) -> None:
@@ -135,6 +140,8 @@ def plan(models: Models) -> dict[str, Search]:
             models.m_plus > 0 and models.problem.robot.dof <= RELAX_MAX_DOF)):
         add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
                                        relative(mc, e)) for k, e in enumerate(models.upper())])
+    for key, vs in velocity_specs(models).items():  # the C family (rctcert.prove.ctargets)
+        out[key] = Search(key, LAMBDA_MAX, (vs,), digest([vs]))
     return out
 
 

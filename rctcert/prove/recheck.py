@@ -33,7 +33,7 @@ from rctcert.prove.bnb import (
     search_box,
 )
 from rctcert.prove.cell import CellBounder
-from rctcert.prove.family import Family
+from rctcert.prove.family import CellFamily
 from rctcert.prove.model import MassModel
 
 MAX_PROBLEMS = 10
@@ -95,7 +95,7 @@ def _tiling_problem(lo: np.ndarray, hi: np.ndarray, leaf_lo: np.ndarray,
     return None
 
 
-def recheck(model: MassModel | Family, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
+def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_max: np.ndarray, *,
             batch: int = 4096, bounder: CellBounder | None = None,
             mapper: Mapper | None = None) -> Recheck:
     """Verify ``proof`` for ``model`` over the region ``q_min ≤ q ≤ q_max`` (rad or m).

@@ -23,16 +23,18 @@ by pinocchio's inertia sum, in floating point: model.py's caveat about constants
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from rctcert.bounds.vertices import sign_patterns
+from rctcert.bounds.vertices import box_vertices, sign_patterns
 from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import crba
+from rctcert.prove.velocity import VelocitySpec
 
 
 def scale_up(factor: float, value: float) -> float:
@@ -153,6 +155,36 @@ class Models:
             return ca.diag(ca.diag(self.nominal))
         return None
 
+    def velocity_vertices(self) -> np.ndarray:
+        """The velocity box's vertices up to sign (P, n; rad/s or m/s), as the engine's."""
+        return box_vertices(self.problem.qdot_max)
+
+    def bodies(self) -> list[tuple[str, ca.SX]]:
+        """``M_k(q)``, the inertia matrix of one body alone, per body with inertia.
+
+        The bodies are the engine's (:class:`rctcert.dynamics.symbolic.Basis`); each is the
+        CRBA with that body's scale 1, the others 0.
+        """
+        model = self.problem.robot.model
+        out = []
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
+                scales = np.zeros(model.nv)
+                scales[j - 1] = 1.0
+                out.append((str(model.names[j]), crba(model, self.q, scales=scales)))
+        return out
+
+    def payload_unit(self) -> ca.SX:
+        """``M_p(q)`` of a 1 kg point mass at the payload frame's origin (no offset), alone."""
+        model = pin.Model(self.problem.robot.model)
+        for j in range(1, model.njoints):
+            model.inertias[j] = pin.Inertia.Zero()
+        j = self.problem.robot.payload_joint
+        lever = self.problem.robot.payload_placement.act(np.zeros(3))
+        model.inertias[j] = pin.Inertia(1.0, lever, np.zeros((3, 3)))
+        return crba(model, self.q)
+
     def constant(self) -> np.ndarray:
         """The constant controller's M_c: pinocchio's CRBA at the region's centre (kg·m²)."""
         model = self.problem.robot.model
@@ -160,10 +192,16 @@ class Models:
         return np.triu(m) + np.triu(m, 1).T
 
 
-def digest(specs: list[MatrixSpec]) -> str:
-    """SHA-256 of the members' serialised CasADi functions (what a proof was proven for)."""
+def digest(specs: Sequence[MatrixSpec | VelocitySpec]) -> str:
+    """SHA-256 of the members' serialised CasADi functions (what a proof was proven for).
+
+    A velocity spec adds its kind, weights and velocity vertices (its fingerprint).
+    """
     h = hashlib.sha256()
     for s in specs:
-        h.update(s.name.encode())
-        h.update(s.function.serialize().encode())
+        if isinstance(s, MatrixSpec):
+            h.update(s.name.encode())
+            h.update(s.function.serialize().encode())
+        else:
+            h.update(s.fingerprint())
     return h.hexdigest()

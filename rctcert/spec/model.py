@@ -196,7 +196,7 @@ class Sampling:
 
 @dataclass(frozen=True)
 class Proof:
-    """How ``rctcert check --prove`` proves the M-family constants over q.
+    """How ``rctcert check --prove`` proves the M-family and velocity constants over q.
 
     Attributes:
         gap: Relative gap between the proven bound and a value attained at a real point at

@@ -1,0 +1,157 @@
+"""The velocity-linear matrices of a cell, C(q, v) and Ṁ(q, v), and their certified norms.
+
+Both are linear in the first derivatives ``D_k = ∂M/∂q_k`` of M (kg·m² per rad or m):
+
+* Coriolis (eq. 2–3, :func:`rctcert.dynamics.symbolic.christoffel`):
+  ``C(v)_ij = ½ Σ_k v_k (D_k,ij + D_j,ik − D_i,kj)``;
+* the time derivative of M along v: ``Ṁ(v)_ij = Σ_k v_k D_k,ij`` (symmetric), or its
+  diagonal for a diagonal controller.
+
+:func:`apply` maps an interval enclosure of the D_k (midpoint ± radius, per entry) to an
+enclosure of the matrix at each velocity vertex, with the floating-point error of the
+midpoint's sums bounded (Higham §3.1: a sum of m terms of products, in any order, is off
+by at most γ_m times the sum of the absolute terms). :func:`norm_upper` bounds the spectral
+norm of every matrix inside an interval matrix by ``‖mid‖ + ‖rad‖``: ‖mid‖ certified by a
+Cholesky bound (:func:`rctcert.prove.eig.lambda_min_point`) on the symmetric embedding
+``[[0, A], [Aᵀ, 0]]`` (eigenvalues ±σ_i(A)), or on ±A for a symmetric A; ‖rad‖ by the
+smaller of its Frobenius norm and ``sqrt(‖rad‖₁ ‖rad‖_∞)``, both rounded up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rctcert.prove import intervals as iv
+from rctcert.prove.eig import U, lambda_min_point
+
+CORIOLIS = "coriolis"
+"""C(q, v) = Σ_k v_k Γ_k(q), Γ the Christoffel symbols of M (kg·m²/s)."""
+MDOT = "mdot"
+"""Ṁ(q, v) = Σ_k v_k ∂M/∂q_k, symmetric (kg·m²/s)."""
+MDOT_DIAGONAL = "mdot_diagonal"
+"""The diagonal of Ṁ(q, v): a diagonal controller's Ṁ_c."""
+KINDS = (CORIOLIS, MDOT, MDOT_DIAGONAL)
+TINY = 1e-290
+"""Absolute slack for underflow in the products (the relative bounds assume none)."""
+
+
+def _gamma(m: int) -> float:
+    """A float ≥ γ_m = m u / (1 − m u), with margin (m u < 0.01 here)."""
+    return 1.1 * m * U
+
+
+def _terms(d: np.ndarray, kind: str) -> tuple[np.ndarray, ...]:
+    """The tensors T with ``A(v)_ij = Σ_k v_k Σ_T c_T T[..., i, j, k]``, each with its c_T.
+
+    ``d`` is (..., n_k, n, n) with ``d[..., k, i, j] = D_k,ij``; returned as (..., n, n, n)
+    arrays indexed [i, j, k].
+    """
+    t1 = np.moveaxis(d, -3, -1)  # D_k,ij
+    if kind == CORIOLIS:
+        t2 = np.swapaxes(d, -3, -2)  # [i, j, k] -> D_j,ik
+        t3 = np.swapaxes(d, -2, -1)  # [i, j, k] -> D_i,kj
+        return t1, t2, t3
+    if kind == MDOT_DIAGONAL:
+        n = d.shape[-1]
+        return (t1 * np.eye(n)[:, :, None],)
+    return (t1,)
+
+
+def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Enclose ``A(v)`` for every vertex v from the enclosure ``mid ± rad`` of the D_k.
+
+    Args:
+        mid: (N, n_k, n, n) floats, D_k's midpoints (k over all n joints).
+        rad: (N, n_k, n, n) nonnegative floats, their radii.
+        vertices: (P, n) velocities (rad/s or m/s).
+        kind: :data:`CORIOLIS`, :data:`MDOT` or :data:`MDOT_DIAGONAL`.
+
+    Returns:
+        ``(a_mid, a_rad)``, each (N, P, n, n): every matrix A(v) with D inside the
+        enclosure is within ``a_rad`` of ``a_mid``, entry by entry (real arithmetic).
+
+    """
+    n = mid.shape[-1]
+    tm = _terms(mid, kind)
+    tr = _terms(rad, kind)
+    if kind == CORIOLIS:
+        t_mid = tm[0] + tm[1] - tm[2]
+        t_abs = np.abs(tm[0]) + np.abs(tm[1]) + np.abs(tm[2])
+        t_rad = tr[0] + tr[1] + tr[2]
+    else:
+        t_mid, t_abs, t_rad = tm[0], np.abs(tm[0]), tr[0]
+    half = 0.5 if kind == CORIOLIS else 1.0  # exact scaling
+    v = np.asarray(vertices, float)
+    a_mid = half * np.einsum("nijk,pk->npij", t_mid, v)
+    av = np.abs(v)
+    a_abs = half * np.einsum("nijk,pk->npij", t_abs, av)
+    a_rad = half * np.einsum("nijk,pk->npij", t_rad, av)
+    # a_mid: each term passes ≤ 2 (T) + 1 (product) + n (sum) roundings; a_abs and a_rad are
+    # sums of nonnegative terms, off by at most the same relative γ (covered by (1 + g)).
+    g = _gamma(n + 4)
+    return a_mid, iv.up((a_rad + g * a_abs) * (1.0 + g) + TINY)
+
+
+def mag_apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
+              ) -> np.ndarray:
+    """An upper bound of ``|A(v)|`` entrywise over the enclosure ``mid ± rad`` of the D_k."""
+    a_mid, a_rad = apply(mid, rad, vertices, kind)
+    return iv.up(np.abs(a_mid) + a_rad)
+
+
+def radius_norm_upper(rad: np.ndarray) -> np.ndarray:
+    """Upper bound of ‖R‖₂ for every R with |R| ≤ rad entrywise, rad (..., n, n) ≥ 0.
+
+    ‖R‖₂ ≤ ‖ |R| ‖₂ ≤ min(‖rad‖_F, sqrt(‖rad‖₁‖rad‖_∞)) (monotonicity of the spectral
+    norm of nonnegative matrices; Hölder). Sums of nonnegative floats are off by at most
+    γ_m relative (m terms), covered by the factor; square roots rounded up.
+    """
+    n = rad.shape[-1]
+    g = 1.0 + _gamma(n * n + 2)
+    fro = iv.up(np.sqrt(iv.up(np.sum(iv.up(rad * rad), axis=(-1, -2)) * g)))
+    rows = iv.up(np.sum(rad, axis=-1) * g).max(axis=-1)
+    cols = iv.up(np.sum(rad, axis=-2) * g).max(axis=-1)
+    holder = iv.up(np.sqrt(iv.up(rows * cols)))
+    return np.minimum(fro, holder)
+
+
+def point_norm_upper(a: np.ndarray, *, symmetric: bool) -> np.ndarray:
+    """Certified upper bound of ‖A‖₂ for float matrices ``a`` (..., n, n); inf if none.
+
+    A symmetric A: ``max(λmax(A), −λmin(A))``, each certified. A general one: λmax of
+    ``[[0, A], [Aᵀ, 0]]``, whose eigenvalues are ±σ_i(A) (and zeros).
+    """
+    if symmetric:
+        return np.maximum(-lambda_min_point(-a), -lambda_min_point(a))
+    n = a.shape[-1]
+    big = np.zeros((*a.shape[:-2], 2 * n, 2 * n))
+    big[..., :n, n:] = a
+    big[..., n:, :n] = np.swapaxes(a, -1, -2)
+    return -lambda_min_point(-big)
+
+
+def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray:
+    """Upper bound of ‖A‖₂ over every A in the interval matrices ``[lo, hi]`` (..., n, n).
+
+    A symmetric interval matrix (``symmetric``) is read as the symmetric matrices in it.
+    """
+    mid, rad = iv.mid_rad(lo, hi)
+    if symmetric:
+        # |S_ij − ½(mid_ij + mid_ji)| ≤ max(rad_ij, rad_ji) for symmetric S; plus the
+        # rounding of the average (≤ one ulp).
+        mid_s = 0.5 * (mid + np.swapaxes(mid, -1, -2))
+        rad = iv.up(np.maximum(rad, np.swapaxes(rad, -1, -2)) + np.spacing(np.abs(mid_s)))
+        mid = mid_s
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = iv.up(point_norm_upper(mid, symmetric=symmetric) + radius_norm_upper(rad))
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def float_norms(a: np.ndarray) -> np.ndarray:
+    """‖A‖₂ in floating point (largest singular value) of (..., n, n); not a bound."""
+    return np.linalg.svd(a, compute_uv=False)[..., 0]
+
+
+__all__ = ["CORIOLIS", "KINDS", "MDOT", "MDOT_DIAGONAL", "apply", "float_norms", "mag_apply",
+           "norm_upper", "point_norm_upper", "radius_norm_upper"]

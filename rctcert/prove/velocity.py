@@ -1,0 +1,258 @@
+"""Per-cell bounds of the velocity-dependent constants: sup over q̇ of ‖C_c‖, ‖Ṁ_c‖, ‖ΔC‖.
+
+Each constant is ``F(q) = max_v Σ_m w_m ‖A_m(q, v)‖₂`` over the velocity box's vertices v
+(the norms are convex in q̇ and even, so the vertices up to sign are enough, as in the
+sampled engine), with A_m linear in the first derivatives of a matrix function ``M_m(q)``
+(:mod:`rctcert.prove.coriolis`) and weights w_m ≥ 0: one term of weight 1 for ‖C_c‖ and
+‖Ṁ_c‖; for ‖ΔC‖ the triangle inequality over the parameter box, one term per body (weight
+the mass-scale radius x) and one for the payload (:func:`rctcert.prove.targets`).
+
+Over a cell ``c ± r`` (in the joints the terms depend on), each ``D_k = ∂M_m/∂q_k`` is
+enclosed twice, and each entry of A_m(q, v) lies in the intersection of the two images:
+
+* mean-value form: ``A(q) ∈ A(c) + Σ_l [−r_l, r_l] ∂_l A(ξ)``, with A(c) from M's
+  derivatives at the centre (a point, outward rounded) and ``∂_l A`` from the interval
+  Hessian of M over the cell (width O(r): this is what lets small cells converge);
+* the interval hull of the D_k over the cell (better on large cells).
+
+Then ``‖A‖ ≤ ‖mid‖ + ‖rad‖`` certified (:func:`rctcert.prove.coriolis.norm_upper`), per
+vertex, and the weighted sum, rounded up. The value at the centre (floating point, the
+best vertex) is a value of F reached at a real point. Units: kg·m²/s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from rctcert.prove import coriolis as co
+from rctcert.prove import intervals as iv
+from rctcert.prove.cell import CellBounds
+from rctcert.prove.family import Family, MatrixSpec
+from rctcert.prove.interpreter import IntervalFunction
+from rctcert.prove.model import MassModel, unpack_upper
+
+
+@dataclass(frozen=True)
+class VelocitySpec:
+    """A velocity-dependent constant as picklable functions: what a search is over.
+
+    Attributes:
+        name: What it is, for messages (e.g. ``"C_c nominal"``).
+        kind: :data:`~rctcert.prove.coriolis.CORIOLIS`, ``MDOT`` or ``MDOT_DIAGONAL``.
+        functions: Per term, a CasADi SX function q (n) → M_m(q) (n×n, symmetric).
+        weights: Per term, its weight w_m ≥ 0 (a float; the bound uses it as given).
+        vertices: The velocity vertices v (P × n, rad/s or m/s).
+        revolute: Per joint, revolute (the terms are 2π-periodic in it: functions of M's
+            graph, which depends on q_i through sin and cos of q_i and 2q_i).
+
+    """
+
+    name: str
+    kind: str
+    functions: tuple[ca.Function, ...]
+    weights: tuple[float, ...]
+    vertices: tuple[tuple[float, ...], ...]
+    revolute: tuple[bool, ...]
+
+    @classmethod
+    def of(cls, name: str, kind: str, q: ca.SX, exprs: Sequence[ca.SX],
+           weights: Sequence[float], vertices: np.ndarray, revolute: Sequence[bool]
+           ) -> VelocitySpec:
+        """The spec of the SX expressions ``exprs`` of the symbol ``q``."""
+        if kind not in co.KINDS:
+            raise ValueError(f"kind must be one of {co.KINDS}, not {kind!r}")
+        if len(exprs) != len(weights) or not exprs or min(weights) < 0:
+            raise ValueError("one nonnegative weight per term, at least one term")
+        tag = "_".join(re.findall(r"[A-Za-z0-9]+", name))
+        fns = tuple(ca.Function(f"rct_{tag}_{k}", [q], [e]) for k, e in enumerate(exprs))
+        return cls(name, kind, fns, tuple(float(w) for w in weights),
+                   tuple(tuple(float(x) for x in row) for row in np.asarray(vertices, float)),
+                   tuple(bool(r) for r in revolute))
+
+    def fingerprint(self) -> bytes:
+        """Everything the bound depends on, as bytes (for the proof's digest)."""
+        h = hashlib.sha256()
+        h.update(f"{self.name}|{self.kind}|{self.weights!r}|{self.vertices!r}|"
+                 f"{self.revolute!r}".encode())
+        for f in self.functions:
+            h.update(f.serialize().encode())
+        return h.digest()
+
+    def models(self) -> list[MassModel]:
+        """Each term as a :class:`MassModel` (fresh symbol, structural dependencies)."""
+        return [MatrixSpec(self.name, f, self.revolute).model() for f in self.functions]
+
+
+class _Term:
+    """Enclosures of the D_k of one term over cells in its active joints."""
+
+    def __init__(self, model: MassModel):
+        self.model = model
+        self.n = model.n
+        self.active = np.array(model.active, dtype=int)
+        self.d = len(self.active)
+        fns = model.taylor_functions()
+        self._value_fn = fns["value"]
+        self._value = IntervalFunction(fns["value"])
+        self._hessian = IntervalFunction(fns["hessian"])
+
+    def _full(self, x: np.ndarray) -> np.ndarray:
+        out = np.zeros((x.shape[0], self.n))
+        out[:, self.active] = x
+        return out
+
+    def _derivs(self, flat: np.ndarray) -> np.ndarray:
+        """(N, t·d) column-major ∂M_u/∂q_A → (N, n, n, n), axis 1 the joint (all n)."""
+        size, t = flat.shape[0], self.n * (self.n + 1) // 2
+        out = np.zeros((size, self.n, self.n, self.n))
+        out[:, self.active] = unpack_upper(flat.reshape(size, self.d, t), self.n)
+        return out
+
+    def enclose(self, centre: np.ndarray, radius: np.ndarray
+                ) -> tuple[iv.Pair, iv.Pair, list[iv.Pair]]:
+        """``(D at the centre, D over the box, [∂_l D over the box for active l])``.
+
+        Each as midpoint and radius, (N, n, n, n); ``centre``, ``radius`` (N, d).
+        """
+        lo, hi = iv.down(centre - radius), iv.up(centre + radius)
+        _, (gc_lo, gc_hi) = self._value.points(self._full(centre))
+        _, (gb_lo, gb_hi) = self._value((self._full(lo), self._full(hi)))
+        at_c = iv.mid_rad(self._derivs(gc_lo), self._derivs(gc_hi))
+        box = iv.mid_rad(self._derivs(gb_lo), self._derivs(gb_hi))
+        size, t, d = centre.shape[0], self.n * (self.n + 1) // 2, self.d
+        [(h_lo, h_hi)] = self._hessian((self._full(lo), self._full(hi)))
+        h_lo = h_lo.reshape(size, d, t, d).transpose(0, 2, 3, 1)  # (N, t, k, l)
+        h_hi = h_hi.reshape(size, d, t, d).transpose(0, 2, 3, 1)
+        h_lo = np.maximum(h_lo, np.swapaxes(h_lo, -1, -2))  # ∂²_kl = ∂²_lk: intersect
+        h_hi = np.minimum(h_hi, np.swapaxes(h_hi, -1, -2))
+        slopes = []
+        for col in range(d):
+            s_lo = np.ascontiguousarray(np.swapaxes(h_lo[..., col], 1, 2)).reshape(size, -1)
+            s_hi = np.ascontiguousarray(np.swapaxes(h_hi[..., col], 1, 2)).reshape(size, -1)
+            slopes.append(iv.mid_rad(self._derivs(s_lo), self._derivs(s_hi)))
+        return at_c, box, slopes
+
+    def derivs_at(self, q: np.ndarray) -> np.ndarray:
+        """D_k at one configuration q (n), floating point, (1, n, n, n)."""
+        grad = np.asarray(self._value_fn(q)[1].full())  # (t, d)
+        return self._derivs(grad.T.reshape(1, -1))
+
+
+class VelocityFamily:
+    """Per-cell upper bounds of ``F(q) = max_v Σ_m w_m ‖A_m(q, v)‖`` (see module docstring).
+
+    Has the interface of :class:`~rctcert.prove.family.Family` that the branch and bound,
+    the re-check and the evaluators use (``n``, ``revolute``, ``active``, ``specs``,
+    ``__call__``, ``eigenvalues``) for a search of a sup (``upper`` only).
+
+    Args:
+        spec: What to bound.
+
+    """
+
+    def __init__(self, spec: VelocitySpec):
+        self.spec = spec
+        self.specs = (spec,)
+        self.kind = spec.kind
+        self.weights = np.array(spec.weights)
+        self.vertices = np.array(spec.vertices, dtype=float)
+        self.terms = [_Term(m) for m in spec.models()]
+        self.n = self.terms[0].n
+        self.revolute = spec.revolute
+        self.active = tuple(sorted(set().union(*(m.model.active for m in self.terms))))
+        if not self.active:
+            raise ValueError(f"{spec.name}: no term depends on any joint: nothing to search")
+        self._cols = [np.array([self.active.index(j) for j in t.active], dtype=int)
+                      for t in self.terms]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["spec"])  # type: ignore[misc]
+
+    def enclosure(self, term: int, centre: np.ndarray, radius: np.ndarray,
+                  velocities: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Interval enclosure ``[lo, hi]`` of ``A_m(q, v)`` over each cell, per velocity.
+
+        Args:
+            term: Which term m.
+            centre: (N, d_m) cell centres in the term's active joints.
+            radius: (N, d_m) their half-widths.
+            velocities: (P, n) velocities (default: the spec's vertices).
+
+        Returns:
+            ``lo, hi`` (N, P, n, n), A at the centres in floating point (N, P, n, n), and
+            each joint's share of the mean-value spread (N, d_m), for splitting.
+
+        """
+        t = self.terms[term]
+        v = self.vertices if velocities is None else np.asarray(velocities, float)
+        (c_mid, c_rad), (b_mid, b_rad), slopes = t.enclose(centre, radius)
+        a_mid, a_rad = co.apply(c_mid, c_rad, v, self.kind)
+        spread = np.zeros_like(a_mid)
+        share = np.zeros((centre.shape[0], t.d))
+        for col, (s_mid, s_rad) in enumerate(slopes):
+            part = iv.up(radius[:, col, None, None, None]
+                         * co.mag_apply(s_mid, s_rad, v, self.kind))
+            spread = iv.up(spread + part)
+            share[:, col] = np.linalg.norm(part.max(axis=1), axis=(-1, -2))
+        h_mid, h_rad = co.apply(b_mid, b_rad, v, self.kind)
+        lo = np.maximum(iv.down(iv.down(a_mid - a_rad) - spread), iv.down(h_mid - h_rad))
+        hi = np.minimum(iv.up(iv.up(a_mid + a_rad) + spread), iv.up(h_mid + h_rad))
+        return lo, hi, a_mid, share
+
+    def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = False,
+                 upper: bool = True) -> CellBounds:
+        """Bounds over the cells ``centre ± radius`` (N, d), d = |active|; sup only."""
+        if lower:
+            raise ValueError("a velocity constant is a sup: no lower bound is computed")
+        centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
+        size, d = centre.shape
+        total = np.zeros((size, len(self.vertices)))
+        value = np.zeros_like(total)
+        split = np.zeros((size, d))
+        for m, (cols, w) in enumerate(zip(self._cols, self.weights, strict=True)):
+            lo, hi, mid, share = self.enclosure(m, centre[:, cols], radius[:, cols])
+            b = co.norm_upper(lo, hi, symmetric=self.kind != co.CORIOLIS)
+            c = co.float_norms(mid)
+            total = iv.up(total + iv.up(w * b))
+            value = value + w * c
+            split[:, cols] += w * share
+        total = np.where(np.isnan(total), np.inf, total)
+        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=total.max(axis=1),
+                          centre_min=np.full(size, -np.inf), centre_max=value.max(axis=1),
+                          rho=np.full(size, np.inf), split=split)
+
+    def value(self, q: np.ndarray) -> float:
+        """F(q) in floating point (a value reached at q, at the best vertex)."""
+        total = np.zeros(len(self.vertices))
+        for term, w in zip(self.terms, self.weights, strict=True):
+            d = term.derivs_at(np.asarray(q, float))
+            a, _ = co.apply(d, np.zeros_like(d), self.vertices, self.kind)
+            total = total + w * co.float_norms(a)[0]
+        return float(total.max())
+
+    def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
+        """``(−inf, F(q))``: the family interface's (inf side, sup side) at q."""
+        return -np.inf, self.value(q)
+
+
+def build_family(specs: Sequence[MatrixSpec | VelocitySpec]) -> Family | VelocityFamily:
+    """The family that evaluates a search's members (matrix functions or one velocity spec)."""
+    if len(specs) == 1 and isinstance(specs[0], VelocitySpec):
+        return VelocityFamily(specs[0])
+    if all(isinstance(s, MatrixSpec) for s in specs):
+        return Family.of([s for s in specs if isinstance(s, MatrixSpec)])
+    raise ValueError("a search is over matrix functions or over one velocity spec")
+
+
+__all__ = ["VelocityFamily", "VelocitySpec", "build_family"]

@@ -1,0 +1,187 @@
+"""Proven velocity constants (Cc_max, Mcdot_max, dC_max): closed form, containment, artefact.
+
+References are independent of the proof's body-frame CRBA: the planar arm's closed form
+(tests/closed_form.py, numpy from the rigid-body equations) and, for ur5, the world-frame
+mirror of rctcert.dynamics.symbolic (∂M from Jacobians, Christoffel symbols in numpy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+
+import closed_form as cf
+import numpy as np
+import pytest
+
+from rctcert.dynamics.symbolic import Basis, christoffel
+from rctcert.problem import resolve
+from rctcert.prove import coriolis as co
+from rctcert.prove.artefact import recheck
+from rctcert.prove.constants import prove_constants
+from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, velocity_specs
+from rctcert.prove.proofset import ProofSet, ProofStatus
+from rctcert.prove.targets import Models
+from rctcert.prove.velocity import VelocityFamily, VelocitySpec
+from rctcert.spec import load_spec
+
+GAP = 0.05
+MIRROR_TOL = 1e-9
+"""Relative agreement of the world-frame mirror and the CRBA graph (float rounding of two
+formulations, and rotation entries snapped within 1e-10: rctcert.prove.model)."""
+
+
+@functools.cache
+def problem(name: str):
+    return resolve(load_spec(f"specs/{name}.toml"))
+
+
+@functools.cache
+def planar_proof() -> ProofSet:
+    return prove_constants(problem("planar_2link"), gap=GAP, workers=1)
+
+
+def planar_truth() -> dict[str, float]:
+    """sup over a dense q2 grid (critical points included), every velocity sign pattern and
+    every parameter vertex of ‖C_c‖, ‖Ṁ_c‖ and ‖ΔC‖, from the closed form.
+
+    The grid's maximum is a lower bound of the sup over the region; the norms are convex in
+    q̇ and in the parameters (C is linear in both), so the box vertices are exact there.
+    """
+    p = problem("planar_2link")
+    x, m_hi = p.spec.uncertainty.mass_scale, p.spec.uncertainty.payload_mass[1]
+    lo, hi = p.q_min[1], p.q_max[1]
+    crit = [k * np.pi / 2 for k in range(-8, 9) if lo <= k * np.pi / 2 <= hi]
+    q2 = np.concatenate([np.linspace(lo, hi, 4001), crit])
+    q = np.stack([np.zeros_like(q2), q2], axis=1)
+    nom = cf.robot(q)
+    vmax = p.qdot_max
+    vs = [np.array([a * vmax[0], b * vmax[1]]) for a in (-1, 1) for b in (-1, 1)]
+    cc = max(np.linalg.norm(nom.coriolis(v), ord=2, axis=(1, 2)).max() for v in vs)
+    mdot = max(np.linalg.norm(v[1] * nom.dM2, ord=2, axis=(1, 2)).max() for v in vs)
+    dc = 0.0
+    for s1, s2, m in itertools.product((1 - x, 1 + x), (1 - x, 1 + x), (0.0, m_hi)):
+        real = cf.robot(q, (s1, s2), m)
+        for v in vs:
+            diff = real.coriolis(v) - nom.coriolis(v)
+            dc = max(dc, float(np.linalg.norm(diff, ord=2, axis=(1, 2)).max()))
+    return {"Cc_max": float(cc), "Mcdot_max": float(mdot), "dC_max": dc}
+
+
+def test_planar_velocity_constants_against_closed_form() -> None:
+    ps = planar_proof()
+    for name, truth in planar_truth().items():
+        c = ps.constants[name]
+        assert c.status == ProofStatus.PROVEN, name
+        assert c.kind == "sup"
+        assert c.bound >= truth, (name, c.bound, truth)  # never below the truth
+        # planar: the triangle bound of ΔC is exact (C_1 = 0, C_2 ∥ C_p), so every
+        # attained value is a value of the truth's function
+        assert c.attained <= truth * (1 + 1e-9), name
+        assert c.bound <= truth * (1 + 1.01 * GAP), (name, c.bound, truth)
+        assert c.searches and c.cells > 0
+
+
+def _ur5_family(kind: str) -> tuple[VelocityFamily, Models]:
+    m = Models(problem("ur5"))
+    spec = VelocitySpec.of(f"test {kind}", kind, m.q, [m.nominal], [1.0],
+                           m.velocity_vertices(), m.revolute)
+    return VelocityFamily(spec), m
+
+
+@pytest.mark.parametrize("kind", [co.CORIOLIS, co.MDOT, co.MDOT_DIAGONAL])
+def test_random_points_inside_the_cell_enclosures(kind: str) -> None:
+    """10⁵ (q, q̇) pairs, q in 1000 random cells, q̇ uniform in the velocity box."""
+    fam, m = _ur5_family(kind)
+    p = m.problem
+    rng = np.random.default_rng(7)
+    cells, per = 1000, 100
+    d = len(fam.active)
+    act = list(fam.active)
+    radius = rng.choice([0.02, 0.1, 0.3], size=(cells, 1)) * np.ones((1, d))
+    centre = rng.uniform(p.q_min[act] + radius, p.q_max[act] - radius)
+    v = rng.uniform(-1, 1, (per, p.robot.dof)) * p.qdot_max
+    lo, hi, _, _ = fam.enclosure(0, centre, radius, v)  # (cells, per, n, n)
+    cb = fam(centre, radius)
+    bound = cb.lam_max
+    pts = centre[:, None] + radius[:, None] * rng.uniform(-1, 1, (cells, per, d))
+    q = np.zeros((cells * per, p.robot.dof))
+    q[:, act] = pts.reshape(-1, d)
+    basis = Basis(p.robot.model, p.robot.payload_joint, p.robot.payload_placement)
+    dm = basis.bodies(q).dM.sum(axis=1)  # (N, n, n, n), last axis the joint
+    vel = np.tile(v, (cells, 1))
+    if kind == co.CORIOLIS:
+        a = np.einsum("bijk,bk->bij", christoffel(dm), vel)
+    else:
+        a = np.einsum("bijk,bk->bij", dm, vel)
+        if kind == co.MDOT_DIAGONAL:
+            a = a * np.eye(p.robot.dof)
+    a = a.reshape(cells, per, p.robot.dof, p.robot.dof)
+    scale = MIRROR_TOL * np.abs(a).max(axis=(-1, -2), keepdims=True)
+    assert np.all(lo <= a + scale) and np.all(a - scale <= hi)
+    norms = np.linalg.norm(a, ord=2, axis=(-1, -2)).max(axis=1)
+    assert np.all(norms <= bound * (1 + MIRROR_TOL))
+    # not vacuous: on the smallest cells the bound is close to the value at the centre
+    small = radius[:, 0] == 0.02
+    assert np.median(bound[small] / cb.centre_max[small]) < 1.1
+
+
+def test_norm_bounds_against_brute_force_on_random_interval_matrices() -> None:
+    rng = np.random.default_rng(3)
+    for symmetric in (False, True):
+        mid = rng.normal(size=(200, 5, 5))
+        rad = np.abs(rng.normal(size=(200, 5, 5))) * rng.choice([1e-8, 1e-3, 0.3], (200, 1, 1))
+        if symmetric:
+            mid, rad = mid + np.swapaxes(mid, 1, 2), rad + np.swapaxes(rad, 1, 2)
+        bound = co.norm_upper(mid - rad, mid + rad, symmetric=symmetric)
+        for _ in range(50):
+            e = rng.uniform(-1, 1, mid.shape)
+            if symmetric:
+                e = np.triu(e) + np.swapaxes(np.triu(e, 1), 1, 2)
+            a = mid + rad * np.sign(e)  # vertices: where the norm (convex) is largest
+            assert np.all(np.linalg.norm(a, ord=2, axis=(1, 2)) <= bound)
+        # the point norm bound is tight: within 1e-12 of the float norm
+        pt = co.point_norm_upper(mid, symmetric=symmetric)
+        ref = np.linalg.norm(mid, ord=2, axis=(1, 2))
+        assert np.all(pt >= ref) and np.all(pt <= ref * (1 + 1e-12))
+
+
+def test_velocity_specs_follow_the_controller(tmp_path) -> None:
+    base = open("specs/planar_2link.toml").read()
+    spec = tmp_path / "none.toml"
+    spec.write_text(base.replace("[controller]", '[controller]\ncoriolis = "none"\n'
+                                 'inertia = "constant"'))
+    p = resolve(load_spec(spec))
+    keys = set(velocity_specs(Models(p)))
+    assert keys == {DC_KEY}  # C_c = 0 and Ṁ_c = 0 need no search; ΔC = C does
+    ps = prove_constants(p, gap=GAP, workers=1)
+    assert ps.constants["Cc_max"].bound == 0.0 and ps.constants["Mcdot_max"].bound == 0.0
+    c = cf.robot(np.array([[0.0, np.pi / 2]]), (1 + p.spec.uncertainty.mass_scale,) * 2,
+                 p.spec.uncertainty.payload_mass[1]).coriolis(p.qdot_max)
+    assert ps.constants["dC_max"].bound >= np.linalg.norm(c[0], ord=2)
+
+
+def test_a_tampered_velocity_leaf_fails_the_recheck(tmp_path) -> None:
+    p = problem("planar_2link")
+    ps = planar_proof()
+    path = tmp_path / "proof.npz"
+    back = ProofSet.read(path, sha256=ps.write(path))
+    assert recheck(back, p) == []
+    for key in (CC_KEY, MCDOT_KEY, DC_KEY):
+        s = back.searches[key]
+        lo, hi, b = s.proof.leaves
+        tampered = b.copy()
+        tampered[0] *= 0.9  # a leaf claims less than it proves
+        proof = dataclasses.replace(s.proof, leaves=(lo, hi, tampered),
+                                    bound=float(tampered.max()))
+        altered = dataclasses.replace(back, searches={**back.searches,
+                                                      key: dataclasses.replace(s, proof=proof)})
+        msgs = recheck(altered, p)
+        assert any(key in m and "leaf 0" in m for m in msgs), (key, msgs)
+    # another velocity box is not what was proven
+    spec = tmp_path / "faster.toml"
+    spec.write_text(open("specs/planar_2link.toml").read().replace(
+        "qdot_max = [1.0, 1.5]", "qdot_max = [1.0, 2.5]"))
+    msgs = recheck(back, resolve(load_spec(spec)))
+    assert any("qdot_max" in m for m in msgs) and any("digest" in m for m in msgs), msgs
