@@ -92,14 +92,17 @@ def _ur5_family(kind: str) -> tuple[VelocityFamily, Models]:
 
 @pytest.mark.parametrize("kind", [co.CORIOLIS, co.MDOT, co.MDOT_DIAGONAL])
 def test_random_points_inside_the_cell_enclosures(kind: str) -> None:
-    """10⁵ (q, q̇) pairs, q in 1000 random cells, q̇ uniform in the velocity box."""
+    """10⁵ (q, q̇) pairs, q in 1000 random cells, q̇ uniform in the velocity box.
+
+    Cells of 0.01 and 0.02 rad get the corner bound (rctcert.prove.vcorners) as well.
+    """
     fam, m = _ur5_family(kind)
     p = m.problem
     rng = np.random.default_rng(7)
     cells, per = 1000, 100
     d = len(fam.active)
     act = list(fam.active)
-    radius = rng.choice([0.02, 0.1, 0.3], size=(cells, 1)) * np.ones((1, d))
+    radius = rng.choice([0.01, 0.02, 0.1, 0.3], size=(cells, 1)) * np.ones((1, d))
     centre = rng.uniform(p.q_min[act] + radius, p.q_max[act] - radius)
     v = rng.uniform(-1, 1, (per, p.robot.dof)) * p.qdot_max
     lo, hi, _, _ = fam.enclosure(0, centre, radius, v)  # (cells, per, n, n)
@@ -123,8 +126,14 @@ def test_random_points_inside_the_cell_enclosures(kind: str) -> None:
     norms = np.linalg.norm(a, ord=2, axis=(-1, -2)).max(axis=1)
     assert np.all(norms <= bound * (1 + MIRROR_TOL))
     # not vacuous: on the smallest cells the bound is close to the value at the centre
-    small = radius[:, 0] == 0.02
-    assert np.median(bound[small] / cb.centre_max[small]) < 1.1
+    small = radius[:, 0] == 0.01
+    excess = np.median(bound[small] / cb.centre_max[small]) - 1
+    lo1, hi1, _, _ = fam.enclosure(0, centre[small], radius[small])
+    first = co.norm_upper(lo1, hi1, symmetric=kind != co.CORIOLIS).max(axis=1)
+    first_excess = np.median(first / cb.centre_max[small]) - 1
+    print(f"{kind}: median excess over the centre at 0.01 rad: {excess:.4f} "
+          f"(first-order form alone {first_excess:.4f})")
+    assert excess < 0.03 and excess < first_excess  # the corner bound helps
 
 
 def test_norm_bounds_against_brute_force_on_random_interval_matrices() -> None:

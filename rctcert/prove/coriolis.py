@@ -64,7 +64,7 @@ def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
     Args:
         mid: (N, n_k, n, n) floats, D_k's midpoints (k over all n joints).
         rad: (N, n_k, n, n) nonnegative floats, their radii.
-        vertices: (P, n) velocities (rad/s or m/s).
+        vertices: (P, n) velocities (rad/s or m/s), or (N, P, n): P per matrix.
         kind: :data:`CORIOLIS`, :data:`MDOT` or :data:`MDOT_DIAGONAL`.
 
     Returns:
@@ -83,10 +83,11 @@ def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
         t_mid, t_abs, t_rad = tm[0], np.abs(tm[0]), tr[0]
     half = 0.5 if kind == CORIOLIS else 1.0  # exact scaling
     v = np.asarray(vertices, float)
-    a_mid = half * np.einsum("nijk,pk->npij", t_mid, v)
+    how = "nijk,pk->npij" if v.ndim == 2 else "nijk,npk->npij"
+    a_mid = half * np.einsum(how, t_mid, v)
     av = np.abs(v)
-    a_abs = half * np.einsum("nijk,pk->npij", t_abs, av)
-    a_rad = half * np.einsum("nijk,pk->npij", t_rad, av)
+    a_abs = half * np.einsum(how, t_abs, av)
+    a_rad = half * np.einsum(how, t_rad, av)
     # a_mid: each term passes ≤ 2 (T) + 1 (product) + n (sum) roundings; a_abs and a_rad are
     # sums of nonnegative terms, off by at most the same relative γ (covered by (1 + g)).
     g = _gamma(n + 4)

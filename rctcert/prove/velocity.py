@@ -16,8 +16,11 @@ enclosed twice, and each entry of A_m(q, v) lies in the intersection of the two 
 * the interval hull of the D_k over the cell (better on large cells).
 
 Then ``‖A‖ ≤ ‖mid‖ + ‖rad‖`` certified (:func:`rctcert.prove.coriolis.norm_upper`), per
-vertex, and the weighted sum, rounded up. The value at the centre (floating point, the
-best vertex) is a value of F reached at a real point. Units: kg·m²/s.
+vertex, and the weighted sum, rounded up. On small cells the vertices with the largest
+bound also get the second-order corner bound of :mod:`rctcert.prove.vcorners` (the
+smaller is kept). The enclosures of ∂M come from :mod:`rctcert.prove.derivs`. The value
+at the centre (floating point, the best vertex) is a value of F reached at a real point.
+Units: kg·m²/s.
 """
 
 from __future__ import annotations
@@ -31,12 +34,14 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rctcert.bounds.vertices import sign_patterns
 from rctcert.prove import coriolis as co
 from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounds
+from rctcert.prove.derivs import Pieces, TermEnclosure
 from rctcert.prove.family import Family, MatrixSpec
-from rctcert.prove.interpreter import IntervalFunction
-from rctcert.prove.model import MassModel, unpack_upper
+from rctcert.prove.model import MassModel
+from rctcert.prove.vcorners import CORNER_RADIUS, TOP_VERTICES, corner_bound
 
 
 @dataclass(frozen=True)
@@ -90,61 +95,6 @@ class VelocitySpec:
         return [MatrixSpec(self.name, f, self.revolute).model() for f in self.functions]
 
 
-class _Term:
-    """Enclosures of the D_k of one term over cells in its active joints."""
-
-    def __init__(self, model: MassModel):
-        self.model = model
-        self.n = model.n
-        self.active = np.array(model.active, dtype=int)
-        self.d = len(self.active)
-        fns = model.taylor_functions()
-        self._value_fn = fns["value"]
-        self._value = IntervalFunction(fns["value"])
-        self._hessian = IntervalFunction(fns["hessian"])
-
-    def _full(self, x: np.ndarray) -> np.ndarray:
-        out = np.zeros((x.shape[0], self.n))
-        out[:, self.active] = x
-        return out
-
-    def _derivs(self, flat: np.ndarray) -> np.ndarray:
-        """(N, t·d) column-major ∂M_u/∂q_A → (N, n, n, n), axis 1 the joint (all n)."""
-        size, t = flat.shape[0], self.n * (self.n + 1) // 2
-        out = np.zeros((size, self.n, self.n, self.n))
-        out[:, self.active] = unpack_upper(flat.reshape(size, self.d, t), self.n)
-        return out
-
-    def enclose(self, centre: np.ndarray, radius: np.ndarray
-                ) -> tuple[iv.Pair, iv.Pair, list[iv.Pair]]:
-        """``(D at the centre, D over the box, [∂_l D over the box for active l])``.
-
-        Each as midpoint and radius, (N, n, n, n); ``centre``, ``radius`` (N, d).
-        """
-        lo, hi = iv.down(centre - radius), iv.up(centre + radius)
-        _, (gc_lo, gc_hi) = self._value.points(self._full(centre))
-        _, (gb_lo, gb_hi) = self._value((self._full(lo), self._full(hi)))
-        at_c = iv.mid_rad(self._derivs(gc_lo), self._derivs(gc_hi))
-        box = iv.mid_rad(self._derivs(gb_lo), self._derivs(gb_hi))
-        size, t, d = centre.shape[0], self.n * (self.n + 1) // 2, self.d
-        [(h_lo, h_hi)] = self._hessian((self._full(lo), self._full(hi)))
-        h_lo = h_lo.reshape(size, d, t, d).transpose(0, 2, 3, 1)  # (N, t, k, l)
-        h_hi = h_hi.reshape(size, d, t, d).transpose(0, 2, 3, 1)
-        h_lo = np.maximum(h_lo, np.swapaxes(h_lo, -1, -2))  # ∂²_kl = ∂²_lk: intersect
-        h_hi = np.minimum(h_hi, np.swapaxes(h_hi, -1, -2))
-        slopes = []
-        for col in range(d):
-            s_lo = np.ascontiguousarray(np.swapaxes(h_lo[..., col], 1, 2)).reshape(size, -1)
-            s_hi = np.ascontiguousarray(np.swapaxes(h_hi[..., col], 1, 2)).reshape(size, -1)
-            slopes.append(iv.mid_rad(self._derivs(s_lo), self._derivs(s_hi)))
-        return at_c, box, slopes
-
-    def derivs_at(self, q: np.ndarray) -> np.ndarray:
-        """D_k at one configuration q (n), floating point, (1, n, n, n)."""
-        grad = np.asarray(self._value_fn(q)[1].full())  # (t, d)
-        return self._derivs(grad.T.reshape(1, -1))
-
-
 class VelocityFamily:
     """Per-cell upper bounds of ``F(q) = max_v Σ_m w_m ‖A_m(q, v)‖`` (see module docstring).
 
@@ -163,7 +113,7 @@ class VelocityFamily:
         self.kind = spec.kind
         self.weights = np.array(spec.weights)
         self.vertices = np.array(spec.vertices, dtype=float)
-        self.terms = [_Term(m) for m in spec.models()]
+        self.terms = [TermEnclosure(m) for m in spec.models()]
         self.n = self.terms[0].n
         self.revolute = spec.revolute
         self.active = tuple(sorted(set().union(*(m.model.active for m in self.terms))))
@@ -171,6 +121,7 @@ class VelocityFamily:
             raise ValueError(f"{spec.name}: no term depends on any joint: nothing to search")
         self._cols = [np.array([self.active.index(j) for j in t.active], dtype=int)
                       for t in self.terms]
+        self._signs = [sign_patterns(t.d) for t in self.terms]
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}
@@ -181,7 +132,7 @@ class VelocityFamily:
     def enclosure(self, term: int, centre: np.ndarray, radius: np.ndarray,
                   velocities: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Interval enclosure ``[lo, hi]`` of ``A_m(q, v)`` over each cell, per velocity.
+        """First-order interval enclosure ``[lo, hi]`` of ``A_m(q, v)`` over each cell.
 
         Args:
             term: Which term m.
@@ -194,25 +145,43 @@ class VelocityFamily:
             each joint's share of the mean-value spread (N, d_m), for splitting.
 
         """
-        t = self.terms[term]
+        pieces = self.terms[term].enclose(centre, radius)
         v = self.vertices if velocities is None else np.asarray(velocities, float)
-        (c_mid, c_rad), (b_mid, b_rad), slopes = t.enclose(centre, radius)
-        a_mid, a_rad = co.apply(c_mid, c_rad, v, self.kind)
+        return self._first_order(pieces, radius, v)
+
+    def _first_order(self, pieces: Pieces, radius: np.ndarray, v: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        kind = self.kind
+        a_mid, a_rad = co.apply(*pieces.at_centre, v, kind)
         spread = np.zeros_like(a_mid)
-        share = np.zeros((centre.shape[0], t.d))
-        for col, (s_mid, s_rad) in enumerate(slopes):
-            part = iv.up(radius[:, col, None, None, None]
-                         * co.mag_apply(s_mid, s_rad, v, self.kind))
+        share = np.zeros(radius.shape)
+        for col, (s_mid, s_rad) in enumerate(pieces.slopes):
+            part = iv.up(radius[:, col, None, None, None] * co.mag_apply(s_mid, s_rad, v, kind))
             spread = iv.up(spread + part)
             share[:, col] = np.linalg.norm(part.max(axis=1), axis=(-1, -2))
-        h_mid, h_rad = co.apply(b_mid, b_rad, v, self.kind)
+        h_mid, h_rad = co.apply(*pieces.hull, v, kind)
         lo = np.maximum(iv.down(iv.down(a_mid - a_rad) - spread), iv.down(h_mid - h_rad))
         hi = np.minimum(iv.up(iv.up(a_mid + a_rad) + spread), iv.up(h_mid + h_rad))
         return lo, hi, a_mid, share
 
+    def _second_order(self, term: int, pieces: Pieces, centre: np.ndarray,
+                      radius: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Corner bound (N, K) at per-cell vertices ``v`` (N, K, n) (:mod:`vcorners`)."""
+        kind = self.kind
+        return corner_bound(
+            co.apply(*pieces.at_centre, v, kind),
+            [co.apply(*g, v, kind) for g in self.terms[term].centre_slopes(centre)],
+            [co.apply(*s, v, kind) for s in pieces.slopes], radius, self._signs[term],
+            symmetric=kind != co.CORIOLIS)
+
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = False,
                  upper: bool = True) -> CellBounds:
-        """Bounds over the cells ``centre ± radius`` (N, d), d = |active|; sup only."""
+        """Bounds over the cells ``centre ± radius`` (N, d), d = |active|; sup only.
+
+        Every vertex gets the first-order bound; on cells no wider than
+        :data:`CORNER_RADIUS`, the :data:`TOP_VERTICES` with the largest (weighted sum over
+        the terms) get the smaller of it and the corner bound.
+        """
         if lower:
             raise ValueError("a velocity constant is a sup: no lower bound is computed")
         centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
@@ -220,15 +189,32 @@ class VelocityFamily:
         total = np.zeros((size, len(self.vertices)))
         value = np.zeros_like(total)
         split = np.zeros((size, d))
+        kept = []
         for m, (cols, w) in enumerate(zip(self._cols, self.weights, strict=True)):
-            lo, hi, mid, share = self.enclosure(m, centre[:, cols], radius[:, cols])
-            b = co.norm_upper(lo, hi, symmetric=self.kind != co.CORIOLIS)
-            c = co.float_norms(mid)
-            total = iv.up(total + iv.up(w * b))
-            value = value + w * c
+            pieces = self.terms[m].enclose(centre[:, cols], radius[:, cols])
+            lo, hi, mid, share = self._first_order(pieces, radius[:, cols], self.vertices)
+            first = co.norm_upper(lo, hi, symmetric=self.kind != co.CORIOLIS)
+            kept.append((pieces, first))
+            total = iv.up(total + iv.up(w * first))
+            value = value + w * co.float_norms(mid)
             split[:, cols] += w * share
         total = np.where(np.isnan(total), np.inf, total)
-        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=total.max(axis=1),
+        bound = total.max(axis=1)
+        near = np.flatnonzero(radius.max(axis=1) <= CORNER_RADIUS)
+        if near.size:
+            k = min(TOP_VERTICES, total.shape[1])
+            top = np.argsort(-total[near], axis=1, kind="stable")[:, :k]  # (N', K)
+            best = np.zeros((len(near), k))
+            for m, (cols, w) in enumerate(zip(self._cols, self.weights, strict=True)):
+                pieces, first = kept[m]
+                second = self._second_order(m, pieces.rows(near), centre[near][:, cols],
+                                            radius[near][:, cols], self.vertices[top])
+                kept_first = np.take_along_axis(first[near], top, 1)
+                best = iv.up(best + iv.up(w * np.minimum(kept_first, second)))
+            rest = total[near].copy()
+            np.put_along_axis(rest, top, -np.inf, axis=1)
+            bound[near] = np.maximum(best.max(axis=1), rest.max(axis=1))
+        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
                           centre_min=np.full(size, -np.inf), centre_max=value.max(axis=1),
                           rho=np.full(size, np.inf), split=split)
 
