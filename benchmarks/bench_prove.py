@@ -1,6 +1,7 @@
-"""Time to a gap of the proof over q of the M-family constants (rctcert.prove.constants).
+"""Time to a gap of the proof over q of the constants (rctcert.prove.constants).
 
-    python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N] [robot ...]
+    python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
+                                     [--velocity-only] [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
 :func:`rctcert.prove.constants.prove_constants` with the budget in seconds shared by all
@@ -9,6 +10,10 @@ Per constant it prints the time and cells to a 10 % and to a 5 % gap (from its m
 search's history; "-" if not reached), the gap and bound at the end, the status, the
 cells and the basis. The search is anytime: a run that stops at the budget has proven
 its bound.
+
+``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
+dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
+apart from the M family with which they share the budget in a full proof.
 """
 
 from __future__ import annotations
@@ -16,20 +21,39 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rctcert.problem import resolve
+from rctcert.problem import Problem, resolve
+from rctcert.prove.bnb import Proof, prove
 from rctcert.prove.constants import prove_constants
+from rctcert.prove.ctargets import velocity_specs
+from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof
+from rctcert.prove.targets import Models
+from rctcert.prove.velocity import VelocityFamily
 from rctcert.spec import load_spec
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 
 
-def reached(c: ConstantProof, gap: float) -> str:
+def reached(c: ConstantProof | Proof, gap: float) -> str:
     """``seconds s / cells`` at the first point of the history with a gap ≤ ``gap``."""
     for seconds, bound, attained, cells in c.history:
         if abs(bound - attained) <= gap * abs(attained):
             return f"{seconds:6.1f} s / {cells:>7}"
     return f"{'-':>6}   / {'-':>7}"
+
+
+def velocity_only(problem: Problem, budget: float, gap: float, workers: int | None) -> None:
+    """Each velocity search alone, with an even share of the budget."""
+    specs = velocity_specs(Models(problem))
+    families = {k: VelocityFamily(v) for k, v in specs.items()}
+    print(f"  {'search':<13} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>10} "
+          f"{'attained':>10} {'status':>7} {'cells':>8}")
+    with Evaluator(families, workers=workers) as ev:
+        for key, fam in families.items():
+            p = prove(fam, problem.q_min, problem.q_max, "lambda_max", gap=gap,
+                      seconds=budget / len(families), mapper=ev.mapper(key))
+            print(f"  {key:<13} {reached(p, 0.10)} {reached(p, 0.05)} {100 * p.gap:8.2f}% "
+                  f"{p.bound:10.5g} {p.attained:10.5g} {p.status:>7} {p.cells:>8}")
 
 
 def main() -> None:
@@ -38,9 +62,14 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=120.0)
     ap.add_argument("--gap", type=float, default=0.05)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--velocity-only", action="store_true")
     args = ap.parse_args()
     for name in args.robots:
         problem = resolve(load_spec(SPECS / f"{name}.toml"))
+        if args.velocity_only:
+            print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
+            velocity_only(problem, args.budget, args.gap, args.workers)
+            continue
         ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers,
                              progress=lambda k, b, a, n: print(f"  search {k}: bound {b:.6g}, "
                                                                f"attained {a:.6g}, {n} cells"))

@@ -83,6 +83,31 @@ def test_planar_velocity_constants_against_closed_form() -> None:
         assert c.searches and c.cells > 0
 
 
+def test_planar_delta_c_cells_small_and_large() -> None:
+    """The triangle family of ΔC (body 1's M is constant: a term with no joint) on cells of
+    every size, against the closed form at random points of each cell."""
+    p = problem("planar_2link")
+    specs = velocity_specs(Models(p))
+    fam = VelocityFamily(specs[DC_KEY])
+    assert len(fam.terms) < len(specs[DC_KEY].functions)  # the constant body is dropped
+    x, m_hi = p.spec.uncertainty.mass_scale, p.spec.uncertainty.payload_mass[1]
+    rng = np.random.default_rng(5)
+    for r0 in (1.0, 0.04, 0.005):
+        centre = rng.uniform(p.q_min[1] + r0, p.q_max[1] - r0, (200, 1))
+        bound = fam(centre, np.full((200, 1), r0)).lam_max
+        q2 = centre + r0 * rng.uniform(-1, 1, (200, 50))
+        q = np.stack([np.zeros(q2.size), q2.ravel()], axis=1)
+        nom = cf.robot(q)
+        worst = np.zeros(q2.size)
+        for s1, s2, m in itertools.product((1 - x, 1 + x), (1 - x, 1 + x), (0.0, m_hi)):
+            real = cf.robot(q, (s1, s2), m)
+            for a, b in itertools.product((-1, 1), (-1, 1)):
+                v = np.array([a, b]) * p.qdot_max
+                diff = real.coriolis(v) - nom.coriolis(v)
+                worst = np.maximum(worst, np.linalg.norm(diff, ord=2, axis=(1, 2)))
+        assert np.all(worst.reshape(200, 50).max(axis=1) <= bound * (1 + 1e-12)), r0
+
+
 def _ur5_family(kind: str) -> tuple[VelocityFamily, Models]:
     m = Models(problem("ur5"))
     spec = VelocitySpec.of(f"test {kind}", kind, m.q, [m.nominal], [1.0],

@@ -111,10 +111,13 @@ class VelocityFamily:
         self.spec = spec
         self.specs = (spec,)
         self.kind = spec.kind
-        self.weights = np.array(spec.weights)
         self.vertices = np.array(spec.vertices, dtype=float)
-        self.terms = [TermEnclosure(m) for m in spec.models()]
-        self.n = self.terms[0].n
+        models = spec.models()
+        self.n = models[0].n
+        # A term that depends on no joint (structurally) has ∂M = 0: A ≡ 0, no share.
+        live = [k for k, m in enumerate(models) if m.active]
+        self.terms = [TermEnclosure(models[k]) for k in live]
+        self.weights = np.array([spec.weights[k] for k in live])
         self.revolute = spec.revolute
         self.active = tuple(sorted(set().union(*(m.model.active for m in self.terms))))
         if not self.active:
