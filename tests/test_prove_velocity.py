@@ -219,3 +219,38 @@ def test_a_tampered_velocity_leaf_fails_the_recheck(tmp_path) -> None:
         "qdot_max = [1.0, 1.5]", "qdot_max = [1.0, 2.5]"))
     msgs = recheck(back, resolve(load_spec(spec)))
     assert any("qdot_max" in m for m in msgs) and any("digest" in m for m in msgs), msgs
+
+
+@pytest.mark.parametrize("key", [CC_KEY, MCDOT_KEY])
+def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key: str) -> None:
+    """A budget-limited ur5 search: 2000 configurations drawn over the whole region (±2π:
+    the search covers one period), each moved into the searched box by whole turns, are
+    never beyond their leaf's bound (the world-frame mirror, at every velocity vertex)."""
+    from rctcert.prove.bnb import LAMBDA_MAX, prove
+
+    p = problem("ur5")
+    m = Models(p)
+    spec = velocity_specs(m)[key]
+    fam = VelocityFamily(spec)
+    proof = prove(fam, p.q_min, p.q_max, LAMBDA_MAX, gap=1e-6, max_cells=1500)
+    assert proof.status == "budget" and proof.bound >= proof.attained
+    lo, hi, bound = proof.leaves
+    rng = np.random.default_rng(11)
+    q = rng.uniform(p.q_min, p.q_max, (2000, p.robot.dof))
+    act = list(proof.joints)
+    x = q[:, act].copy()
+    d_lo, d_hi = proof.domain
+    turn = 2 * np.pi
+    x = np.where(x < d_lo, x + turn * np.ceil((d_lo - x) / turn), x)
+    x = np.where(x > d_hi, x - turn * np.ceil((x - d_hi) / turn), x)
+    assert np.all((x >= d_lo) & (x <= d_hi))
+    inside = np.all((lo[None] <= x[:, None]) & (x[:, None] <= hi[None]), axis=2)
+    leaf = np.argmax(inside, axis=1)
+    assert inside[np.arange(len(x)), leaf].all()
+    basis = Basis(p.robot.model, p.robot.payload_joint, p.robot.payload_placement)
+    dm = basis.bodies(q).dM.sum(axis=1)
+    tensor = christoffel(dm) if key == CC_KEY else dm
+    a = np.einsum("bijk,pk->bpij", tensor, m.velocity_vertices())
+    norms = np.linalg.norm(a, ord=2, axis=(-1, -2)).max(axis=1)
+    assert np.all(norms <= bound[leaf] * (1 + MIRROR_TOL))
+    assert norms.max() <= proof.bound * (1 + MIRROR_TOL)

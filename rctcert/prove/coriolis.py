@@ -57,6 +57,17 @@ def _terms(d: np.ndarray, kind: str) -> tuple[np.ndarray, ...]:
     return (t1,)
 
 
+def _contract(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``out[n, p, i, j] = Σ_k t[n, i, j, k] v[(n,) p, k]`` as one matrix product (BLAS)."""
+    size, n = t.shape[0], t.shape[-1]
+    flat = t.reshape(size, n * n, n)
+    if v.ndim == 2:
+        out = (flat.reshape(-1, n) @ v.T).reshape(size, n * n, -1)
+    else:
+        out = flat @ np.swapaxes(v, -1, -2)  # (N, n², P)
+    return np.swapaxes(out, 1, 2).reshape(size, -1, n, n)
+
+
 def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
           ) -> tuple[np.ndarray, np.ndarray]:
     """Enclose ``A(v)`` for every vertex v from the enclosure ``mid ± rad`` of the D_k.
@@ -83,11 +94,10 @@ def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
         t_mid, t_abs, t_rad = tm[0], np.abs(tm[0]), tr[0]
     half = 0.5 if kind == CORIOLIS else 1.0  # exact scaling
     v = np.asarray(vertices, float)
-    how = "nijk,pk->npij" if v.ndim == 2 else "nijk,npk->npij"
-    a_mid = half * np.einsum(how, t_mid, v)
     av = np.abs(v)
-    a_abs = half * np.einsum(how, t_abs, av)
-    a_rad = half * np.einsum(how, t_rad, av)
+    a_mid = half * _contract(t_mid, v)
+    a_abs = half * _contract(t_abs, av)
+    a_rad = half * _contract(t_rad, av)
     # a_mid: each term passes ≤ 2 (T) + 1 (product) + n (sum) roundings; a_abs and a_rad are
     # sums of nonnegative terms, off by at most the same relative γ (covered by (1 + g)).
     g = _gamma(n + 4)
@@ -129,7 +139,10 @@ def point_norm_upper(a: np.ndarray, *, symmetric: bool) -> np.ndarray:
     big = np.zeros((*a.shape[:-2], 2 * n, 2 * n))
     big[..., :n, n:] = a
     big[..., n:, :n] = np.swapaxes(a, -1, -2)
-    return -lambda_min_point(-big)
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(a).all(axis=(-1, -2))
+        sigma = float_norms(np.where(finite[..., None, None], a, 0.0))  # cheaper than 2n×2n
+    return -lambda_min_point(-big, guess=-sigma)
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray:

@@ -67,9 +67,11 @@ def _symmetric(lo: np.ndarray, hi: np.ndarray) -> iv.Pair:
     return sym(mid), sym(rad)
 
 
-def lambda_min_point(a: np.ndarray) -> np.ndarray:
+def lambda_min_point(a: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Certified lower bounds of λ_min of float symmetric matrices ``a`` (..., n, n).
 
+    ``guess`` (shape ``a.shape[:-2]``): floating-point estimates of λ_min to start from
+    (default: LAPACK's); only the tightness and the retries depend on it, never soundness.
     Returns ``-inf`` where no certificate was found (never a value above the truth).
     """
     a = np.asarray(a, dtype=float)
@@ -82,7 +84,8 @@ def lambda_min_point(a: np.ndarray) -> np.ndarray:
         return out.reshape(lead)
     finite = np.isfinite(flat).all(axis=(-1, -2))  # an unbounded enclosure certifies nothing
     flat = np.where(finite[:, None, None], flat, 0.0)
-    guess = np.linalg.eigvalsh(flat)[:, 0]
+    guess = (np.linalg.eigvalsh(flat)[:, 0] if guess is None else
+             np.where(finite, np.asarray(guess, float).reshape(-1), 0.0))
     scale = np.abs(flat).max(axis=(-1, -2))
     gamma = (n + 1) * U / (1 - (n + 1) * U)
     coef = math.nextafter(1.001 * gamma / (1 - gamma), math.inf)
