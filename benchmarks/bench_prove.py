@@ -42,18 +42,33 @@ def reached(c: ConstantProof | Proof, gap: float) -> str:
     return f"{'-':>6}   / {'-':>7}"
 
 
+MILESTONES = (4096, 16384, 65536)
+"""Cell counts at which --velocity-only prints the gap (machine-independent progress)."""
+
+
+def gap_at(p: Proof, cells: int) -> str:
+    """The gap after the last batch that ended with at most ``cells`` cells ("-" if none)."""
+    rows = [(b, a) for _, b, a, c in p.history if c <= cells]
+    if not rows or p.cells < cells:
+        return f"{'-':>7}"
+    b, a = rows[-1]
+    return f"{100 * abs(b - a) / abs(a):6.1f}%"
+
+
 def velocity_only(problem: Problem, budget: float, gap: float, workers: int | None) -> None:
     """Each velocity search alone, with an even share of the budget."""
     specs = velocity_specs(Models(problem))
     families = {k: VelocityFamily(v) for k, v in specs.items()}
     print(f"  {'search':<13} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>10} "
-          f"{'attained':>10} {'status':>7} {'cells':>8}")
+          f"{'attained':>10} {'status':>7} {'cells':>8}  gap at " + " / ".join(
+              f"{c // 1024}k" for c in MILESTONES) + " cells")
     with Evaluator(families, workers=workers) as ev:
         for key, fam in families.items():
             p = prove(fam, problem.q_min, problem.q_max, "lambda_max", gap=gap,
                       seconds=budget / len(families), mapper=ev.mapper(key))
             print(f"  {key:<13} {reached(p, 0.10)} {reached(p, 0.05)} {100 * p.gap:8.2f}% "
-                  f"{p.bound:10.5g} {p.attained:10.5g} {p.status:>7} {p.cells:>8}")
+                  f"{p.bound:10.5g} {p.attained:10.5g} {p.status:>7} {p.cells:>8}  "
+                  + " / ".join(gap_at(p, c) for c in MILESTONES))
 
 
 def main() -> None:
