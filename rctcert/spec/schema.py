@@ -87,7 +87,7 @@ TABLE_DOCS: dict[str, str] = {
     "uncertainty": "the real robot, relative to the URDF (edit: all zero = exact URDF)",
     "controller": "the controller's model (M_c, C_c, g_c) and gains",
     "sampling": "how the uncertainty and the region are sampled",
-    "proof": "rctcert check --prove: the proof over q of the M-family constants",
+    "proof": "rctcert check --prove: the proof over q of the M-family and velocity constants",
 }
 """One line per table, written after its header by ``rctcert init``."""
 
