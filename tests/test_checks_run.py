@@ -84,7 +84,9 @@ def test_scenarios_and_empirical_gain(result: Result) -> None:
     rep = run_checks(result.check_inputs, kv=kv, sdp=False, riccati=False, scenarios=2, seed=4,
                      empirical=True)
     sim, traj = rep.checks["simulation"], rep.checks["riccati_trajectories"]
-    assert sim["status"] == "pass" and sim["scenarios"] == 2 and sim["worst_seed"] in (4, 5)
+    # Two random scenarios and the two adversarial ones through the witnesses (ids < 0).
+    assert sim["status"] == "pass" and sim["scenarios"] == 4
+    assert sim["worst_seed"] in (4, 5, -1, -2) and sim["adversarial"] == [-1, -2]
     assert traj["status"] == "pass" and traj["max_ratio"] < 1
     emp = rep.thresholds["k_empirical"]
     assert emp["outcome"] == "bracketed"
@@ -96,7 +98,7 @@ def test_scenarios_and_empirical_gain(result: Result) -> None:
     seeds = emp["seeds"]
     assert [e for e in emp["evaluations"] if e["kv"] == hi][0]["passed"]
     assert not [e for e in emp["evaluations"] if e["kv"] == lo][0]["passed"]
-    assert set(seeds) == {4, 5}
+    assert set(seeds) == {4, 5, -1, -2} and emp["adversarial"] == [-1, -2]
     json.dumps(_clean(rep.thresholds))
 
 

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from rctcert.checks.scenarios import ScenarioConfig
+from rctcert.checks.scenarios import Scenario, ScenarioConfig
 from rctcert.checks.simulate import run_scenario
 from rctcert.checks.trace import Trace
 from rctcert.checks.workers import RunPool
@@ -63,7 +63,8 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
                  seeds: list[int], k_start: float, metric: str = "M", rtol: float = RTOL,
                  k_floor: float = 1e-3, max_raise: int = 3,
                  config: ScenarioConfig | None = None,
-                 runner: Runner | None = None, workers: int | None = None) -> EmpiricalGain:
+                 runner: Runner | None = None, workers: int | None = None,
+                 scenarios: Mapping[int, Scenario] | None = None) -> EmpiricalGain:
     """Bisect k_v for the smallest gain at which every scenario of ``seeds`` passes.
 
     Args:
@@ -84,13 +85,15 @@ def minimal_gain(problem: Problem, *, mu: float, alpha: float, sigma: float | No
             :func:`rctcert.checks.workers.usable_workers`); default the usable cores with
             the default runner, and none (this process) with a given runner, which need not
             survive a fork.
+        scenarios: Scenarios by id that are not drawn from their seed (the adversarial
+            ones, ids < 0), for the default runner.
 
     """
     t0 = time.perf_counter()
 
     def default_runner(kv: float, seed: int) -> Trace:
         return run_scenario(problem, kv, mu, alpha, seed, sigma=sigma, metric=metric,
-                            config=config)
+                            config=config, scenario=(scenarios or {}).get(seed))
 
     run = runner or default_runner
     out = EmpiricalGain(None, (None, None), CheckStatus.INCONCLUSIVE)
@@ -181,6 +184,7 @@ def threshold_entry(result: EmpiricalGain, seeds: list[int], others: dict[str, f
                     rtol: float = RTOL) -> dict[str, Any]:
     """``thresholds.k_empirical`` for the certificate (``ratio``: each threshold over it)."""
     value = result.value
+    adversarial = [s for s in seeds if s < 0]
     term = f"bisection over {len(seeds)} scenarios"
     return {
         "value": value,
@@ -196,6 +200,7 @@ def threshold_entry(result: EmpiricalGain, seeds: list[int], others: dict[str, f
         "rtol": rtol,
         "scenarios": len(seeds),
         "seeds": list(seeds),
+        "adversarial": adversarial,
         "runs": result.runs,
         "evaluations": [{"kv": k, "passed": p, "failed_seed": s, "failed_checks": f}
                         for k, p, s, f in result.evaluations],

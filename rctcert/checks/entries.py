@@ -227,13 +227,14 @@ def simulation_entries(traces: list[Trace], seeds: list[int], kv: float | None,
 
     Args:
         traces: The runs, in the order of ``seeds`` (empty without a gain).
-        seeds: The scenario seeds.
+        seeds: The scenario seeds (the adversarial scenarios' ids are negative).
         kv: The gain the runs used (1/s), or None.
         config: The scenario settings.
         gr: The gating theorem's α and ultimate bound (what each run checks).
 
     """
-    base: dict[str, Any] = {"kv": kv, "scenarios": len(seeds), "seeds": seeds}
+    base: dict[str, Any] = {"kv": kv, "scenarios": len(seeds), "seeds": seeds,
+                            "adversarial": [s for s in seeds if s < 0]}
     sim: dict[str, Any] = {"status": CheckStatus.INCONCLUSIVE, **base, "worst_seed": None,
                            "config": config.to_dict(),
                            "theorem": gr.theorem, "alpha": gr.alpha,

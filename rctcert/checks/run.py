@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from rctcert.bounds.budget import MAX_VELOCITY_JOINTS
+from rctcert.checks.adversarial import adversarial_scenarios
 from rctcert.checks.empirical import minimal_gain, threshold_entry
 from rctcert.checks.entries import (
     THEOREMS,
@@ -83,7 +84,10 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         kv: The gain to check (1/s); None computes the gain-free parts only.
         sdp: Corollary 2 by SDP at the worst states.
         riccati: The frozen-time Riccati solve at the same states.
-        scenarios: Closed-loop runs (seeds ``seed, seed + 1, ...``); 0 for none.
+        scenarios: Closed-loop runs (seeds ``seed, seed + 1, ...``); 0 for none. When
+            positive, the adversarial scenarios through the bounds' witnesses (ids < 0,
+            :mod:`rctcert.checks.adversarial`) run after them, in the runs and in the
+            empirical bisection.
         seed: First scenario seed.
         empirical: Also bisect k_v for the empirical minimal gain (needs ``scenarios``).
         states: How many worst states the SDP and the frozen Riccati use.
@@ -136,12 +140,16 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
     seeds = [seed + i for i in range(scenarios)]
     if scenarios > 0:
         t0 = time.perf_counter()
+        adversarial = adversarial_scenarios(problem, result.bounds, result.refined, config)
+        seeds += list(adversarial)
+        report.timings["adversarial"] = time.perf_counter() - t0
         if kv is not None:
             gain = kv
 
             def one(s: int) -> Trace:
                 return run_scenario(problem, gain, mu, gr.alpha, s, sigma=gr.sigma,
-                                    metric=gr.lyapunov.metric, config=config)
+                                    metric=gr.lyapunov.metric, config=config,
+                                    scenario=adversarial.get(s))
 
             report.traces = map_runs(one, seeds, workers)  # in the order of the seeds
         sim, traj = simulation_entries(report.traces, seeds, kv, config or ScenarioConfig(), gr)
@@ -152,7 +160,7 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
             start = min(result.thresholds[k].value for k in THEOREMS)
             emp = minimal_gain(problem, mu=mu, alpha=gr.alpha, sigma=gr.sigma,
                                metric=gr.lyapunov.metric, seeds=seeds, k_start=start,
-                               config=config, workers=workers)
+                               config=config, workers=workers, scenarios=adversarial)
             others = {k: result.thresholds[k].value for k in THEOREMS}
             if "k_sdp" in report.thresholds and report.thresholds["k_sdp"]["value"]:
                 others["k_sdp"] = report.thresholds["k_sdp"]["value"]

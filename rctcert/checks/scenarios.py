@@ -93,11 +93,21 @@ class Scenario:
     disturbance: Sinusoids
     e0: np.ndarray
     edot0: np.ndarray
+    adversarial: dict[str, Any] | None = None
+    """For an adversarial scenario (:mod:`rctcert.checks.adversarial`, negative ids), the
+    worst state it passes through; None for a scenario drawn from its seed."""
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (the realisation and the initial error; the rest follows the seed)."""
-        return {"seed": self.seed, "real_robot": self.real.to_dict(),
-                "e0": self.e0.tolist(), "edot0": self.edot0.tolist()}
+        """JSON-ready: the realisation and the initial error.
+
+        The rest follows the seed, or, for an adversarial scenario, its worst state,
+        recorded beside.
+        """
+        out = {"seed": self.seed, "real_robot": self.real.to_dict(),
+               "e0": self.e0.tolist(), "edot0": self.edot0.tolist()}
+        if self.adversarial is not None:
+            out["adversarial"] = dict(self.adversarial)
+        return out
 
 
 def _sinusoids(rng: np.random.Generator, n: int, config: ScenarioConfig

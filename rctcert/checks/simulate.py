@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 from rctcert.checks.lmi import sym
 from rctcert.checks.models import ControllerModel, Dynamics, real_model
 from rctcert.checks.riccati import RATIO_CAP, integrate
-from rctcert.checks.scenarios import ScenarioConfig, draw_scenario
+from rctcert.checks.scenarios import Scenario, ScenarioConfig, draw_scenario
 from rctcert.checks.trace import Trace
 from rctcert.problem import Problem
 from rctcert.rounding import eigenvalue_allowance
@@ -54,7 +54,8 @@ def reaching_time(alpha: float, mu: float, m0: np.ndarray, s0: np.ndarray) -> fl
 
 def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int,
                  duration: float | None = None, *, sigma: float | None = None,
-                 metric: str = "M", config: ScenarioConfig | None = None) -> Trace:
+                 metric: str = "M", config: ScenarioConfig | None = None,
+                 scenario: Scenario | None = None) -> Trace:
     """Simulate the scenario of ``seed`` at gain ``kv`` and check it.
 
     Args:
@@ -71,6 +72,8 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
         metric: The gating theorem's Lyapunov metric P, ``"M"`` (living choice) or ``"M_c"``
             (relaxed, original).
         config: How the scenario is drawn and integrated.
+        scenario: The scenario to run instead of the one drawn from ``seed`` (an
+            adversarial scenario, :mod:`rctcert.checks.adversarial`).
 
     Returns:
         The trace, with ``checks``: ``riccati_max_ratio``, ``cor2_max_eig``,
@@ -84,7 +87,7 @@ def run_scenario(problem: Problem, kv: float, mu: float, alpha: float, seed: int
     if metric not in ("M", "M_c"):
         raise ValueError(f"metric must be 'M' or 'M_c', got {metric!r}")
     config = config or ScenarioConfig()
-    sc = draw_scenario(problem, seed, config)
+    sc = scenario if scenario is not None else draw_scenario(problem, seed, config)
     n = problem.robot.dof
     real = Dynamics(real_model(problem, sc.real))
     ctrl = ControllerModel(problem)
