@@ -22,9 +22,10 @@ import numpy as np
 from rctcert.bounds.assessment import assess
 from rctcert.bounds.blocks import BlockEngine, independent_blocks
 from rctcert.bounds.budget import use_blocks
-from rctcert.bounds.constants import Bound
+from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound
 from rctcert.bounds.engine import EXACT_LIMIT, BoundEngine
 from rctcert.bounds.iid_samples import sample_with_iid
+from rctcert.bounds.products import product_bounds, refine_products
 from rctcert.bounds.scenario_bound import stopping_looks
 from rctcert.certificate import Certificate
 from rctcert.certificate.build import Stages, checks_entry, document
@@ -144,6 +145,14 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         refinements = (refine_blocks(engine, bounds, qs) if isinstance(engine, BlockEngine)
                        else refine(engine, bounds, qs))
         timings["refine"] = time.perf_counter() - t0
+    witnesses = refined_witnesses(refinements, problem.joint_names)
+    if isinstance(engine, BoundEngine):  # per-sample values on one sample set (not per block)
+        t0 = time.perf_counter()
+        products = product_bounds(bounds, qs, problem.joint_names)
+        if opts.refine:
+            refinements = {**refinements, **refine_products(engine, products, qs)}
+        bounds = {**bounds, **products}
+        timings["products"] = time.perf_counter() - t0
     computed = {name: (refinements[name].value if name in refinements else b.value)
                 for name, b in bounds.items()}
     looks = (stopping_looks(s.samples, opts.max_samples)
@@ -158,6 +167,8 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         t0 = time.perf_counter()
         proofs = _prove(problem, computed, resources or Resources(), progress)
         values.update({name: p.bound for name, p in proofs.constants.items()})
+        # No product is proven: the thresholds take the product of the (proven) sups.
+        values = {k: v for k, v in values.items() if k not in PRODUCT_BY_NAME}
         allowances = {k: a for k, a in allowances.items() if k not in proofs.constants}
         timings["prove"] = time.perf_counter() - t0
     c = spec.controller
@@ -181,8 +192,7 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
                 if isinstance(engine, BlockEngine) else None),
         options=opts, command=command, proofs=proofs)
     data = document(stages)
-    inputs = CheckInputs(problem, qs, bounds, ths, g,
-                         refined_witnesses(refinements, problem.joint_names), basis)
+    inputs = CheckInputs(problem, qs, bounds, ths, g, witnesses, basis)
     if opts.sdp or opts.riccati or opts.scenarios:
         data.update(_run_checks(inputs, opts, data["thresholds"], timings, seed=s.seed,
                                 workers=(resources or Resources()).workers))

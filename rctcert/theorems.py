@@ -31,6 +31,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
+from rctcert.bounds.constants import PRODUCTS
+
 THEOREM_KEYS = {"living": "k_life", "relaxed": "k_relax", "original": "k_original"}
 
 
@@ -213,51 +215,77 @@ def thresholds(b: Mapping[str, float], *, mu: float, alpha: Mapping[str, float],
     cc, dc, w, mcdot = b["Cc_max"], b["dC_max"], b["w_max"], b["Mcdot_max"]
     k_l, k_r = b["kappa_life"], b["kappa_relax"]
     ratio = math.sqrt(m / sigma)
-    k1_terms = {
+    pointwise = all(d.name in b for d in PRODUCTS)
+
+    def pw(name: str, of_sups: float) -> float:
+        """The pointwise product ``name`` when every product is given, else the sups'."""
+        return b[name] if pointwise else of_sups
+
+    k1_sups = {
         "κ_life·‖C_c‖‖M⁻¹‖": k_l * cc * minv,
         "κ_life·3μ": k_l * 3 * mu,
         "κ_life·‖ΔC‖‖M^-½‖/√σ": k_l * dc * math.sqrt(minv) / math.sqrt(sigma),
         "κ_life·μ√(‖M‖/σ)": k_l * mu * ratio,
     }
+    # Lemma 1 takes every factor at the instant t_c but σ (the ball's radius).
+    k1_terms = {
+        "κ_life·‖C_c‖‖M⁻¹‖": pw("life_CcMinv", k_l * cc * minv),
+        "κ_life·3μ": k_l * 3 * mu,
+        "κ_life·‖ΔC‖‖M^-½‖/√σ": pw("life_dCMinvh", k_l * dc * math.sqrt(minv))
+        / math.sqrt(sigma),
+        "κ_life·μ√(‖M‖/σ)": mu * pw("life_sqrtM", k_l * math.sqrt(m)) / math.sqrt(sigma),
+    }
     a_life, a_relax, a_orig = alpha["k_life"], alpha["k_relax"], alpha["k_original"]
-    w_life = k_l * a_life * math.sqrt(m) * w
+    w_life_sups = k_l * a_life * math.sqrt(m) * w
+    w_life = a_life * pw("life_sqrtMw", k_l * math.sqrt(m) * w)
     printed_terms = {
-        "κ_life·‖C_c‖‖M⁻¹‖": k1_terms["κ_life·‖C_c‖‖M⁻¹‖"],
+        "κ_life·‖C_c‖‖M⁻¹‖": k1_sups["κ_life·‖C_c‖‖M⁻¹‖"],
         "κ_life·‖ΔC‖ (kg·m²/s, as printed)": k_l * dc,
-        "κ_life·3μ": k1_terms["κ_life·3μ"],
-        "κ_life·μ√(‖M‖/σ)": k1_terms["κ_life·μ√(‖M‖/σ)"],
+        "κ_life·3μ": k1_sups["κ_life·3μ"],
+        "κ_life·μ√(‖M‖/σ)": k1_sups["κ_life·μ√(‖M‖/σ)"],
     }
     # Frozen coefficients (Ṁ = 0): the −2Qᵀ sym(ΔC) Q term of d/dt(QᵀMQ) is not cancelled by
     # ½QᵀṀQ = Qᵀ sym(C) Q, so ‖ΔC‖ takes the place of ‖C_c‖ in k_1 (module docstring).
     frozen_terms = {"κ_life·‖ΔC‖‖M⁻¹‖": k_l * dc * minv,
-                    **{k: v for k, v in k1_terms.items() if k != "κ_life·‖C_c‖‖M⁻¹‖"}}
+                    **{k: v for k, v in k1_sups.items() if k != "κ_life·‖C_c‖‖M⁻¹‖"}}
     root_c = math.sqrt(mc / sigma_c)
     def relax_common(a: float) -> dict[str, float]:
         return {"κ_relax·α‖w‖√‖M_c‖": k_r * a * w * math.sqrt(mc),
                 "κ_relax·½‖Ṁ_c‖‖M_c⁻¹‖": k_r * 0.5 * mcdot * mcinv}
 
+    # The relaxed theorem's Lemma 1 and Lemma 2 analogues take every factor at one instant
+    # but σ_c and α; Samson's original keeps the product of sups (docs/pointwise-products.md).
+    relax_terms = {
+        "κ_relax·√(‖M_c‖/σ_c)·2‖ΔC‖‖M⁻¹‖": 2 * pw("relax_sqrtMc_dCMinv",
+                                                 k_r * math.sqrt(mc) * dc * minv)
+        / math.sqrt(sigma_c),
+        "κ_relax·√(‖M_c‖/σ_c)·μ": mu * pw("relax_sqrtMc", k_r * math.sqrt(mc))
+        / math.sqrt(sigma_c),
+        "κ_relax·α‖w‖√‖M_c‖": a_relax * pw("relax_sqrtMc_w", k_r * math.sqrt(mc) * w),
+        "κ_relax·½‖Ṁ_c‖‖M_c⁻¹‖": 0.5 * pw("relax_McdotMcinv", k_r * mcdot * mcinv),
+        "κ_relax·3μ": k_r * 3 * mu,
+    }
+    per_state = " (norms multiplied per state, docs/pointwise-products.md)" if pointwise else ""
+
     v_real, v_ctrl = REAL_METRIC.function, CONTROLLER_METRIC.function
     out = [
         Threshold("k_1", "Lemma 1 gain (eq. 31, consistent form)",
-                  "κ_life(‖C_c‖‖M⁻¹‖ + 3μ + ‖ΔC‖‖M^-½‖/√σ + μ√(‖M‖/σ))", k1_terms),
+                  "κ_life(‖C_c‖‖M⁻¹‖ + 3μ + ‖ΔC‖‖M^-½‖/√σ + μ√(‖M‖/σ))" + per_state, k1_terms),
         Threshold("k_1_frozen", "frozen-time comparison gain for the Riccati check (evidence; "
                   "see the module docstring)",
                   "κ_life(‖ΔC‖‖M⁻¹‖ + 3μ + ‖ΔC‖‖M^-½‖/√σ + μ√(‖M‖/σ))", frozen_terms),
         Threshold("k_life", "living-choice theorem (eqs. 24/35, consistent form)",
-                  "k_1 + κ_life α√‖M‖‖w‖", {**k1_terms, "κ_life·α√‖M‖‖w‖": w_life},
+                  "k_1 + κ_life α√‖M‖‖w‖" + per_state, {**k1_terms, "κ_life·α√‖M‖‖w‖": w_life},
                   alpha=a_life, lyapunov=v_real),
         Threshold("k_life_printed", "living-choice theorem, eq. (24) as printed",
                   "κ_life(‖C_c‖‖M⁻¹‖ + ‖ΔC‖ + 3μ + μ√(‖M‖/σ) + α√‖M‖‖w‖)",
-                  {**printed_terms, "κ_life·α√‖M‖‖w‖": w_life}, printed=True,
+                  {**printed_terms, "κ_life·α√‖M‖‖w‖": w_life_sups}, printed=True,
                   alpha=a_life, lyapunov=v_real),
         Threshold("k_1_printed", "Lemma 1 gain, eq. (31) as printed",
                   "κ_life(‖C_c‖‖M⁻¹‖ + ‖ΔC‖ + 3μ + μ√(‖M‖/σ))", printed_terms, printed=True),
         Threshold("k_relax", "relaxed theorem (eq. 26)",
-                  "κ_relax(√(‖M_c‖/σ_c)(2‖ΔC‖‖M⁻¹‖ + μ) + α‖w‖√‖M_c‖ + ½‖Ṁ_c‖‖M_c⁻¹‖ + 3μ)",
-                  {"κ_relax·√(‖M_c‖/σ_c)·2‖ΔC‖‖M⁻¹‖": k_r * root_c * 2 * dc * minv,
-                   "κ_relax·√(‖M_c‖/σ_c)·μ": k_r * root_c * mu,
-                   **relax_common(a_relax),
-                   "κ_relax·3μ": k_r * 3 * mu}, alpha=a_relax, lyapunov=v_ctrl),
+                  "κ_relax(√(‖M_c‖/σ_c)(2‖ΔC‖‖M⁻¹‖ + μ) + α‖w‖√‖M_c‖ + ½‖Ṁ_c‖‖M_c⁻¹‖ + 3μ)"
+                  + per_state, relax_terms, alpha=a_relax, lyapunov=v_ctrl),
         Threshold("k_original", "Samson's original theorem (eq. 28)",
                   "κ_relax(√(‖M_c‖/σ_c)((n+1)‖ΔC‖‖M⁻¹‖ + (n+1)μ) + α‖w‖√‖M_c‖ "
                   "+ ½‖Ṁ_c‖‖M_c⁻¹‖ + 2μ)",

@@ -86,18 +86,26 @@ def test_relaxed_theorem_uses_sigma_c_for_alpha(payload: Result) -> None:
     assert cert["gains"]["alpha"] == pytest.approx(alpha_c, rel=1e-12)
     assert cert["thresholds"]["k_relax"]["alpha"] == pytest.approx(alpha_c, rel=1e-12)
     assert cert["thresholds"]["k_life"]["alpha"] == pytest.approx(alpha_m, rel=1e-12)
-    # The threshold as the theorem states it, recomputed here term by term (theory.md).
+    # The threshold as the theorem states it, recomputed here term by term (theory.md), the
+    # norms multiplied per state (docs/pointwise-products.md), and with the product of sups.
+    rs = math.sqrt(v["sigma_c"])
+    k_relax = (2 * v["relax_sqrtMc_dCMinv"] / rs + 2.0 * v["relax_sqrtMc"] / rs
+               + alpha_c * v["relax_sqrtMc_w"] + 0.5 * v["relax_McdotMcinv"]
+               + 3 * 2.0 * v["kappa_relax"])
+    assert cert["thresholds"]["k_relax"]["value"] == pytest.approx(k_relax, rel=1e-12)
     root_c = math.sqrt(v["Mc_max"] / v["sigma_c"])
-    k_relax = v["kappa_relax"] * (root_c * (2 * v["dC_max"] * v["Minv_max"] + 2.0)
+    of_sups = v["kappa_relax"] * (root_c * (2 * v["dC_max"] * v["Minv_max"] + 2.0)
                                   + alpha_c * v["w_max"] * math.sqrt(v["Mc_max"])
                                   + 0.5 * v["Mcdot_max"] * v["Mcinv_max"] + 3 * 2.0)
-    assert cert["thresholds"]["k_relax"]["value"] == pytest.approx(k_relax, rel=1e-12)
+    assert k_relax <= of_sups
     # The issue's numbers (256 samples, seed 0) were 48 873 1/s now, 38 525 before; with the
-    # Neumann-split ‖w‖ bound (issue 12) they are 7 179 and the value below.
-    assert k_relax == pytest.approx(7178.6, rel=2e-3)
+    # Neumann-split ‖w‖ bound (issue 12) they are 7 179 and 5 968 (products of sups), and
+    # with the pointwise products the values below.
+    assert of_sups == pytest.approx(7178.6, rel=2e-3)
+    assert k_relax == pytest.approx(5961.1, rel=2e-3)
     old = thresholds(v, mu=2.0, alpha=dict.fromkeys(("k_life", "k_relax", "k_original"),
                                                     alpha_m), n=2)["k_relax"].value
-    assert old == pytest.approx(5967.6, rel=2e-3)
+    assert old == pytest.approx(4780.5, rel=2e-3)
 
 
 def test_a_gain_between_the_old_and_the_new_threshold_fails(payload: Result) -> None:
@@ -262,8 +270,9 @@ def test_joint_epsilon_holds_by_monte_carlo() -> None:
 
 def test_certificate_states_the_joint_confidence(payload: Result) -> None:
     sc = payload.certificate.data["basis"]["scenario"]
-    assert sc["constants"] == len(payload.bounds) == 12
-    assert sc["joint_epsilon"] == joint_scenario_epsilon(sc["n_iid"], 12)
+    # Twelve constants and eight pointwise products (docs/pointwise-products.md).
+    assert sc["constants"] == len(payload.bounds) == 20
+    assert sc["joint_epsilon"] == joint_scenario_epsilon(sc["n_iid"], 20)
     assert sc["joint_epsilon"] > sc["epsilon"]
     assert "Campi & Garatti" in sc["joint_statement"]
     assert f"{sc['joint_epsilon']:.3g}" in payload.certificate.data["summary"]
@@ -279,7 +288,7 @@ def test_iid_doubling_spends_confidence_on_every_look() -> None:
     assert cert["basis"]["scenario"]["looks"] == looks
     assert cert["basis"]["scenario"]["epsilon"] == scenario_epsilon(n, looks=looks)
     assert cert["bounds"]["M_max"]["epsilon"] == scenario_epsilon(n, looks=looks)
-    assert cert["basis"]["scenario"]["joint_epsilon"] == joint_scenario_epsilon(n, 12,
+    assert cert["basis"]["scenario"]["joint_epsilon"] == joint_scenario_epsilon(n, 20,
                                                                                 looks=looks)
     # Sobol points decide the doubling on their own: no looks are spent.
     sobol = certify(payload_spec(samples=64), until_converged=True, max_samples=256,

@@ -74,10 +74,25 @@ def test_a_hand_edited_bound_fails(run: tuple[Path, dict[str, Any]], tmp_path: P
     assert report.exit_code == 1
     found = wheres(report)
     assert "bounds.w_max.value" in found  # against its own running worst case
-    for name in ("k_life", "k_relax", "k_original"):  # the thresholds that use ‖w‖
+    # The thresholds that use the sup of ‖w‖ (k_life and k_relax use the pointwise
+    # products with ‖w‖, docs/pointwise-products.md, whose edit is caught below).
+    for name in ("k_original", "k_life_printed"):
         assert f"thresholds.{name}.value" in found, report.render()
     assert "thresholds.k_cor2.value" not in found  # does not depend on ‖w‖
-    assert "MISMATCH" in report.render() and "thresholds.k_relax.value: stored" in report.render()
+    assert "MISMATCH" in report.render() and "thresholds.k_original.value: stored" in report.render()
+
+
+def test_a_hand_edited_product_fails(run: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    _, cert = run
+    edited = copy.deepcopy(cert)
+    edited["bounds"]["relax_sqrtMc_w"]["value"] *= 0.9
+    found = wheres(verify(write(edited, tmp_path)))
+    assert {"bounds.relax_sqrtMc_w.value", "thresholds.k_relax.value"} <= found
+    assert "thresholds.k_original.value" not in found  # product of sups
+    raised = copy.deepcopy(cert)  # above the product of its factors' sups
+    raised["bounds"]["life_sqrtM"]["value"] = 1.01 * (
+        raised["bounds"]["kappa_life"]["value"] * raised["bounds"]["M_max"]["value"] ** 0.5)
+    assert "bounds.life_sqrtM.value" in wheres(verify(write(raised, tmp_path)))
 
 
 def test_a_consistently_edited_bound_is_caught_by_history_or_digest(

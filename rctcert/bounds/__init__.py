@@ -2,6 +2,8 @@
 
 * :mod:`~rctcert.bounds.constants`: what the twelve constants are; :class:`Bound`, one result.
 * :mod:`~rctcert.bounds.vertices`: the exact vertex and sound norm arguments per configuration.
+* :mod:`~rctcert.bounds.products`: pointwise products of constants (one per-configuration
+  quantity where a proof takes every factor at one instant).
 * :mod:`~rctcert.bounds.budget`: how many velocity vertices a configuration may cost.
 * :mod:`~rctcert.bounds.engine`: every constant at batches of configurations, in parallel.
 * :mod:`~rctcert.bounds.blocks`: the same per independent joint block of a tree robot.

@@ -43,7 +43,55 @@ CONSTANTS: tuple[ConstantDef, ...] = (
     ConstantDef("kappa_life", "κ_life", "1", "sup", "‖M_c⁻¹‖‖M‖ at the same q"),
     ConstantDef("kappa_relax", "κ_relax", "1", "sup", "‖M_c^-½ M M_c^-½‖"),
 )
-CONSTANT_BY_NAME = {c.name: c for c in CONSTANTS}
+
+
+@dataclass(frozen=True)
+class ProductDef(ConstantDef):
+    """A pointwise product: one per-configuration quantity, the product of constants' values.
+
+    ``factors`` are ``(constant, power)``; the per-configuration value is
+    ``Π per_sample[constant] ** power`` (every factor non-negative). docs/pointwise-products.md
+    says at which step of which proof all the factors are evaluated at one instant.
+    """
+
+    factors: tuple[tuple[str, float], ...] = ()
+    used_in: tuple[str, ...] = ()
+
+
+PRODUCTS: tuple[ProductDef, ...] = (
+    ProductDef("life_CcMinv", "κ_life‖C_c‖‖M⁻¹‖", "1/s", "sup",
+               "κ_life‖C_c‖‖M⁻¹‖ at the same state (Lemma 1, eq. 49 at t_c)",
+               (("kappa_life", 1), ("Cc_max", 1), ("Minv_max", 1)), ("k_1", "k_life")),
+    ProductDef("life_dCMinvh", "κ_life‖ΔC‖‖M^-½‖", "√(kg·m²)/s", "sup",
+               "κ_life‖ΔC‖‖M⁻¹‖^½ at the same state (Lemma 1, eq. 49 at t_c)",
+               (("kappa_life", 1), ("dC_max", 1), ("Minv_max", 0.5)), ("k_1", "k_life")),
+    ProductDef("life_sqrtM", "κ_life√‖M‖", "√(kg·m²)", "sup",
+               "κ_life√‖M‖ at the same state (Lemma 1, eq. 49 at t_c)",
+               (("kappa_life", 1), ("M_max", 0.5)), ("k_1", "k_life")),
+    ProductDef("life_sqrtMw", "κ_life√‖M‖‖w‖", "√(kg·m²)·rad/s²", "sup",
+               "κ_life√‖M‖‖w‖ at the same state (Lemma 2, eqs. 67-68)",
+               (("kappa_life", 1), ("M_max", 0.5), ("w_max", 1)), ("k_life",)),
+    ProductDef("relax_sqrtMc_dCMinv", "κ_relax√‖M_c‖‖ΔC‖‖M⁻¹‖", "√(kg·m²)/s", "sup",
+               "κ_relax√‖M_c‖‖ΔC‖‖M⁻¹‖ at the same state (relaxed Lemma 1 analogue at t_c)",
+               (("kappa_relax", 1), ("Mc_max", 0.5), ("dC_max", 1), ("Minv_max", 1)),
+               ("k_relax",)),
+    ProductDef("relax_sqrtMc", "κ_relax√‖M_c‖", "√(kg·m²)", "sup",
+               "κ_relax√‖M_c‖ at the same state (relaxed Lemma 1 analogue at t_c)",
+               (("kappa_relax", 1), ("Mc_max", 0.5)), ("k_relax",)),
+    ProductDef("relax_sqrtMc_w", "κ_relax√‖M_c‖‖w‖", "√(kg·m²)·rad/s²", "sup",
+               "κ_relax√‖M_c‖‖w‖ at the same state (relaxed Lemma 2 analogue)",
+               (("kappa_relax", 1), ("Mc_max", 0.5), ("w_max", 1)), ("k_relax",)),
+    ProductDef("relax_McdotMcinv", "κ_relax‖Ṁ_c‖‖M_c⁻¹‖", "1/s", "sup",
+               "κ_relax‖Ṁ_c‖‖M_c⁻¹‖ at the same state (relaxed Lemma 1 analogue at t_c)",
+               (("kappa_relax", 1), ("Mcdot_max", 1), ("Mcinv_max", 1)), ("k_relax",)),
+)
+"""The pointwise products of docs/pointwise-products.md: the thresholds k_1, k_life and
+k_relax use them in place of the product of the factors' sups when they are given
+(:func:`rctcert.theorems.thresholds`). Not computed by the engine's per-constant loop: by
+:mod:`rctcert.bounds.products` from its per-sample values."""
+PRODUCT_BY_NAME = {c.name: c for c in PRODUCTS}
+
+CONSTANT_BY_NAME: dict[str, ConstantDef] = {c.name: c for c in (*CONSTANTS, *PRODUCTS)}
 
 W_KEYS = ("sup‖ΔM q̈_d‖", "‖ΔC‖‖q̇_d‖", "sup‖Δg‖", "‖F_v q̇‖ + ‖f_c‖ + d")
 """The four parts of the ‖w‖ norm-inequality bound, before the factor ‖M⁻¹‖ (N·m), in
@@ -127,6 +175,8 @@ class Bound:
             value (``norm inequality``), the Neumann split's (``Neumann split``, bound (iii)
             of :mod:`rctcert.bounds.residual`) and the split's parts; ``value`` is the
             smaller of the two at each configuration. None for the other constants.
+        product_of_sups: For a pointwise product (:data:`PRODUCTS`), the product of its
+            factors' sampled sups, for comparison; None for the other constants.
 
     """
 
@@ -139,6 +189,7 @@ class Bound:
     attained: float | None = None
     terms: dict[str, float] | None = None
     split: dict[str, float] | None = None
+    product_of_sups: float | None = None
 
     @property
     def definition(self) -> ConstantDef:

@@ -18,13 +18,14 @@ from typing import TYPE_CHECKING, Any
 
 from rctcert import __version__
 from rctcert.bounds.assessment import Assessment
-from rctcert.bounds.constants import Bound
+from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound
 from rctcert.certificate import statements
 from rctcert.certificate.document import SCHEMA, timestamp, versions
 from rctcert.certificate.sections import (
     audit_entry,
     bound_entry,
     comparison_entry,
+    pointwise_note,
     reaching_entry,
     threshold_entry,
     w_terms_entry,
@@ -144,6 +145,8 @@ def document(s: Stages) -> dict[str, Any]:
                                       s.allowances.get(name, 0.0), proofs.get(name))
                    for name, b in s.bounds.items()},
         "w_terms": w_terms_entry(s.bounds["w_max"], s.refinements.get("w_max")),
+        **({"pointwise": pointwise_note(s.bounds, proven=s.proofs is not None)}
+           if any(name in PRODUCT_BY_NAME for name in s.bounds) else {}),
         "thresholds": {name: threshold_entry(t) for name, t in ths.items()},
         "comparison": comparison_entry(ths),
         "gains": {
@@ -160,6 +163,10 @@ def document(s: Stages) -> dict[str, Any]:
         "versions": versions(),
         "command": s.command,
     }
+    if s.proofs is not None:  # no product is proven: the thresholds use the proven sups
+        for name in PRODUCT_BY_NAME:
+            if name in data["bounds"]:
+                data["bounds"][name]["used"] = False
     data["versions"]["rctcert"] = __version__
     o = s.options
     data["run"] = {"sdp": o.sdp, "riccati": o.riccati, "scenarios": o.scenarios,

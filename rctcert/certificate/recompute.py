@@ -17,8 +17,13 @@ from rctcert.theorems import Robustness, robustness, thresholds
 
 
 def bound_values(cert: Mapping[str, Any]) -> dict[str, float]:
-    """The bound constants of a certificate by name (non-finite values were stored as text)."""
-    return {name: as_float(b["value"]) for name, b in cert["bounds"].items()}
+    """The bound constants the thresholds used, by name (non-finite values stored as text).
+
+    A pointwise product that the thresholds did not use (``used`` false: with a proof over
+    q, docs/pointwise-products.md) is left out.
+    """
+    return {name: as_float(b["value"]) for name, b in cert["bounds"].items()
+            if b.get("used", True)}
 
 
 def recompute_robustness(cert: Mapping[str, Any]) -> dict[str, Robustness]:

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from rctcert.bounds.assessment import Assessment
-from rctcert.bounds.constants import Bound
+from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound, ProductDef
 from rctcert.refine import Refinement
 from rctcert.theorems import THEOREM_KEYS, Robustness, Threshold, reaching_time_printed
 
@@ -52,6 +52,11 @@ def bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
         entry["fp_allowance"] = allowance
     if b.attained is not None:
         entry["attained"] = b.attained
+    if isinstance(d, ProductDef):
+        entry["factors"] = {name: power for name, power in d.factors}
+        entry["product_of_sups"] = b.product_of_sups
+        entry["used_in"] = list(d.used_in)
+        entry["used"] = True
     if b.split is not None:
         split = r.details.get("w_split") if r is not None and r.improved else None
         entry["split"] = dict(split if isinstance(split, dict) else b.split)
@@ -66,6 +71,23 @@ def bound_entry(b: Bound, a: Assessment, r: Refinement | None = None,
                               "budget spent first; the looser bound is still proven") + ")")
         entry["proof"] = proof.entry()
     return entry
+
+
+def pointwise_note(bounds: Mapping[str, Bound], *, proven: bool) -> dict[str, Any]:
+    """``pointwise``: which threshold terms multiply norms per state, and whether they did."""
+    names = [n for n in bounds if n in PRODUCT_BY_NAME]
+    statement = (
+        "Where the proof takes every factor of a term at one instant (Lemma 1 at t_c, Lemma "
+        "2 at each t, and the relaxed theorem's analogues; not Samson's original theorem, "
+        "whose proof is not reproduced), k_1, k_life and k_relax use the sup over the "
+        "samples of the per-configuration product of the factors (bounds." + ", bounds.".join(
+            names) + ") instead of the product of their sups (bounds.<name>.product_of_sups); "
+        "derivation in docs/pointwise-products.md.")
+    if proven:
+        statement = ("No pointwise product is proven over q, so with the proof every "
+                     "threshold uses the product of the proven (or sampled) sups; the sampled "
+                     "products are reported for comparison only (bounds.<name>.used false).")
+    return {"statement": statement, "used": not proven, "constants": names}
 
 
 def threshold_entry(t: Threshold) -> dict[str, Any]:

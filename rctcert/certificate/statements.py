@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rctcert.bounds.constants import Bound
+from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound
 from rctcert.bounds.scenario_bound import (
     DEFAULT_CONFIDENCE,
     joint_scenario_epsilon,
@@ -60,7 +60,9 @@ def basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
     for name, b in bounds.items():
         groups.setdefault(b.method, []).append(name)
     eps = scenario_epsilon(n_iid, looks=looks)
-    sampled = [name for name in bounds if name not in proven]
+    # With a proof the thresholds use no pointwise product (docs/pointwise-products.md).
+    sampled = [name for name in bounds if name not in proven
+               and not (proven and name in PRODUCT_BY_NAME)]
     d = max(1, len(sampled))
     joint = joint_scenario_epsilon(n_iid, d, looks=looks)
     drawn = (f"{samples} scrambled Sobol and {n_iid} independent uniform configurations"

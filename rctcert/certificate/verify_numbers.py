@@ -40,6 +40,7 @@ def check_numbers(cert: Mapping[str, Any], rep: VerifyReport) -> None:
                             as_float(hist[-1][1]), "the last entry of its running worst case")
             continue
         _check_sampled(name, b, rep)
+    _check_products(cert["bounds"], rep)
 
     g = cert["gains"]
     mu, kv = as_float(g["mu"]), g.get("kv")
@@ -170,6 +171,25 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
                                            f"better than its own {label}, which it is the "
                                            "worst case of"))
 
+
+def _check_products(bounds: Mapping[str, Any], rep: VerifyReport) -> None:
+    """A pointwise product is at most the product of its factors' stored sups.
+
+    (The max over q of a product is at most the product of the maxima; a product above it
+    means a factor's sup was beaten, or an edited number.)
+    """
+    for name, b in bounds.items():
+        factors = b.get("factors")
+        if not isinstance(factors, Mapping) or any(f not in bounds for f in factors):
+            continue
+        cap = math.prod(as_float(bounds[f]["value"]) ** as_float(p) for f, p in factors.items())
+        where = f"bounds.{name}.value"
+        if as_float(b["value"]) <= cap * (1 + 1e-9):
+            rep.checked.append(where)
+        else:
+            rep.mismatches.append(Mismatch(where, as_float(b["value"]), cap,
+                                           "a pointwise product above the product of its "
+                                           "factors' sups"))
 
 
 __all__ = ["check_numbers"]

@@ -1,0 +1,107 @@
+"""Pointwise products: one per-configuration quantity in place of a product of sups.
+
+Where a proof applies an inequality at one instant, the factors of a threshold's term are
+evaluated at the same state, so the term needs ``sup_q Π f_i(q)`` rather than
+``Π sup_q f_i`` (docs/pointwise-products.md, which says term by term where that holds).
+The engine's per-sample value of each constant is a sound worst case over every set but q
+at that q, and all are non-negative, so ``Π per_sample[f_i]`` bounds the product at that q
+(a product of sups over θ, q̇, ... bounds the sup of the product). The constant is its max
+over the samples (sampled over q like every constant), searched further over q by the
+compass search of :mod:`rctcert.refine.direct` on the engine's own product, and never
+above the product of the factors' sampled sups, which is kept beside it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from rctcert.bounds.constants import PRODUCTS, Bound, ProductDef, Witness
+from rctcert.refine.direct import STATUS, pattern_search
+from rctcert.refine.result import Refinement
+from rctcert.status import Method
+from rctcert.ties import worst_index
+
+BASIS = ("per configuration, the product of the factors' per-configuration worst cases "
+         "(each over every set but q; the product of non-negative sups bounds the sup of "
+         "the product), maximised over the samples of q; valid because the proof takes "
+         "all factors at one instant (docs/pointwise-products.md)")
+
+REFINED_BY = ("Compass search over q on the engine's per-configuration product of the "
+              "factors (rctcert.refine.direct), every point re-evaluated by the engine.")
+
+SEARCH_STARTS = 4
+"""Starts of the compass search per product: the best samples."""
+
+
+def product_values(values: Mapping[str, np.ndarray], d: ProductDef) -> np.ndarray:
+    """``Π values[f] ** power`` over the factors of ``d``, per configuration."""
+    out = np.ones_like(np.asarray(values[d.factors[0][0]], dtype=float))
+    for name, power in d.factors:
+        out = out * np.asarray(values[name], dtype=float) ** power
+    return out
+
+
+def product_of_sups(sups: Mapping[str, float], d: ProductDef) -> float:
+    """``Π sups[f] ** power``: the product of the factors' sups (what the threshold used)."""
+    return float(np.prod([float(sups[name]) ** power for name, power in d.factors]))
+
+
+def _method(bounds: Mapping[str, Bound], d: ProductDef) -> Method:
+    """Sampled when a factor is only sampled over some set, else sound (not attained)."""
+    methods = {bounds[name].method for name, _ in d.factors}
+    return Method.SAMPLED if Method.SAMPLED in methods else Method.SOUND
+
+
+def product_bounds(bounds: Mapping[str, Bound], qs: np.ndarray, joint_names: tuple[str, ...]
+                   ) -> dict[str, Bound]:
+    """Every pointwise product of :data:`PRODUCTS` from the engine's per-sample values."""
+    out = {}
+    for d in PRODUCTS:
+        per = product_values({n: bounds[n].per_sample for n, _ in d.factors}, d)
+        idx = int(worst_index(per, largest=True))
+        at = Witness(idx, {j: float(v) for j, v in zip(joint_names, qs[idx], strict=True)})
+        out[d.name] = Bound(d.name, float(per.max()), _method(bounds, d), BASIS, at, per,
+                            product_of_sups=product_of_sups(
+                                {n: bounds[n].value for n, _ in d.factors}, d))
+    return out
+
+
+def refine_products(engine: object, products: Mapping[str, Bound], qs: np.ndarray, *,
+                    max_iter: int = 50) -> dict[str, Refinement]:
+    """Each product pushed further over q by a compass search on the engine's own product.
+
+    ``engine`` is a :class:`~rctcert.bounds.engine.BoundEngine` (its ``evaluate`` gives
+    every factor per configuration). Every value is the engine's at an actual
+    configuration, so ``value`` is a valid worst-case estimate, never below the sampled one.
+    """
+    by_name = {d.name: d for d in PRODUCTS}
+    out = {}
+    names = engine.p.joint_names  # type: ignore[attr-defined]
+    for name, b in products.items():
+        d = by_name[name]
+        t0 = time.perf_counter()
+        idx = np.argsort(-b.per_sample, kind="stable")[:SEARCH_STARTS]
+
+        def objective(vals: Mapping[str, np.ndarray], d: ProductDef = d) -> np.ndarray:
+            return product_values(vals, d)
+
+        q, val, batches = pattern_search(engine, qs[idx], b.per_sample[idx],  # type: ignore[arg-type]
+                                         max_iter, objective=objective)
+        i = int(np.argmax(val))
+        refined = float(val[i])
+        refined_at = {"q": {j: float(v) for j, v in zip(names, q[i], strict=True)}}
+        if refined > b.value:
+            value, at = refined, refined_at
+        else:
+            value, at = b.value, b.at.to_dict()
+        out[name] = Refinement(name, b.value, refined, value, dict(at["q"]),
+                               f"{STATUS}: {batches} batches", len(idx),
+                               time.perf_counter() - t0, at, None, (), {}, refined_at,
+                               REFINED_BY)
+    return out
+
+
+__all__ = ["BASIS", "product_bounds", "product_of_sups", "product_values", "refine_products"]
