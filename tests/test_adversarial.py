@@ -9,6 +9,8 @@ random scenarios' robots; and the engine's sound bounds must lie above what it r
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -144,3 +146,14 @@ def test_run_checks_runs_them_after_the_random_seeds(specs_dir) -> None:
     assert rep.checks["simulation"]["seeds"] == [0, -1, -2]
     kinds = [run["kind"] for run in rep.checks["simulation"]["runs"]]
     assert kinds == ["vertex", "adversarial", "adversarial"]
+
+
+def test_simulate_replays_an_adversarial_run(cli, specs_dir, tmp_path) -> None:
+    out = tmp_path / "sim"
+    res = cli("simulate", specs_dir / "planar_2link.toml", "--seed", "-1", "--kv", "3000",
+              "--samples", "64", "--out", out)
+    assert res.exit_code == 0, res.output
+    meta = json.loads((out / "scenario--1.json").read_text())
+    assert meta["scenario"]["adversarial"]["bound"] == "w_max"
+    bad = cli("simulate", specs_dir / "planar_2link.toml", "--seed", "-7", "--out", out)
+    assert bad.exit_code == 2 and "adversarial" in bad.output

@@ -191,7 +191,8 @@ def test_with_a_proof_the_thresholds_use_the_proven_sups() -> None:
 
 def _witness_bounds(cert: dict) -> dict[str, Bound]:
     return {name: Bound(name, float(b["value"]), b["method"], b["basis"],
-                        Witness.from_dict(b["at"]), np.zeros(1))
+                        Witness(int(b["at"].get("sample", -1)), dict(b["at"]["q"])),
+                        np.zeros(1))
             for name, b in cert["bounds"].items() if name in ("w_max", "dC_max")}
 
 

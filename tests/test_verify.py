@@ -79,7 +79,8 @@ def test_a_hand_edited_bound_fails(run: tuple[Path, dict[str, Any]], tmp_path: P
     for name in ("k_original", "k_life_printed"):
         assert f"thresholds.{name}.value" in found, report.render()
     assert "thresholds.k_cor2.value" not in found  # does not depend on ‖w‖
-    assert "MISMATCH" in report.render() and "thresholds.k_original.value: stored" in report.render()
+    text = report.render()
+    assert "MISMATCH" in text and "thresholds.k_original.value: stored" in text
 
 
 def test_a_hand_edited_product_fails(run: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:

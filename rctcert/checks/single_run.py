@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from rctcert.certificate.document import _clean
+from rctcert.checks.adversarial import ADVERSARIAL, adversarial_scenarios
 from rctcert.checks.entries import THEOREMS
 from rctcert.checks.inputs import CheckInputs
 from rctcert.checks.plot import plot_trace
@@ -25,16 +26,29 @@ def simulate_result(result: CheckInputs, seed: int, *, kv: float | None = None,
     """Run the scenario ``seed`` with the certificate's μ and the gating theorem's α.
 
     The gain is ``kv`` if given, else the spec's, else the lowest closed-form threshold
-    (so that a spec without gains still shows a certified run).
+    (so that a spec without gains still shows a certified run). A negative ``seed`` is
+    an adversarial scenario (:data:`~rctcert.checks.adversarial.ADVERSARIAL`), rebuilt
+    from the bounds' witnesses as the checks build it.
+
+    Raises:
+        ValueError: A negative ``seed`` that names no adversarial scenario.
+
     """
     spec_kv = result.problem.spec.controller.kv
     gain = kv if kv is not None else spec_kv
     if gain is None:
         gain = min(result.thresholds[k].value for k in THEOREMS)
     gr = result.robustness
+    scenario = None
+    if seed < 0:
+        if seed not in ADVERSARIAL:
+            raise ValueError(f"seed {seed}: negative seeds are the adversarial scenarios "
+                             f"{sorted(ADVERSARIAL)}")
+        scenario = adversarial_scenarios(result.problem, result.bounds, result.refined,
+                                         config)[seed]
     return run_scenario(result.problem, float(gain), float(result.problem.spec.controller.mu),
                         gr.alpha, seed, duration, sigma=gr.sigma, metric=gr.lyapunov.metric,
-                        config=config)
+                        config=config, scenario=scenario)
 
 
 def write_trace(trace: Trace, folder: str | Path, *, fmt: str = "csv",

@@ -16,7 +16,8 @@ from rctcert.report import terminal
 def simulate(
     target: Annotated[str, typer.Argument(help="A spec file (.toml).")],
     seed: Annotated[int, typer.Option(help="Scenario seed (the certificate's worst_seed "
-                                            "replays the worst run).")] = 0,
+                                            "replays the worst run; -1, -2 the adversarial "
+                                            "runs).")] = 0,
     kv: Annotated[float | None, typer.Option(
         help="k_v (1/s); default the spec's, else the lowest closed-form threshold.")] = None,
     duration: Annotated[float | None, typer.Option(
@@ -30,9 +31,13 @@ def simulate(
     """Run one closed-loop scenario and write its traces (CSV or NPZ), checks and a plot."""
     from rctcert.check import check as run_check
     from rctcert.checks import simulate_result, write_trace
+    from rctcert.checks.adversarial import ADVERSARIAL
     from rctcert.options import CheckOptions
     from rctcert.spec import load_spec
 
+    if seed < 0 and seed not in ADVERSARIAL:
+        raise fail_input(InputError(f"--seed {seed}: the negative seeds are the adversarial "
+                                    f"scenarios {sorted(ADVERSARIAL)}.", where="--seed"))
     if fmt not in ("csv", "npz"):
         raise fail_input(InputError(f"--format must be csv or npz, not {fmt!r}.",
                                     where="--format"))

@@ -76,6 +76,7 @@ def build_context(cert: Mapping[str, Any]) -> dict[str, Any]:
         "basis": cert.get("basis", {}),
         "bounds": _bounds(cert),
         "w_terms": figures.w_terms(cert),
+        "pointwise": _pointwise(cert),
         "thresholds": _thresholds(cert),
         "comparison": comparison,
         "audit": _audit(cert),
@@ -186,6 +187,24 @@ def _bounds(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
             "extra": extra,
         })
     return out
+
+
+def _pointwise(cert: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The pointwise products beside the product of their factors' sups (issue 12)."""
+    note = cert.get("pointwise")
+    if not isinstance(note, Mapping):
+        return None
+    bounds = cert.get("bounds", {})
+    rows = []
+    for name in note.get("constants", []):
+        b = bounds.get(name, {})
+        value, sups = as_float(b.get("value")), as_float(b.get("product_of_sups"))
+        rows.append({"name": name, "symbol": b.get("symbol", name), "value": value,
+                     "product_of_sups": sups, "unit": b.get("unit", ""),
+                     "ratio": value / sups if value is not None and sups else None,
+                     "used_in": b.get("used_in", []),
+                     "used": b.get("used", True)})
+    return {"statement": note.get("statement", ""), "rows": rows}
 
 
 def _by_joint(v: Any, joints: Sequence[str]) -> Any:
