@@ -218,8 +218,11 @@ def thresholds(b: Mapping[str, float], *, mu: float, alpha: Mapping[str, float],
     pointwise = all(d.name in b for d in PRODUCTS)
 
     def pw(name: str, of_sups: float) -> float:
-        """The pointwise product ``name`` when every product is given, else the sups'."""
-        return b[name] if pointwise else of_sups
+        """The pointwise product ``name`` when every product is given, else the sups'.
+
+        A non-finite product of sups stays (a factor with no finite bound leaves none).
+        """
+        return b[name] if pointwise and math.isfinite(of_sups) else of_sups
 
     k1_sups = {
         "κ_life·‖C_c‖‖M⁻¹‖": k_l * cc * minv,

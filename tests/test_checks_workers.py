@@ -53,7 +53,8 @@ def test_parallel_scenarios_equal_the_sequential_ones(result: Result) -> None:
                           seed=5, workers=w) for w in (1, 2)}
     seq, par = runs[1], runs[2]
     assert seq.to_dict() == par.to_dict()
-    assert [tr.scenario["seed"] for tr in par.traces] == [5, 6, 7]
+    # The three seeds, then the adversarial scenarios (rctcert.checks.adversarial).
+    assert [tr.scenario["seed"] for tr in par.traces] == [5, 6, 7, -1, -2]
     for a, b in zip(seq.traces, par.traces, strict=True):
         assert a.checks == b.checks and a.scenario == b.scenario
         for name, arr in a.arrays().items():

@@ -7,7 +7,8 @@ The engine's per-sample value of each constant is a sound worst case over every 
 at that q, and all are non-negative, so ``Π per_sample[f_i]`` bounds the product at that q
 (a product of sups over θ, q̇, ... bounds the sup of the product). The constant is its max
 over the samples (sampled over q like every constant), searched further over q by the
-compass search of :mod:`rctcert.refine.direct` on the engine's own product, and never
+compass search of :mod:`rctcert.refine.direct` on the engine's own product (all products
+in the same batches of the engine), and never
 above the product of the factors' sampled sups, which is kept beside it.
 """
 
@@ -15,11 +16,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from rctcert.bounds.constants import PRODUCTS, Bound, ProductDef, Witness
-from rctcert.refine.direct import STATUS, pattern_search
+from rctcert.refine.direct import FIRST_STEP, MIN_STEP, STATUS
 from rctcert.refine.result import Refinement
 from rctcert.status import Method
 from rctcert.ties import worst_index
@@ -69,38 +71,76 @@ def product_bounds(bounds: Mapping[str, Bound], qs: np.ndarray, joint_names: tup
     return out
 
 
-def refine_products(engine: object, products: Mapping[str, Bound], qs: np.ndarray, *,
+def _search(engine: Any, starts: np.ndarray, values: np.ndarray, which: np.ndarray,
+            max_iter: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """The compass search of :func:`rctcert.refine.direct.pattern_search`, every product at once.
+
+    Start ``i`` maximises product ``PRODUCTS[which[i]]``; each batch evaluates the
+    candidates of every live start in one call of the engine (one vectorised batch instead
+    of one per product), and each start reads its own product.
+    """
+    p = engine.p
+    span = p.q_max - p.q_min
+    q, val = starts.copy(), values.astype(float).copy()
+    step = np.full(len(q), FIRST_STEP)
+    n = q.shape[1]
+    dirs = np.vstack([np.eye(n), -np.eye(n)])
+    batches = 0
+    for _ in range(max_iter):
+        live = np.flatnonzero(step >= MIN_STEP)
+        if not len(live):
+            break
+        cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
+        cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
+        vals = engine.evaluate(cand).values
+        every = np.stack([product_values(vals, d) for d in PRODUCTS])  # (P, C)
+        cols = np.arange(len(cand)).reshape(len(live), 2 * n)
+        got = every[which[live][:, None], cols]
+        batches += 1
+        best = got.argmax(axis=1)
+        top = got[np.arange(len(live)), best]
+        for j, i in enumerate(live):
+            if top[j] > val[i]:
+                q[i], val[i] = cand[cols[j, best[j]]], top[j]
+            else:
+                step[i] *= 0.5
+    return q, val, batches
+
+
+def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, *,
                     max_iter: int = 50) -> dict[str, Refinement]:
     """Each product pushed further over q by a compass search on the engine's own product.
 
     ``engine`` is a :class:`~rctcert.bounds.engine.BoundEngine` (its ``evaluate`` gives
     every factor per configuration). Every value is the engine's at an actual
     configuration, so ``value`` is a valid worst-case estimate, never below the sampled one.
+    The searches of all products share the engine's batches (:func:`_search`).
     """
-    by_name = {d.name: d for d in PRODUCTS}
+    t0 = time.perf_counter()
+    names = engine.p.joint_names
+    index = {d.name: k for k, d in enumerate(PRODUCTS)}
+    todo = [name for name in products if name in index]
+    picks = [np.argsort(-products[name].per_sample, kind="stable")[:SEARCH_STARTS]
+             for name in todo]
+    starts = np.concatenate([qs[idx] for idx in picks])
+    values = np.concatenate([products[name].per_sample[idx] for name, idx in zip(todo, picks,
+                                                                             strict=True)])
+    which = np.concatenate([np.full(len(idx), index[name]) for name, idx in zip(todo, picks,
+                                                                           strict=True)])
+    q, val, batches = _search(engine, starts, values, which, max_iter)
+    seconds = time.perf_counter() - t0
     out = {}
-    names = engine.p.joint_names  # type: ignore[attr-defined]
-    for name, b in products.items():
-        d = by_name[name]
-        t0 = time.perf_counter()
-        idx = np.argsort(-b.per_sample, kind="stable")[:SEARCH_STARTS]
-
-        def objective(vals: Mapping[str, np.ndarray], d: ProductDef = d) -> np.ndarray:
-            return product_values(vals, d)
-
-        q, val, batches = pattern_search(engine, qs[idx], b.per_sample[idx],  # type: ignore[arg-type]
-                                         max_iter, objective=objective)
-        i = int(np.argmax(val))
+    lo = 0
+    for name, idx in zip(todo, picks, strict=True):
+        b = products[name]
+        i = lo + int(np.argmax(val[lo:lo + len(idx)]))
+        lo += len(idx)
         refined = float(val[i])
         refined_at = {"q": {j: float(v) for j, v in zip(names, q[i], strict=True)}}
-        if refined > b.value:
-            value, at = refined, refined_at
-        else:
-            value, at = b.value, b.at.to_dict()
+        value, at = ((refined, refined_at) if refined > b.value else (b.value, b.at.to_dict()))
         out[name] = Refinement(name, b.value, refined, value, dict(at["q"]),
-                               f"{STATUS}: {batches} batches", len(idx),
-                               time.perf_counter() - t0, at, None, (), {}, refined_at,
-                               REFINED_BY)
+                               f"{STATUS}: {batches} batches (all products together)",
+                               len(idx), seconds, at, None, (), {}, refined_at, REFINED_BY)
     return out
 
 

@@ -16,7 +16,6 @@ valid worst-case estimate, and the refined value is never below the sampled one.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -31,13 +30,8 @@ STATUS = "pattern search on the engine's value"
 
 
 def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
-                   max_iter: int, *,
-                   objective: Callable[[Mapping[str, np.ndarray]], np.ndarray] | None = None
-                   ) -> tuple[np.ndarray, np.ndarray, int]:
+                   max_iter: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Locally maximise the engine's ``w_max`` from ``starts`` (S, n) with ``values`` (S,).
-
-    ``objective`` maps the engine's per-configuration values to the quantity maximised
-    instead (a pointwise product, :mod:`rctcert.bounds.products`).
 
     Returns:
         The best configuration and value of each start, and the batches evaluated.
@@ -56,9 +50,7 @@ def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
             break
         cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
         cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
-        vals = engine.evaluate(cand).values
-        got = (vals["w_max"] if objective is None else objective(vals)).reshape(len(live),
-                                                                                2 * n)
+        got = engine.evaluate(cand).values["w_max"].reshape(len(live), 2 * n)
         batches += 1
         best = got.argmax(axis=1)
         top = got[np.arange(len(live)), best]
