@@ -104,6 +104,37 @@ def _pick(a: np.ndarray, which: np.ndarray, axis: int) -> np.ndarray:
     return np.take_along_axis(a, index, axis=axis).squeeze(axis)
 
 
+_BLOCK = 1 << 21
+"""Floats per temporary of the vertex enumeration (16 MiB): the batch is enumerated in
+blocks of entries, so memory does not grow with the vertex count times the batch."""
+
+
+def _vertex_max(base: np.ndarray, terms: np.ndarray, signs: np.ndarray, matrix: bool
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Max over the sign patterns of ``‖base + Σ_k signs[s, k] terms[k]‖`` and its index.
+
+    The leading batch axes are flattened and taken in blocks of at most :data:`_BLOCK`
+    floats of vertex values; each entry's values do not depend on the block it is in.
+    """
+    tail = 2 if matrix else 1
+    lead = base.shape[: base.ndim - tail]
+    shape = base.shape[base.ndim - tail:]
+    flat_b = base.reshape((-1, *shape))
+    flat_t = terms.reshape((len(flat_b), terms.shape[len(lead)], *shape))
+    size = int(np.prod(shape))
+    step = max(1, _BLOCK // max(1, len(signs) * size))
+    value = np.empty(len(flat_b))
+    best = np.empty(len(flat_b), dtype=np.intp)
+    axis = -3 if matrix else -2
+    for lo in range(0, len(flat_b), step):
+        b, t = flat_b[lo:lo + step], flat_t[lo:lo + step]
+        stacked = b[..., None, :, :] if matrix else b[..., None, :]
+        norms = _norm(stacked + contract(t, signs, axis=axis), matrix)
+        best[lo:lo + step] = worst_index(norms, axis=-1)
+        value[lo:lo + step] = norms.max(axis=-1)
+    return value.reshape(lead), best.reshape(lead)
+
+
 def sup_norm_affine(
     base: np.ndarray,
     terms: np.ndarray,
@@ -139,10 +170,7 @@ def sup_norm_affine(
     terms = np.take(terms, keep, axis=axis) * radii[keep].reshape((-1,) + (1,) * (-axis - 1))
     k = len(keep)
     if 2**k * per_config <= exact_limit:
-        stacked = base[..., None, :, :] if matrix else base[..., None, :]
-        norms = _norm(stacked + contract(terms, sign_patterns(k), axis=axis), matrix)
-        best = worst_index(norms, axis=-1)
-        value = norms.max(axis=-1)
+        value, best = _vertex_max(base, terms, sign_patterns(k), matrix)
         if worst_over is None:
             return BoxSup(value, value, best, Method.VERTEX)
         top = worst_index(value, axis=worst_over)
