@@ -206,6 +206,8 @@ class BlockEngine:
             e.w_terms = values.pop("_w_terms")
             e.w_split = w_split_rows(values.pop("_w_norm"), values.pop("_w_split"))
             e.dC_attained = values.pop("_dC_attained")
+            e.velocity_attained = {k: values.pop(f"_{k}_attained") for k in ("Cc_max",
+                                                                              "Mcdot_max")}
             self.block_bounds.append({c.name: e._bound(c, values[c.name],
                                                        witness.get(c.name, {}), qs[:, idx])
                                       for c in CONSTANTS})
@@ -245,7 +247,7 @@ class BlockEngine:
         witness = part["parts"][block].witness.get(name, {})
         if "qdot" in witness:
             qdot = np.zeros(self.n)
-            qdot[self.blocks[block]] = engine.velocity_vertices[witness["qdot"][idx % chunk]]
+            qdot[self.blocks[block]] = engine.velocity.vertex(witness["qdot"][idx % chunk])
             at["qdot"] = {n: float(v) for n, v in zip(names, qdot, strict=True)}
         # The parameter vertex, as BoundEngine states it (the block's own payload, if any).
         if "payload_position" in witness and engine.has_payload:

@@ -10,7 +10,10 @@ convexity makes sampling unnecessary"):
   the payload position c (``M_p(c) = J(c)ᵀJ(c)`` with J affine in c), so the corners of the
   offset cube are exact for it.
 * C(q, q̇) is linear in q̇, so ‖C_c‖, ‖Ṁ_c‖ and ‖ΔC‖ are largest at vertices of the velocity
-  box (up to sign: the norms are even in q̇).
+  box (up to sign: the norms are even in q̇). Each is enumerated exactly while its vertices
+  times its norms per vertex fit :data:`~rctcert.bounds.velocity.VELOCITY_BUDGET`, else
+  bounded soundly by the grouped bound of :mod:`rctcert.bounds.velocity` (a value attained
+  at a real vertex beside it).
 * ‖ΔC‖ over the parameter box: vertex enumeration when ``2**K`` vertices fit the budget,
   else the triangle inequality over the bodies (sound, and the value reached at an actual
   vertex is reported beside it).
@@ -20,9 +23,10 @@ convexity makes sampling unnecessary"):
   ``‖w‖ ≤ ‖M⁻¹‖(sup‖ΔM q̈_d‖ + ‖ΔC‖ ‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d)``, whose value
   and terms stay beside (``Bound.split``, ``Bound.terms``).
 
-The engine works on chunks of configurations, so memory stays bounded for 10⁶ samples,
-and keeps one value per sample and constant, from which the running worst case and the
-witness configuration are read.
+The engine works on chunks of configurations, sized from the work per configuration
+(:meth:`BoundEngine.chunk_size`), so memory stays bounded for 10⁶ samples and for long
+chains, and keeps one value per sample and constant, from which the running worst case and
+the witness configuration are read.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef, Witn
 from rctcert.bounds.methods import method_of
 from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c, delta_g, delta_m_accel
 from rctcert.bounds.residual import SPLIT_KEYS, ResidualBound
+from rctcert.bounds.velocity import VELOCITY_BUDGET, VelocityBox
 from rctcert.bounds.vertices import (
     box_vertices,
     vector_norm,
@@ -62,6 +67,11 @@ is used instead (parameter vertices times velocity vertices). Vector norms are ~
 cheaper than a spectral norm, so enumerations of vectors get
 :data:`~rctcert.bounds.parameters.VECTOR_FACTOR` times more."""
 
+CHUNK_FLOATS = 1 << 23
+"""Floats (64 MiB) one per-configuration array of a chunk may take: the chunk is the
+largest number of configurations (at most 256) whose Christoffel tensors per body, or
+whose norms at the vertices enumerated, fit in it (:meth:`BoundEngine.chunk_size`)."""
+
 
 
 @dataclass
@@ -79,10 +89,14 @@ class BoundEngine:
         problem: The resolved spec and robot.
         basis: The symbolic model's batched evaluator (built from ``problem.robot``).
         exact_limit: Parameter vertices enumerated exactly before the sound bound is used.
+        velocity_budget: Matrix norms per configuration the enumeration of the velocity
+            vertices may cost, per constant, before the grouped bound is used
+            (:class:`~rctcert.bounds.velocity.VelocityBox`).
 
     """
 
-    def __init__(self, problem: Problem, basis: Basis, *, exact_limit: int = EXACT_LIMIT):
+    def __init__(self, problem: Problem, basis: Basis, *, exact_limit: int = EXACT_LIMIT,
+                 velocity_budget: int = VELOCITY_BUDGET):
         self.p = problem
         self.basis = basis
         self.exact_limit = exact_limit
@@ -98,7 +112,11 @@ class BoundEngine:
         self.payload_positions = (np.vstack([np.zeros(3), corners, -corners]) if a > 0
                                   else corners)
         check_vertex_budget(problem.qdot_max, problem.spec.source)
-        self.velocity_vertices = box_vertices(problem.qdot_max)
+        self.velocity = VelocityBox(problem.qdot_max, velocity_budget)
+        self.velocity_vertices = (self.velocity.vertices if self.velocity.vertices is not None
+                                  else np.zeros((0, n)))
+        """Every velocity vertex up to sign when they fit the budget, else empty (no
+        constant enumerates them; witnesses are decoded by ``velocity.vertex``)."""
         self.accel_vertices = box_vertices(problem.qd_ddot_max)
         self.friction_norm = float(
             vector_norm(problem.viscous * problem.qdot_max) + vector_norm(problem.coulomb)
@@ -109,12 +127,17 @@ class BoundEngine:
                                      [0.5 * (self.m_hi - self.m_lo)]])
         self.m_mid = 0.5 * (self.m_hi + self.m_lo)
         n_vertices = 2 ** int(np.count_nonzero(self.radii > 0))
-        self.params_exact = n_vertices * len(self.velocity_vertices) <= exact_limit
+        self.params_exact = n_vertices * self.velocity.count <= exact_limit
+        # Matrix norms per velocity vertex of ‖ΔC‖ (and of ‖AΔC‖ in the split): one per
+        # parameter vertex, or the centre, every body and the payload (triangle inequality).
+        self.dc_norms = n_vertices if self.params_exact else self.n_bodies + 2
+        self.dc_velocity_exact = self.velocity.exact(self.dc_norms)
         self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
         self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
         self.residual = ResidualBound(
             x=self.x, m_lo=self.m_lo, m_hi=self.m_hi, radii=self.radii,
             accel_max=problem.qd_ddot_max, velocity_vertices=self.velocity_vertices,
+            velocity=None if self.dc_velocity_exact else self.velocity,
             qd_dot_norm=self.qd_dot_norm, friction=problem.viscous * problem.qdot_max
             + problem.coulomb, disturbance=float(u.disturbance),
             exact_vectors=exact_limit * VECTOR_FACTOR, params_exact=self.params_exact)
@@ -126,13 +149,33 @@ class BoundEngine:
 
         The engine's cost is dominated by these; the count makes benchmarks comparable.
         """
-        p, v = max(1, len(self.payload_positions) if self.has_payload else 1), len(
-            self.velocity_vertices)
+        p = max(1, len(self.payload_positions) if self.has_payload else 1)
+        v = self.velocity_evaluated(1)
         k = int(np.count_nonzero(self.radii > 0))
-        delta_c = p * v * (2**k if self.params_exact else k + 1) + (0 if self.params_exact
-                                                                     else 2 * p)
+        delta_c = p * self.velocity_evaluated(self.dc_norms) * (
+            2**k if self.params_exact else k + 1) + (0 if self.params_exact else 2 * p)
         # M_max and κ_relax per payload position, σ, M_c, C_c and Ṁ_c per velocity vertex.
         return 2 * p + 1 + 1 + 2 * v + delta_c
+
+    def velocity_evaluated(self, norms_per_vertex: int) -> int:
+        """Velocity vertices evaluated per configuration by a constant of that cost."""
+        vb = self.velocity
+        if vb.exact(norms_per_vertex):
+            return vb.count
+        s, m = vb.group_size(norms_per_vertex), len(vb.active)
+        return (m // s) * 2 ** (s - 1) + (2 ** (m % s - 1) if m % s else 0)
+
+    def chunk_size(self) -> int:
+        """Configurations per chunk: at most 256, fewer for a long chain.
+
+        Fewer when a chunk's largest arrays (the bodies' Christoffel tensors, the norms at
+        the velocity vertices enumerated, in both transforms of the split) would exceed
+        :data:`CHUNK_FLOATS`.
+        """
+        n = self.n
+        tensors = 2 * (self.n_bodies + 2) * n**3
+        norms = 2 * self.dc_norms * self.velocity_evaluated(self.dc_norms)
+        return int(min(256, max(8, CHUNK_FLOATS // max(tensors, norms, 1))))
 
     # -- one chunk ------------------------------------------------------------------------
     def evaluate(self, qs: np.ndarray) -> _Chunk:
@@ -175,13 +218,22 @@ class BoundEngine:
         vals["kappa_relax"] = relax_arr.max(axis=0)
         wit["kappa_relax"] = {"payload_position": worst_index(relax_arr, axis=0)}
 
-        # Velocity-vertex constants: C_c, Ṁ_c.
+        # Velocity-vertex constants: C_c, Ṁ_c (every vertex, or the grouped bound).
         v = self.velocity_vertices
-        cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
-        vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
-        mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
-        vals["Mcdot_max"] = mcdot.max(axis=1)
-        wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
+        if self.velocity.exact(1):
+            cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
+            vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
+            mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
+            vals["Mcdot_max"] = mcdot.max(axis=1)
+            wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
+            vals["_Cc_max_attained"] = vals["Cc_max"]
+            vals["_Mcdot_max_attained"] = vals["Mcdot_max"]
+        else:
+            one = np.ones(1)
+            for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
+                res = self.velocity.sup(x[:, None], one, symmetric=sym)
+                vals[key], wit[key] = res.value, {"qdot": res.index}
+                vals[f"_{key}_attained"] = res.attained
 
         # ΔC over velocity vertices and the parameter box.
         dc, dc_att, dc_which = delta_c(self, bt, gamma_c, payloads, v)
@@ -207,19 +259,20 @@ class BoundEngine:
         return _Chunk(vals, wit)
 
     # -- the whole sample -----------------------------------------------------------------
-    def run(self, qs: np.ndarray, *, chunk: int = 256, workers: int | None = None,
+    def run(self, qs: np.ndarray, *, chunk: int | None = None, workers: int | None = None,
             progress: Callable[[int, int], None] | None = None) -> dict[str, Bound]:
         """All bound constants over the samples ``qs`` (N, n), with witnesses.
 
         Args:
             qs: Configurations, ``(N, n)``.
-            chunk: Configurations evaluated together (memory grows linearly with it).
+            chunk: Configurations evaluated together (memory grows linearly with it);
+                default :meth:`chunk_size`. The result does not depend on it.
             workers: Processes to spread the chunks over (default: the usable cores). The
                 result does not depend on it: chunks are pure and reassembled in order.
             progress: Called as ``progress(done, total)`` after each chunk.
 
         """
-        chunks = list(_chunks(len(qs), chunk))
+        chunks = list(_chunks(len(qs), chunk or self.chunk_size()))
         workers = min(default_workers() if workers is None else workers, len(chunks))
         parts: list[_Chunk] = []
         if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
@@ -247,6 +300,8 @@ class BoundEngine:
         self.w_terms = values.pop("_w_terms")
         self.w_split = w_split_rows(values.pop("_w_norm"), values.pop("_w_split"))
         self.dC_attained = values.pop("_dC_attained")
+        self.velocity_attained = {k: values.pop(f"_{k}_attained") for k in ("Cc_max",
+                                                                             "Mcdot_max")}
         return {c.name: self._bound(c, values[c.name], witness.get(c.name, {}), qs)
                 for c in CONSTANTS}
 
@@ -255,7 +310,7 @@ class BoundEngine:
         idx = int(worst_index(per_sample, largest=c.kind == "sup"))
         at: dict[str, Any] = {"sample": idx, "q": _by_joint(self.p.joint_names, qs[idx])}
         if "qdot" in wit:
-            at["qdot"] = _by_joint(self.p.joint_names, self.velocity_vertices[wit["qdot"][idx]])
+            at["qdot"] = _by_joint(self.p.joint_names, self.velocity.vertex(wit["qdot"][idx]))
         if "payload_position" in wit and self.has_payload:
             at["payload_offset"] = self.payload_positions[wit["payload_position"][idx]].tolist()
         method, basis = method_of(self, c.name)
@@ -268,6 +323,8 @@ class BoundEngine:
         attained = None
         if c.name == "dC_max" and method == Method.SOUND:
             attained = float(self.dC_attained[idx])
+        if c.name in ("Cc_max", "Mcdot_max") and method == Method.SOUND:
+            attained = float(self.velocity_attained[c.name][idx])
         value = float(per_sample.max() if c.kind == "sup" else per_sample.min())
         terms = w_terms(self.w_terms[idx]) if c.name == "w_max" else None
         split = w_split(self.w_split[idx]) if c.name == "w_max" else None

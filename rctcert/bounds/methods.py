@@ -30,11 +30,24 @@ def method_of(e: Sets, name: str) -> tuple[Method, str]:
                                   "left out: a lower bound on λmin.")
         return Method.VERTEX, ("M is Loewner-increasing in every parameter: the all-lower "
                                "vertex.")
+    vb = e.velocity
+    grouped = (f"the grouped bound over the velocity box (its {vb.count} vertices up to sign "
+               f"exceed the budget of {vb.budget} norms): the norm is a seminorm of q̇, so "
+               "its sup is at most the sum over groups of joints of each group's vertex "
+               "maximum (rctcert.bounds.velocity)")
     if name in ("Cc_max", "Mcdot_max"):
+        if not vb.exact(1):
+            return Method.SOUND, ("Linear in q̇: " + grouped + "; attained is the value "
+                                  "at a real vertex.")
         return Method.VERTEX, ("Linear in q̇: exact at the vertices of the velocity box "
-                               f"({len(e.velocity_vertices)} up to sign).")
+                               f"({vb.count} up to sign).")
     not_convex = (" ΔC and ΔM q̈_d are quadratic in the payload position, so over its cube "
                   "they are sampled at the centre and corners, not proven.")
+    if name == "dC_max" and not e.dc_velocity_exact:
+        over = ("every parameter vertex" if e.params_exact else "the triangle inequality "
+                "‖B‖ + Σ r_k‖C_k‖ over the parameter box")
+        text = (f"Bilinear in (q̇, parameters): {over} at each q̇, then " + grouped + ".")
+        return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
     if name == "dC_max":
         if e.params_exact:
             text = "Bilinear in (q̇, parameters): exact over the vertices of both boxes."
@@ -50,7 +63,8 @@ def method_of(e: Sets, name: str) -> tuple[Method, str]:
                 "inertia R, ‖w‖ ≤ ‖R⁻¹r‖ + η λmin(R)^-½‖L⁻¹r‖ with M_lo ⪯ M ⪯ M_hi "
                 "(rctcert.bounds.residual), and the norm inequality ‖M⁻¹‖(sup‖ΔM q̈_d‖ "
                 "+ ‖ΔC‖‖q̇_d‖ + sup‖Δg‖ + ‖F_v q̇‖ + ‖f_c‖ + d); each sup at vertices "
-                "(or by the triangle inequality over the parameters).")
+                "(or by the triangle inequality over the parameters)"
+                + ("" if e.dc_velocity_exact else "; over q̇, " + grouped) + ".")
         return (Method.SAMPLED, text + not_convex) if offset else (Method.SOUND, text)
     raise KeyError(name)  # pragma: no cover
 

@@ -4,7 +4,9 @@ The real robot's parameters (a scale per link, the payload mass) enter M, C and 
 so at each configuration the worst case over their box is a vertex maximum of an affine
 function's norm (:func:`rctcert.bounds.vertices.sup_norm_affine`): exact by enumeration
 within the engine's vertex budget, else the triangle inequality (sound, with the value
-reached at a real vertex beside it). The payload position inside its offset cube is
+reached at a real vertex beside it). Over the velocity box ΔC is enumerated at every vertex
+within the velocity budget, else bounded by the grouped bound of
+:mod:`rctcert.bounds.velocity`. The payload position inside its offset cube is
 enumerated at the cube's centre and corners. Each function takes the
 engine's sets (:class:`Sets`: radii, vertices, budget).
 """
@@ -15,6 +17,7 @@ from typing import Protocol
 
 import numpy as np
 
+from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import contract, sign_patterns, spectral_norm, sup_norm_affine
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
 from rctcert.native.kernels import vertex_spectral_norms
@@ -38,7 +41,11 @@ class Sets(Protocol):
     accel_vertices: np.ndarray
     """Vertices of the q̈_d box, rad/s², ``(A, n)``."""
     velocity_vertices: np.ndarray
-    """Vertices of the q̇ box up to sign, rad/s, ``(P, n)``."""
+    """Vertices of the q̇ box up to sign, rad/s, ``(P, n)`` (empty above the budget)."""
+    velocity: VelocityBox
+    """The q̇ box: its vertices by index, and the grouped bound above the budget."""
+    dc_velocity_exact: bool
+    """Whether ‖ΔC‖ enumerates every velocity vertex (else the grouped bound)."""
     payload_positions: np.ndarray
     """The payload offsets enumerated (the cube's centre and corners), m, ``(C, 3)``."""
 
@@ -65,6 +72,8 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
     # are computed as C_c's are, so that with a nominal C_c the difference is exactly 0
     # (summing the bodies' symbols instead leaves rounding noise of 1e-15).
     gamma_b0 = christoffel(bt.dM.sum(axis=1)) - gamma_c
+    if not e.dc_velocity_exact:
+        return _delta_c_grouped(e, gamma_k, gamma_b0, payloads)
     r = e.radii  # (K + 1,): the bodies, then the payload mass
     keep = np.flatnonzero(r > 0)
     rows = np.arange(len(gamma_k))
@@ -97,6 +106,43 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
             att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
         which.append(worst)
     return np.stack(out), np.stack(att), np.stack(which)
+
+def _delta_c_grouped(e: Sets, gamma_k: np.ndarray, gamma_b0: np.ndarray,
+                     payloads: list[BodyTerms]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`delta_c` with the grouped bound over the velocity box.
+
+    Per velocity vertex the parameter box is taken as in :func:`delta_c` (every vertex, a
+    max of norms; or the triangle inequality, a weighted sum of norms): either way a
+    seminorm of q̇, which :meth:`VelocityBox.sup` bounds. Attained: at the vertex it
+    reports, the worst parameter vertex (exact) or the better uniform one (triangle).
+    """
+    r = e.radii
+    keep = np.flatnonzero(r > 0)
+    out: list[np.ndarray] = []
+    att: list[np.ndarray] = []
+    which: list[np.ndarray] = []
+    for pt in payload_options(payloads):
+        gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
+        gamma_b = gamma_b0 + e.m_mid * gamma_p
+        if e.params_exact:
+            dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
+            dirs = dirs * r[keep][:, None, None, None]
+            x = gamma_b[:, None] + np.moveaxis(
+                np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+            res = e.velocity.sup(x, np.ones(x.shape[1]), reduce="max")
+            out.append(res.value)
+            att.append(res.attained)
+        else:
+            x = np.concatenate([gamma_b[:, None], gamma_k, gamma_p[:, None]], axis=1)
+            res = e.velocity.sup(x, np.concatenate([[1.0], r]))
+            total = np.einsum("k,bk...->b...", r[:-1], gamma_k) + r[-1] * gamma_p
+            v = e.velocity.vertex(res.index)
+            c_b, c_t = (np.einsum("bilj,bj->bil", g, v) for g in (gamma_b, total))
+            out.append(res.value)
+            att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
+        which.append(res.index)
+    return np.stack(out), np.stack(att), np.stack(which)
+
 
 def delta_m_accel(e: Sets, bt: BodyTerms, dm_nom: np.ndarray,
               payloads: list[BodyTerms]) -> np.ndarray:

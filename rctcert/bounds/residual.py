@@ -41,7 +41,8 @@ term by term: ``sup ‖A r‖ ≤ sup‖A(ΔM q̈_d + Δg)‖ + sup‖A ΔC q̇_
   :func:`~rctcert.bounds.vertices.sup_norm_affine` (vertex or triangle).
 * ``‖A ΔC(θ, q̇) q̇_d‖ ≤ ‖A ΔC(θ, q̇)‖₂ ‖q̇_d,max‖``; the spectral norm, linear in q̇ and
   affine in θ, at the velocity vertices and the parameter vertices (or the triangle
-  inequality over the parameters), as ‖ΔC‖ in the engine.
+  inequality over the parameters), as ‖ΔC‖ in the engine; above the velocity budget by the
+  grouped bound of :mod:`rctcert.bounds.velocity` (the function of q̇ is a seminorm).
 * ``sup_{|f_i| ≤ h_i} ‖A f‖``: a convex function on a box, exact at its vertices.
 * ``sup_{‖u‖ ≤ d} ‖A u‖ = ‖A‖₂ d``: ``d/λmin(R)`` and ``d λmin(R)^-½``.
 
@@ -59,6 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import box_vertices, sign_patterns, sup_norm_affine, vector_norm
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
 from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms
@@ -119,13 +121,15 @@ class ResidualBound:
         disturbance: d (N·m).
         exact_vectors: Vector norms per configuration the joint enumeration may cost.
         params_exact: Whether ‖AΔC‖ enumerates the parameter vertices (as ‖ΔC‖ does).
+        velocity: The velocity box when ‖AΔC‖ takes the grouped bound over it (as ‖ΔC‖
+            does); None to enumerate ``velocity_vertices``.
 
     """
 
     def __init__(self, *, x: float, m_lo: float, m_hi: float, radii: np.ndarray,
                  accel_max: np.ndarray, velocity_vertices: np.ndarray, qd_dot_norm: float,
                  friction: np.ndarray, disturbance: float, exact_vectors: int,
-                 params_exact: bool):
+                 params_exact: bool, velocity: VelocityBox | None = None):
         self.x, self.m_lo, self.m_hi = x, m_lo, m_hi
         self.radii = np.asarray(radii, float)
         self.keep = np.flatnonzero(self.radii > 0)
@@ -133,6 +137,7 @@ class ResidualBound:
         self.accel = np.unique(np.vstack([half, -half]), axis=0)
         self.accel_half = half
         self.v = velocity_vertices
+        self.velocity = velocity
         self.qd_dot_norm = qd_dot_norm
         self.friction_vertices = box_vertices(np.asarray(friction, float))
         self.d = disturbance
@@ -300,6 +305,13 @@ class ResidualBound:
         tb = np.einsum("bmi,bijk->bmjk", a, gamma_b)
         tk = np.einsum("bmi,bcijk->bcmjk", a, gams)
         r = self.radii[self.keep]
+        if self.velocity is not None:  # the grouped bound over q̇ (rctcert.bounds.velocity)
+            if self.params_exact:
+                corners = tb[:, None] + np.einsum("sc,bcmjk->bsmjk", self.patterns, tk)
+                return self.velocity.sup(corners, np.ones(corners.shape[1]),
+                                         reduce="max").value
+            x = np.concatenate([tb[:, None], tk], axis=1)
+            return self.velocity.sup(x, np.concatenate([[1.0], r])).value
         if self.params_exact:
             corners = tb[:, None] + np.einsum("sc,bcmjk->bsmjk", self.patterns, tk)
             return vertex_spectral_norms(corners, self.v).max(axis=(1, 2))

@@ -31,6 +31,11 @@ BLOCK_VELOCITY_LIMIT = 256
 """Velocity vertices (both signs) of a tree's whole box above which the worst velocity is
 chosen block by block instead of over every vertex
 (:func:`rctcert.checks.worst_states.select_states`)."""
+CHAIN_VELOCITY_LIMIT = 1024
+"""Velocity vertices (both signs) of a chain's box above which the worst velocity is
+chosen group by group of joints (a local search) instead of over every vertex."""
+GROUP_JOINTS = 8
+"""Most joints of one group of that local search (2^8 vertices, both signs, per group)."""
 
 
 @dataclass(frozen=True)
@@ -90,12 +95,19 @@ class StateModel:
         self.engine = BoundEngine(problem, self.basis)
         self.n = robot.dof
         self.n_bodies = len(self.basis.body_joints)
-        # A tree whose whole velocity box is large: the worst velocity is chosen block by
-        # block (worst_states.select_states); None to score every vertex of the box.
+        # A tree whose whole velocity box is large, or a long chain: the worst velocity is
+        # chosen block by block, each dynamically independent block split into groups of
+        # at most GROUP_JOINTS joints (worst_states.select_states); None to score every
+        # vertex of the box.
         blocks = independent_blocks(robot.model) if use_blocks() else []
-        whole = 2 * len(self.engine.velocity_vertices)
+        whole = 2 * self.engine.velocity.count
+        self.tree = len(blocks) >= 2
+        parts = blocks if self.tree else [list(range(self.n))]
+        groups = [b[lo:lo + GROUP_JOINTS] for b in parts for lo in range(0, len(b),
+                                                                         GROUP_JOINTS)]
+        limit = BLOCK_VELOCITY_LIMIT if self.tree else CHAIN_VELOCITY_LIMIT
         self.blocks: list[list[int]] | None = (
-            blocks if len(blocks) >= 2 and whole > BLOCK_VELOCITY_LIMIT else None)
+            groups if len(groups) >= 2 and whole > limit else None)
 
     def evaluate(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
                  payload_mass: np.ndarray, payload_offset: np.ndarray,

@@ -8,7 +8,11 @@ The worst states are chosen in three steps (:func:`select_states`):
    (:func:`candidate_configurations`).
 2. **Velocity**: at each, every vertex of the velocity box (both signs: sym(C_c) is odd in
    q̇), with the all-upper mass vertex; Corollary 2's worst case over L is convex in
-   (q̇, parameters), so its maximum over the boxes is at a vertex.
+   (q̇, parameters), so its maximum over the boxes is at a vertex. Above
+   :data:`~rctcert.checks.state_model.CHAIN_VELOCITY_LIMIT` vertices (a tree: above
+   :data:`~rctcert.checks.state_model.BLOCK_VELOCITY_LIMIT`), a local search instead:
+   group by group of at most ``GROUP_JOINTS`` joints, each group's vertices with the
+   others held (the report says so under ``velocity``).
 3. **Parameters**: at the worst velocity, every vertex of the parameter box when there are
    at most ``param_budget`` of them (and every payload position the engine enumerates),
    else the all-upper, all-lower and single-flip vertices.
@@ -26,7 +30,13 @@ from typing import Any
 import numpy as np
 
 from rctcert.checks.lmi import screen_gain
-from rctcert.checks.state_model import PARAM_BUDGET, StateModel, States
+from rctcert.checks.state_model import (
+    CHAIN_VELOCITY_LIMIT,
+    GROUP_JOINTS,
+    PARAM_BUDGET,
+    StateModel,
+    States,
+)
 from rctcert.ties import worst_first, worst_index
 
 DEFAULT_STATES = 64
@@ -38,6 +48,14 @@ SAMPLE_BATCH = 256
 """Samples screened together at rest (:func:`candidate_configurations`)."""
 SCREEN_BATCH = 8192
 """States screened together in the block-wise choice (memory grows with it)."""
+
+
+def screen_batch(model: StateModel) -> int:
+    """States screened together: :data:`SCREEN_BATCH`, fewer for a long chain.
+
+    Fewer so that the bodies' inertia matrices of a batch stay within 2^22 floats (32 MiB).
+    """
+    return int(min(SCREEN_BATCH, max(64, (1 << 22) // (model.n_bodies * model.n**2))))
 
 
 def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.ndarray,
@@ -102,10 +120,12 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
     else:
         vel = model.velocity_vertices()
         velocity = len(vel)
-        c2 = model.cor2(np.repeat(qs, len(vel), axis=0), np.tile(vel, (nq, 1)),
-                        np.repeat(up_s, len(vel), axis=0), np.repeat(up_m, len(vel)),
-                        np.repeat(up_o, len(vel), axis=0))
-        score_v = screen_gain(c2).reshape(nq, len(vel))
+        per = max(1, screen_batch(model) // len(vel))  # configurations screened together
+        score_v = np.concatenate([screen_gain(model.cor2(
+            np.repeat(qs[lo:lo + per], len(vel), axis=0), np.tile(vel, (len(qs[lo:lo + per]), 1)),
+            np.repeat(up_s[lo:lo + per], len(vel), axis=0), np.repeat(up_m[lo:lo + per], len(vel)),
+            np.repeat(up_o[lo:lo + per], len(vel), axis=0))).reshape(-1, len(vel))
+            for lo in range(0, nq, per)])
         worst_v = vel[worst_index(score_v, axis=1)]
         first = score_v.max(axis=1)
 
@@ -142,8 +162,13 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
                       "vertex by that bound"),
     }
     if model.blocks is not None:
+        what = (f"{len(model.blocks)} groups of at most {GROUP_JOINTS} joints of the "
+                "dynamically independent blocks" if model.tree else
+                f"{len(model.blocks)} groups of at most {GROUP_JOINTS} joints: the box has "
+                f"{2 * model.engine.velocity.count} vertices, above the budget of "
+                f"{CHAIN_VELOCITY_LIMIT}")
         info["velocity"] = (
-            f"block by block ({len(model.blocks)} dynamically independent blocks): from the "
+            f"block by block ({what}): from the "
             "all-positive vertex, each block's velocity vertices in turn with the others "
             f"held, keeping the worst, until no block changes (at most {BLOCK_SWEEPS} "
             "sweeps; a local search over the "
@@ -171,7 +196,7 @@ def _velocity_by_block(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m
         changed = np.zeros(nq, dtype=bool)
         for idx in model.blocks:
             vk = model.velocity_vertices(idx)
-            per = max(1, SCREEN_BATCH // len(vk))
+            per = max(1, screen_batch(model) // len(vk))
             for lo in range(0, len(active), per):
                 rows = active[lo:lo + per]
                 cand = np.repeat(current[rows], len(vk), axis=0)

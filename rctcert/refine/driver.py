@@ -64,7 +64,7 @@ def _at(engine: BoundEngine, bound: Bound, q: np.ndarray, wit: Mapping[str, int]
                           if k not in ("sample", "q", "qdot", "payload_offset")}
     at["q"] = {j: float(v) for j, v in zip(names, q, strict=True)}
     if name in ("Cc_max", "Mcdot_max", "dC_max") and "qdot" in wit:
-        v = engine.velocity_vertices[wit["qdot"]]
+        v = engine.velocity.vertex(wit["qdot"])
         at["qdot"] = {j: float(x) for j, x in zip(names, v, strict=True)}
     if "payload_position" in wit and engine.has_payload and name != "w_max":
         at["payload_offset"] = engine.payload_positions[wit["payload_position"]].tolist()
@@ -204,8 +204,10 @@ def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
 
 
 def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, Any]:
-    if name == "dC_max" and not engine.params_exact:
+    if name == "dC_max" and not (engine.params_exact and engine.dc_velocity_exact):
         return {"attained": float(chunk.values["_dC_attained"][row])}
+    if name in ("Cc_max", "Mcdot_max") and not engine.velocity.exact(1):
+        return {"attained": float(chunk.values[f"_{name}_attained"][row])}
     if name == "w_max":
         rows = w_split_rows(chunk.values["_w_norm"][row:row + 1],
                             chunk.values["_w_split"][row:row + 1])
@@ -214,7 +216,7 @@ def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, 
 
 
 def _sampled_details(engine: BoundEngine, bound: Bound) -> dict[str, Any]:
-    if bound.name == "dC_max" and bound.attained is not None:
+    if bound.name in ("dC_max", "Cc_max", "Mcdot_max") and bound.attained is not None:
         return {"attained": bound.attained}
     if bound.name == "w_max":
         q = np.array(list(bound.at.q.values()))[None, :]

@@ -11,6 +11,7 @@ import numpy as np
 
 from rctcert.bounds.constants import CONSTANT_BY_NAME
 from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import sign_patterns
 from rctcert.refine.model import _coriolis, _is_zero, _Model
 from rctcert.refine.nlp import _NLP, _Builder, _finish, _sense
@@ -159,11 +160,16 @@ class _EigView(_Problem):
 
 
 class _VelocityNorm(_Problem):
-    """‖A(q, v)‖ at the start's worst velocity vertex v (``Cc_max``, ``Mcdot_max``)."""
+    """‖A(q, v)‖ at the start's worst velocity vertex v (``Cc_max``, ``Mcdot_max``).
+
+    Above the velocity budget the start's vertex is the one the engine's grouped bound
+    reports as attained (a real vertex, not necessarily the worst): the refinement then
+    pushes a value attained at that vertex, which stays below the sound bound.
+    """
 
     def __init__(self, name: str, model: _Model, matrix: Callable[[ca.SX], ca.SX | None],
-                 vertices: np.ndarray, max_iter: int):
-        self.name, self.kind, self.vertices = name, "sup", vertices
+                 velocity: VelocityBox, max_iter: int):
+        self.name, self.kind, self.velocity = name, "sup", velocity
         v = ca.SX.sym("v", model.n)
         a = matrix(v)
         assert a is not None
@@ -171,7 +177,7 @@ class _VelocityNorm(_Problem):
         self.nlp = _finish(model, bld, bld.norm(a), [v], "sup", max_iter)
 
     def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
-        return self.vertices[int(wit["qdot"])]
+        return self.velocity.vertex(int(wit["qdot"]))
 
 
 class _DeltaParts:
@@ -232,7 +238,7 @@ class _DeltaParts:
     def dc_params(self, q0: np.ndarray, wit: Mapping[str, int]) -> list[np.ndarray]:
         e = self.engine
         c = e.payload_positions[int(wit.get("payload_position", 0))]
-        v = e.velocity_vertices[int(wit["qdot"])]
+        v = e.velocity.vertex(int(wit["qdot"]))
         out = [c, v]
         if self.dc.weights is not None:
             vals = [np.array(m) for m in self.dc_eval(q0, c, v)]
@@ -366,9 +372,9 @@ def _problem(engine: BoundEngine, cache: _Cache, name: str) -> _Problem | str:
     elif name == "kappa_relax":
         prob = _Rayleigh(name, "sup", m, lambda b: b.geig(m.m_up, m.mc), True, pos, it)
     elif name == "Cc_max":
-        prob = _VelocityNorm(name, m, m.c_c, engine.velocity_vertices, it)
+        prob = _VelocityNorm(name, m, m.c_c, engine.velocity, it)
     elif name == "Mcdot_max":
-        prob = _VelocityNorm(name, m, m.mc_dot, engine.velocity_vertices, it)
+        prob = _VelocityNorm(name, m, m.mc_dot, engine.velocity, it)
     elif name in ("dC_max", "w_max"):
         if cache.parts is None:
             cache.parts = _DeltaParts(engine, m)

@@ -1,0 +1,139 @@
+"""The velocity box's grouped bound (issue 13) against brute-force vertex enumeration.
+
+On random Christoffel-like batches (n up to 10, many seeds) and on generated serial chains
+(``benchmarks/bench_dof.py``'s ``chain_urdf``) with the budget forced low, the grouped
+bound must lie above the exact vertex maximum (computed independently with numpy's SVD
+over every vertex), and the value reported as attained must be the value at the vertex it
+names, hence at most the exact maximum. Tolerances: 1e-12 relative (rounding of the
+norms; the bound itself is a sum of exact maxima).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.velocity import VelocityBox
+from rctcert.bounds.vertices import box_vertices
+from rctcert.dynamics.symbolic import Basis
+from rctcert.problem import Problem, resolve
+from rctcert.spec import load_spec
+from rctcert.status import Method
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_dof import SPEC, chain_urdf  # noqa: E402
+
+RTOL = 1e-12
+
+
+def f_brute(x: np.ndarray, w: np.ndarray, v: np.ndarray, reduce: str, sym: bool
+            ) -> np.ndarray:
+    """``reduce_l w_l ‖Σ_j v_j x[:, l, :, :, j]‖`` at velocities ``v`` (P, n): (N, P)."""
+    a = np.einsum("nlijk,pk->nplij", x, v)
+    if sym:
+        a = 0.5 * (a + np.swapaxes(a, -1, -2))
+    norms = np.linalg.norm(a, ord=2, axis=(-2, -1)) * w
+    return norms.sum(axis=2) if reduce == "sum" else norms.max(axis=2)
+
+
+def random_case(seed: int, n: int, n_l: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    half = rng.uniform(0.3, 2.0, n)
+    half[rng.random(n) < 0.1] = 0.0  # some joints locked in velocity
+    decay = 0.75 ** rng.permutation(n)  # joints of unequal weight, in any order
+    x = rng.normal(size=(12, n_l, n, n, n)) * decay
+    return half, x, rng.uniform(0.1, 1.0, n_l)
+
+
+@pytest.mark.parametrize("seed", range(24))
+@pytest.mark.parametrize(("reduce", "sym", "n_l"), [("sum", False, 1), ("sum", True, 1),
+                                                    ("sum", False, 3), ("max", False, 3)])
+def test_grouped_bound_is_above_every_vertex(seed, reduce, sym, n_l) -> None:
+    n = 3 + seed % 8  # 3..10 joints
+    half, x, w = random_case(seed, n, n_l)
+    every = box_vertices(half)
+    exact = f_brute(x, w, every, reduce, sym).max(axis=1)
+    for budget in (1, 4, 16, 64):
+        box = VelocityBox(half, budget * n_l)
+        res = box.sup(x, w, reduce=reduce, symmetric=sym)
+        assert np.all(res.value >= exact * (1 - RTOL))
+        assert np.all(res.attained <= exact * (1 + RTOL))
+        at = f_brute(x, w, box.vertex(res.index), reduce, sym)  # (N, N)
+        np.testing.assert_allclose(res.attained, np.diagonal(at), rtol=1e-10)
+        if res.exact:
+            np.testing.assert_allclose(res.value, exact, rtol=1e-10)
+
+
+def test_grouped_bound_tightens_with_the_budget() -> None:
+    half, x, w = random_case(3, 10, 1)
+    values = [VelocityBox(half, b).sup(x, w).value for b in (1, 8, 64, 512)]
+    for looser, tighter in zip(values, values[1:], strict=False):
+        assert np.all(tighter <= looser * (1 + RTOL))
+
+
+def test_vertex_index_round_trip() -> None:
+    half = np.array([1.0, 0.0, 2.0, 0.5, 3.0])
+    box = VelocityBox(half, 10**6)
+    every = box_vertices(half)
+    np.testing.assert_array_equal(box.vertex(np.arange(len(every))), every)
+    signs = np.sign(every + (half == 0))  # ±1 at active joints
+    np.testing.assert_array_equal(box.index_of(signs), np.arange(len(every)))
+    np.testing.assert_array_equal(box.index_of(-signs), np.arange(len(every)))
+
+
+# -- on generated chains -------------------------------------------------------------------
+def chain_problem(tmp_path: Path, n: int) -> Problem:
+    (tmp_path / f"chain{n}.urdf").write_text(chain_urdf(n), encoding="utf-8")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'robot = "chain{n}.urdf"\n' + SPEC.format(n=n, samples=64),
+                    encoding="utf-8")
+    return resolve(load_spec(spec))
+
+
+def engine(p: Problem, budget: int) -> BoundEngine:
+    r = p.robot
+    return BoundEngine(p, Basis(r.model, r.payload_joint, r.payload_placement),
+                       velocity_budget=budget)
+
+
+@pytest.mark.parametrize("n", [5, 8])
+def test_chain_sound_bounds_above_exact(tmp_path, n) -> None:
+    p = chain_problem(tmp_path, n)
+    qs = np.random.default_rng(n).uniform(p.q_min, p.q_max, size=(24, n))
+    exact_e, low_e = engine(p, 10**6), engine(p, 8)
+    exact = exact_e.run(qs, workers=1)
+    low = low_e.run(qs, workers=1)
+    assert exact_e.velocity.exact(exact_e.dc_norms) and not low_e.dc_velocity_exact
+    for name in ("Cc_max", "Mcdot_max", "dC_max", "w_max"):
+        assert np.all(low[name].per_sample >= exact[name].per_sample * (1 - RTOL)), name
+        assert low[name].method == Method.SOUND
+        assert "grouped bound" in low[name].basis
+    for name in ("Cc_max", "Mcdot_max"):
+        assert exact[name].method == Method.VERTEX
+        att = low[name].attained
+        assert att is not None and att <= exact[name].value * (1 + RTOL)
+    # The attained ΔC is at a real vertex of both boxes: at most the exact vertex maximum
+    # when the parameter box is enumerated too, else at most the (sound) exact-velocity one.
+    assert low["dC_max"].attained <= exact["dC_max"].value * (1 + RTOL)
+    # Every other constant does not depend on the velocity box.
+    for name in ("M_max", "sigma", "Mc_max", "sigma_c", "kappa_life", "kappa_relax"):
+        np.testing.assert_array_equal(low[name].per_sample, exact[name].per_sample)
+
+
+def test_twelve_joints_run_within_budget(tmp_path) -> None:
+    """The 12-joint chain through the engine directly (the CLI run takes > 30 s)."""
+    p = chain_problem(tmp_path, 12)
+    e = engine(p, 1024)
+    assert e.chunk_size() < 256
+    qs = np.random.default_rng(0).uniform(p.q_min, p.q_max, size=(16, 12))
+    b = e.run(qs, workers=1)
+    for name in ("Cc_max", "Mcdot_max", "dC_max"):
+        assert b[name].method == Method.SOUND
+        assert np.isfinite(b[name].value) and b[name].attained is not None
+        assert b[name].attained <= b[name].value * (1 + RTOL)
+        assert b[name].at.qdot is not None
+        assert set(np.abs(list(b[name].at.qdot.values()))) <= {2.0}
