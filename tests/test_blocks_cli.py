@@ -13,10 +13,13 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from cli_output import explain
-from test_bad_input import assert_bad_input
 from typer.testing import Result
+
+from rctcert.bounds.budget import check_vertex_budget
+from rctcert.errors import InputError
 
 
 def leg(prefix: str, mass: float, axis: str, at: str, n: int = 2) -> list[str]:
@@ -164,11 +167,12 @@ def test_more_than_21_joints_in_small_blocks(cli: Callable[..., Result],
     assert cli("verify", tmp_path / "out" / "certificate.json").exit_code == 0
 
 
-def test_a_block_over_21_joints_is_refused_by_name(cli: Callable[..., Result],
-                                                   tmp_path: Path) -> None:
-    legs = [("big", 1.0, "1 0 0", "0 0 0", 22), ("small", 1.0, "0 1 0", "0.3 0 0", 2)]
-    spec = write(tmp_path, tree(legs), samples=32)
-    spec.write_text(spec.read_text().replace('payload_frame = "b1"',
-                                             'payload_frame = "small1"'))
-    res = cli("check", spec, "--no-cache", "-q", "--out", tmp_path / "out")
-    assert_bad_input(res, "block", "'big0_j'", "22 moving joints", out=tmp_path / "out")
+def test_a_block_over_the_joint_cap_is_refused_by_name() -> None:
+    """Above the velocity budget a block takes the grouped bound (issue 13), so only the
+    URDF cap of 32 movable joints limits it; the message names the block."""
+    names = [f"big{i}_j" for i in range(33)] + ["small0_j", "small1_j"]
+    blocks = [list(range(33)), [33, 34]]
+    with pytest.raises(InputError, match="33 moving joints") as err:
+        check_vertex_budget(np.ones(35), "<test>", blocks, names)
+    assert "'big0_j'" in str(err.value) and "'small0_j'" not in str(err.value)
+    check_vertex_budget(np.ones(24), "<test>", [list(range(22)), [22, 23]], names[:24])

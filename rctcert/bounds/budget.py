@@ -1,8 +1,11 @@
 """What the engine can afford, decided from the URDF before anything is loaded.
 
 Per configuration the engine enumerates the vertices of the joint-velocity box, 2^(n−1)
-up to sign. Beyond :data:`MAX_VELOCITY_JOINTS` moving joints the vertex arrays alone take
-gigabytes, so a larger robot is refused before loading, naming what to lock. A tree robot
+up to sign, within a budget, and above it takes the grouped bound of
+:mod:`rctcert.bounds.velocity` (sound, linear in the number of joints), so the velocity box
+no longer limits the robot's size; :data:`MAX_VELOCITY_JOINTS` is the URDF validator's cap
+on movable joints (:data:`rctcert.robot.urdf.validate.MAX_MOVABLE_JOINTS`), beyond which a
+robot is refused before loading, naming what to lock. A tree robot
 whose branches share no moving ancestor (M block-diagonal) is enumerated block by block
 (:mod:`rctcert.bounds.blocks`), so there the limit applies to each block (:func:`tree_blocks`).
 """
@@ -16,9 +19,9 @@ import numpy as np
 
 from rctcert.errors import InputError
 
-MAX_VELOCITY_JOINTS = 21
-"""Most moving joints the engine enumerates the velocity box of (2^20 vertices up to sign);
-beyond, the vertex arrays alone take gigabytes."""
+MAX_VELOCITY_JOINTS = 32
+"""Most moving joints the engine certifies (the URDF validator's cap): above the velocity
+budget no vertex array is built (the grouped bound), so this is no longer 21."""
 
 
 NO_BLOCKS_ENV = "RCTCERT_NO_BLOCKS"
@@ -47,9 +50,8 @@ def check_vertex_budget(qdot_max: np.ndarray, source: str,
                 joints = ", ".join(repr(names[i]) for i in idx) if names else str(idx)
                 raise InputError(
                     f"a dynamically independent block of the tree (joints {joints}) has "
-                    f"{moving} moving joints (qdot_max > 0), so the certificate would "
-                    f"enumerate 2^{moving - 1} vertices of its joint-velocity box, more than "
-                    f"this engine handles (at most {MAX_VELOCITY_JOINTS} joints per block): "
+                    f"{moving} moving joints (qdot_max > 0), more than this engine handles "
+                    f"(at most {MAX_VELOCITY_JOINTS} joints per block): "
                     "certify a part of that block, locking the other joints (lock_joints "
                     "in the spec, or `rctcert init FILE --lock JOINT`)",
                     source=source, where="lock_joints")
@@ -57,9 +59,8 @@ def check_vertex_budget(qdot_max: np.ndarray, source: str,
     moving = int(np.count_nonzero(qdot_max > 0))
     if moving > MAX_VELOCITY_JOINTS:
         raise InputError(
-            f"{moving} unlocked joints move (qdot_max > 0), so the certificate would "
-            f"enumerate 2^{moving - 1} vertices of the joint-velocity box, more than this "
-            f"engine handles (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
+            f"{moving} unlocked joints move (qdot_max > 0), more than this engine "
+            f"handles (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
             "the robot, locking the other joints (lock_joints in the spec, or `rctcert "
             "init FILE --tip LINK` for one chain, `--lock JOINT` for others)",
             source=source, where="lock_joints")

@@ -117,7 +117,11 @@ class BoundEngine:
                                   else np.zeros((0, n)))
         """Every velocity vertex up to sign when they fit the budget, else empty (no
         constant enumerates them; witnesses are decoded by ``velocity.vertex``)."""
-        self.accel_vertices = box_vertices(problem.qd_ddot_max)
+        self.accel_box = VelocityBox(problem.qd_ddot_max, exact_limit * VECTOR_FACTOR)
+        self.accel_vertices = (self.accel_box.vertices if self.accel_box.vertices is not None
+                               else np.zeros((0, n)))
+        """The q̈_d box's vertices up to sign, or empty above the vector budget (then
+        sup‖ΔM q̈_d‖ takes the grouped bound, :func:`~rctcert.bounds.parameters.delta_m_accel`)."""
         self.friction_norm = float(
             vector_norm(problem.viscous * problem.qdot_max) + vector_norm(problem.coulomb)
             + u.disturbance
@@ -132,7 +136,7 @@ class BoundEngine:
         # parameter vertex, or the centre, every body and the payload (triangle inequality).
         self.dc_norms = n_vertices if self.params_exact else self.n_bodies + 2
         self.dc_velocity_exact = self.velocity.exact(self.dc_norms)
-        self.accel_exact = n_vertices * len(self.accel_vertices) <= exact_limit * VECTOR_FACTOR
+        self.accel_exact = n_vertices * self.accel_box.count <= exact_limit * VECTOR_FACTOR
         self.gravity_exact = n_vertices <= exact_limit * VECTOR_FACTOR
         self.residual = ResidualBound(
             x=self.x, m_lo=self.m_lo, m_hi=self.m_hi, radii=self.radii,

@@ -46,6 +46,8 @@ class Sets(Protocol):
     """The q̇ box: its vertices by index, and the grouped bound above the budget."""
     dc_velocity_exact: bool
     """Whether ‖ΔC‖ enumerates every velocity vertex (else the grouped bound)."""
+    accel_box: VelocityBox
+    """The q̈_d box (the same sups, with vector norms)."""
     payload_positions: np.ndarray
     """The payload offsets enumerated (the cube's centre and corners), m, ``(C, 3)``."""
 
@@ -146,7 +148,24 @@ def _delta_c_grouped(e: Sets, gamma_k: np.ndarray, gamma_b0: np.ndarray,
 
 def delta_m_accel(e: Sets, bt: BodyTerms, dm_nom: np.ndarray,
               payloads: list[BodyTerms]) -> np.ndarray:
-    """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration."""
+    """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration.
+
+    Every q̈_d vertex while their count times the parameter terms fits the vector budget;
+    above it, ``‖ΔM_0 q̈_d‖ + Σ r_k ‖M_k q̈_d‖`` (triangle inequality over the parameters, a
+    seminorm of q̈_d) by the grouped bound of :mod:`rctcert.bounds.velocity`.
+    """
+    box = e.accel_box
+    if box.vertices is None or not box.exact(1 + int(np.count_nonzero(e.radii > 0))):
+        best = np.zeros(len(bt.M))
+        keep = np.flatnonzero(e.radii > 0)
+        for pt in payload_options(payloads):
+            mp = np.zeros_like(dm_nom) if pt is None else pt.M[:, 0]
+            base = dm_nom + e.m_mid * mp
+            y = np.concatenate([base[:, None], np.concatenate([bt.M, mp[:, None]],
+                                                              axis=1)[:, keep]], axis=1)
+            grouped = box.sup(y, np.concatenate([[1.0], e.radii[keep]]))
+            best = np.maximum(best, grouped.value)
+        return best
     a = e.accel_vertices
     mk_a = contract(bt.M, a, out_axis=1)
     base0 = contract(dm_nom, a, out_axis=1)

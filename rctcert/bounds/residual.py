@@ -61,7 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rctcert.bounds.velocity import VelocityBox
-from rctcert.bounds.vertices import box_vertices, sign_patterns, sup_norm_affine, vector_norm
+from rctcert.bounds.vertices import sign_patterns, sup_norm_affine, vector_norm
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
 from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms
 
@@ -133,16 +133,24 @@ class ResidualBound:
         self.x, self.m_lo, self.m_hi = x, m_lo, m_hi
         self.radii = np.asarray(radii, float)
         self.keep = np.flatnonzero(self.radii > 0)
-        half = box_vertices(np.asarray(accel_max, float))
-        self.accel = np.unique(np.vstack([half, -half]), axis=0)
+        self.patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
+        # The q̈_d and friction boxes: their vertices within the vector budget, else the
+        # grouped bound of rctcert.bounds.velocity (each sup is of a seminorm).
+        self.accel_box = VelocityBox(np.asarray(accel_max, float), exact_vectors)
+        self.friction_box = VelocityBox(np.asarray(friction, float), exact_vectors)
+        half = self.accel_box.vertices
+        self.joint_exact = (half is not None
+                            and 2 * len(half) * len(self.patterns) <= exact_vectors)
+        self.accel = (np.unique(np.vstack([half, -half]), axis=0) if self.joint_exact
+                      and half is not None else None)
+        if self.accel is not None:
+            self.joint_exact = len(self.accel) * len(self.patterns) <= exact_vectors
         self.accel_half = half
         self.v = velocity_vertices
         self.velocity = velocity
         self.qd_dot_norm = qd_dot_norm
-        self.friction_vertices = box_vertices(np.asarray(friction, float))
+        self.friction_vertices = self.friction_box.vertices
         self.d = disturbance
-        self.patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
-        self.joint_exact = len(self.accel) * len(self.patterns) <= exact_vectors
         self.exact_vectors = exact_vectors
         self.params_exact = params_exact
         m_mid = 0.5 * (m_lo + m_hi)
@@ -225,7 +233,10 @@ class ResidualBound:
         pa = self._param_accel(a, two(dm_nom), two(mats), two(dg_nom), two(grav),
                                self.joint_exact)
         cor = self._coriolis(a, two(gamma_b), two(gams)) * self.qd_dot_norm
-        fr = vector_norm(np.einsum("bij,pj->bpi", a, self.friction_vertices)).max(axis=1)
+        if self.friction_vertices is not None:
+            fr = vector_norm(np.einsum("bij,pj->bpi", a, self.friction_vertices)).max(axis=1)
+        else:
+            fr = self.friction_box.sup(a[:, None], np.ones(1)).value
         dist = self.d * np.concatenate([1 / sigma_ref, 1 / np.sqrt(sigma_ref)])
         parts = np.stack([pa, cor, fr, dist], axis=1)
         return Residual(parts[:n_cfg], parts[n_cfg:], eta, sigma_ref,
@@ -271,17 +282,27 @@ class ResidualBound:
         ak = a[:, None] @ mats  # (B, K, n, n)
         ag = np.einsum("bij,bj->bi", a, dg)
         akg = np.einsum("bij,bkj->bki", a, grav)
+        if not joint and (self.accel_half is None
+                          or not self.accel_box.exact(1 + len(self.keep))):
+            # ‖A ΔM_0 q̈_d‖ + Σ r_k ‖A M_k q̈_d‖, a seminorm of q̈_d: the grouped bound.
+            r = self.radii[self.keep]
+            y = np.concatenate([am[:, None], ak], axis=1)
+            m_sup = self.accel_box.sup(y, np.concatenate([[1.0], r])).value
+            g_sup = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
+            return m_sup + g_sup.value
         if not joint:
+            assert self.accel_half is not None
             r = self.radii[self.keep]
             m_part = sup_norm_affine(np.einsum("bij,pj->bpi", am, self.accel_half),
-                                     np.einsum("bkij,pj->bpki", ak, self.accel_half) /
-                                     r[:, None], r, matrix=False,
+                                     np.einsum("bkij,pj->bpki", ak, self.accel_half),
+                                     r, matrix=False,
                                      exact_limit=self.exact_vectors,
                                      per_config=len(self.accel_half), worst_over=1)
-            g_part = sup_norm_affine(ag, akg / r[:, None], r, matrix=False,
+            g_part = sup_norm_affine(ag, akg, r, matrix=False,
                                      exact_limit=self.exact_vectors)
             return m_part.value + g_part.value
         pats = self.patterns  # (S, K) signs times radii
+        assert self.accel is not None
         # v(q̈_d, σ) = (A Δg_0 + A ΔM_0 q̈_d) + Σ_k σ_k r_k (A g_k + A M_k q̈_d)
         base = ag[:, None] + np.swapaxes(am @ self.accel.T, 1, 2)  # (B, P, n)
         dirs = akg[:, None] + np.moveaxis(ak @ self.accel.T, -1, 1)  # (B, P, K, n)

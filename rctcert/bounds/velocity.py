@@ -131,7 +131,9 @@ class VelocityBox:
         """Sup over the box of ``f(q̇) = reduce_l w_l ‖X_l · q̇‖`` per configuration.
 
         Args:
-            x: ``(N, L, n, n, n)``; ``X_l · q̇ = Σ_j q̇_j x[:, l, :, :, j]``.
+            x: ``(N, L, n, n, n)``, ``X_l · q̇ = Σ_j q̇_j x[:, l, :, :, j]`` (matrices); or
+                ``(N, L, m, n)``, ``X_l · q̇ = x[:, l] @ q̇`` (vectors, Euclidean norm; a
+                box of accelerations or friction torques, say).
             weights: ``(L,)``, non-negative.
             reduce: ``"sum"`` or ``"max"`` over l.
             symmetric: Spectral radius of the symmetric part (Ṁ) instead of ‖·‖₂.
@@ -147,10 +149,11 @@ class VelocityBox:
             return VelocitySup(value, value, best.astype(np.int64), True,
                                (len(self.active),))
         scaled = x * self.half
-        score = np.einsum("l,nlj->nj", weights, np.sqrt(np.einsum("nlikj,nlikj->nlj",
-                                                                  scaled, scaled)))
+        inner = tuple(range(2, x.ndim - 1))
+        score = np.einsum("l,nlj->nj", weights, np.sqrt((scaled * scaled).sum(axis=inner)))
         perm = _order(score)
-        xp = np.take_along_axis(scaled, perm[:, None, None, None, :], axis=-1)
+        xp = np.take_along_axis(scaled, perm.reshape((n_cfg,) + (1,) * (x.ndim - 2) + (-1,)),
+                                axis=-1)
         s = self.group_size(n_l)
         sizes, lo, m = [], 0, len(self.active)
         value = np.zeros(n_cfg)
@@ -179,6 +182,9 @@ class VelocityBox:
 
     @staticmethod
     def _norms(x: np.ndarray, vertices: np.ndarray, symmetric: bool) -> np.ndarray:
+        if x.ndim == 4:  # vectors
+            y = x @ vertices.T  # (N, L, m, P)
+            return np.sqrt(np.einsum("nlmp,nlmp->nlp", y, y))
         kernel = vertex_sym_abs_max if symmetric else vertex_spectral_norms
         return kernel(x, vertices)  # (N, L, P)
 
@@ -193,6 +199,10 @@ class VelocityBox:
     def _at(self, xp: np.ndarray, u: np.ndarray, weights: np.ndarray, reduce: str,
             symmetric: bool) -> np.ndarray:
         """F at one velocity per configuration (``u`` in the permuted, scaled coordinates)."""
+        if xp.ndim == 4:  # vectors
+            y = np.einsum("nlmk,nk->nlm", xp, u)
+            return self._combine(np.sqrt(np.einsum("nlm,nlm->nl", y, y))[..., None],
+                                 weights, reduce)[:, 0]
         a = np.einsum("nlijk,nk->nlij", xp, u)
         if symmetric:
             lo, hi = sym_eig_extremes(0.5 * (a + np.swapaxes(a, -1, -2)))

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds.budget import MAX_VELOCITY_JOINTS
+from rctcert.bounds.blocks import independent_blocks
 from rctcert.checks.empirical import minimal_gain, threshold_entry
 from rctcert.checks.entries import (
     THEOREMS,
@@ -39,6 +39,12 @@ from rctcert.status import CheckStatus
 
 STATUSES = tuple(CheckStatus)
 """Every status a check may report (:class:`rctcert.status.CheckStatus`)."""
+
+
+TREE_STATE_JOINTS = 21
+"""Most moving joints of a tree whose state checks are run (its blocks' velocities are
+chosen together; a chain's are chosen group by group at any size,
+:mod:`rctcert.checks.worst_states`)."""
 
 
 @dataclass
@@ -100,13 +106,14 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
     names = problem.joint_names
 
     moving = int(np.count_nonzero(problem.qdot_max > 0))
-    if (sdp or riccati) and moving > MAX_VELOCITY_JOINTS:
+    if ((sdp or riccati) and moving > TREE_STATE_JOINTS
+            and len(independent_blocks(problem.robot.model)) >= 2):
         # A tree whose blocks the bounds took one by one (rctcert.bounds.blocks): Corollary 2's L
         # is a full matrix, so the state checks do not split per block, and the whole
         # velocity box has too many vertices to choose their states from.
         why = (f"not run: {moving} moving joints, so the states would be chosen over the "
                f"2^{moving - 1} vertices of the whole velocity box (at most "
-               f"{MAX_VELOCITY_JOINTS} joints); the bounds were computed per independent "
+               f"{TREE_STATE_JOINTS} joints for a tree); the bounds were computed per independent "
                "block, but this check couples the blocks (L is a full matrix)")
         for name, on in (("corollary2_sdp", sdp), ("riccati_frozen", riccati)):
             if on:

@@ -260,6 +260,10 @@ class _DeltaParts:
                 choice, val = _best_pattern(base, terms, self.ma.radii, False)
                 params = [c, acc[int(choice[0])]]
                 params += [choice[1:]] if self.ma.weights is not None else []
+            elif not len(acc):  # above the budget: the grouped bound's attained vertex
+                y = np.stack([base_m] + [mats[k] for k in self.keep_ma])[None]
+                res = e.accel_box.sup(y, np.concatenate([[1.0], self.ma.radii]))
+                val, params = float(res.value[0]), [c, e.accel_box.vertex(res.index[0])]
             else:
                 vals = (np.linalg.norm(base, axis=-1)
                         + np.linalg.norm(terms, axis=-1) @ self.ma.radii)
