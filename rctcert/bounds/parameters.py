@@ -150,12 +150,14 @@ def delta_m_accel(e: Sets, bt: BodyTerms, dm_nom: np.ndarray,
               payloads: list[BodyTerms]) -> np.ndarray:
     """Sup over q̈_d vertices and parameters of ‖ΔM q̈_d‖, per configuration.
 
-    Every q̈_d vertex while their count times the parameter terms fits the vector budget;
-    above it, ``‖ΔM_0 q̈_d‖ + Σ r_k ‖M_k q̈_d‖`` (triangle inequality over the parameters, a
-    seminorm of q̈_d) by the grouped bound of :mod:`rctcert.bounds.velocity`.
+    Every (q̈_d, parameter) vertex while they fit the vector budget; else the triangle
+    inequality over the parameters, ``‖ΔM_0 q̈_d‖ + Σ r_k ‖M_k q̈_d‖`` (a seminorm of
+    q̈_d), by :meth:`~rctcert.bounds.velocity.VelocityBox.sup`: every q̈_d vertex within
+    the budget (in blocks of configurations), the grouped bound above it.
     """
     box = e.accel_box
-    if box.vertices is None or not box.exact(1 + int(np.count_nonzero(e.radii > 0))):
+    n_keep = int(np.count_nonzero(e.radii > 0))
+    if box.vertices is None or 2**n_keep * box.count > e.exact_limit * VECTOR_FACTOR:
         best = np.zeros(len(bt.M))
         keep = np.flatnonzero(e.radii > 0)
         for pt in payload_options(payloads):

@@ -282,25 +282,23 @@ class ResidualBound:
         ak = a[:, None] @ mats  # (B, K, n, n)
         ag = np.einsum("bij,bj->bi", a, dg)
         akg = np.einsum("bij,bkj->bki", a, grav)
-        if not joint and (self.accel_half is None
-                          or not self.accel_box.exact(1 + len(self.keep))):
-            # ‖A ΔM_0 q̈_d‖ + Σ r_k ‖A M_k q̈_d‖, a seminorm of q̈_d: the grouped bound.
-            r = self.radii[self.keep]
+        r = self.radii[self.keep]
+        half = self.accel_half
+        if not joint and half is not None and 2 ** len(r) * len(half) <= self.exact_vectors:
+            # Every (q̈_d, θ) vertex of ‖AΔM q̈_d‖ (in blocks), plus sup‖AΔg‖.
+            m_part = sup_norm_affine(np.einsum("bij,pj->bpi", am, half),
+                                     np.einsum("bkij,pj->bpki", ak, half), r, matrix=False,
+                                     exact_limit=self.exact_vectors, per_config=len(half),
+                                     worst_over=1)
+            g_part = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
+            return m_part.value + g_part.value
+        if not joint:
+            # ‖A ΔM_0 q̈_d‖ + Σ r_k ‖A M_k q̈_d‖ (triangle over θ), a seminorm of q̈_d: every
+            # q̈_d vertex within the vector budget, else the grouped bound; plus sup‖AΔg‖.
             y = np.concatenate([am[:, None], ak], axis=1)
             m_sup = self.accel_box.sup(y, np.concatenate([[1.0], r])).value
             g_sup = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
             return m_sup + g_sup.value
-        if not joint:
-            assert self.accel_half is not None
-            r = self.radii[self.keep]
-            m_part = sup_norm_affine(np.einsum("bij,pj->bpi", am, self.accel_half),
-                                     np.einsum("bkij,pj->bpki", ak, self.accel_half),
-                                     r, matrix=False,
-                                     exact_limit=self.exact_vectors,
-                                     per_config=len(self.accel_half), worst_over=1)
-            g_part = sup_norm_affine(ag, akg, r, matrix=False,
-                                     exact_limit=self.exact_vectors)
-            return m_part.value + g_part.value
         pats = self.patterns  # (S, K) signs times radii
         assert self.accel is not None
         # v(q̈_d, σ) = (A Δg_0 + A ΔM_0 q̈_d) + Σ_k σ_k r_k (A g_k + A M_k q̈_d)

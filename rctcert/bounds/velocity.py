@@ -47,6 +47,10 @@ is used: every velocity box up to 13 joints for ‖C_c‖ and ‖Ṁ_c‖, fewer
 takes one norm per parameter term at each vertex."""
 
 
+_BLOCK = 1 << 21
+"""Floats per temporary of the vector norms at the vertices (16 MiB)."""
+
+
 @dataclass(frozen=True)
 class VelocitySup:
     """The sup over the velocity box per configuration.
@@ -182,9 +186,14 @@ class VelocityBox:
 
     @staticmethod
     def _norms(x: np.ndarray, vertices: np.ndarray, symmetric: bool) -> np.ndarray:
-        if x.ndim == 4:  # vectors
-            y = x @ vertices.T  # (N, L, m, P)
-            return np.sqrt(np.einsum("nlmp,nlmp->nlp", y, y))
+        if x.ndim == 4:  # vectors, in blocks of configurations of at most _BLOCK floats
+            n_cfg, n_l, m = x.shape[:3]
+            out = np.empty((n_cfg, n_l, len(vertices)))
+            step = max(1, _BLOCK // max(1, n_l * m * len(vertices)))
+            for lo in range(0, n_cfg, step):
+                y = x[lo:lo + step] @ vertices.T  # (b, L, m, P)
+                out[lo:lo + step] = np.sqrt(np.einsum("nlmp,nlmp->nlp", y, y))
+            return out
         kernel = vertex_sym_abs_max if symmetric else vertex_spectral_norms
         return kernel(x, vertices)  # (N, L, P)
 
