@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from rctcert.bounds.engine import BoundEngine
+from rctcert.bounds.residual import ResidualBound
 from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import box_vertices
 from rctcert.dynamics.symbolic import Basis
@@ -137,3 +138,47 @@ def test_twelve_joints_run_within_budget(tmp_path) -> None:
         assert b[name].attained <= b[name].value * (1 + RTOL)
         assert b[name].at.qdot is not None
         assert set(np.abs(list(b[name].at.qdot.values()))) <= {2.0}
+
+
+# -- the split's sup‖A(ΔM q̈_d + Δg)‖ ----------------------------------------------------------
+def _split_case(seed: int, n: int = 4, k: int = 3):
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(0.1, 0.4, k)
+    accel = rng.uniform(1.0, 4.0, n)
+
+    def rb(exact_vectors: int) -> ResidualBound:
+        return ResidualBound(x=0.2, m_lo=0.0, m_hi=0.0, radii=radii, accel_max=accel,
+                             velocity_vertices=box_vertices(np.ones(n)), qd_dot_norm=1.0,
+                             friction=np.ones(n), disturbance=0.0,
+                             exact_vectors=exact_vectors, params_exact=True)
+
+    b = 5
+    args = (rng.normal(size=(b, n, n)), rng.normal(size=(b, n, n)),
+            rng.normal(size=(b, k, n, n)), rng.normal(size=(b, n)), rng.normal(size=(b, k, n)))
+    return rb, radii, accel, args
+
+
+def _split_reference(radii, accel, a, dm, mats, dg, grav) -> np.ndarray:
+    """sup‖AΔM q̈_d‖ + sup‖AΔg‖ by enumerating every (q̈_d, θ) vertex with numpy."""
+    from rctcert.bounds.vertices import sign_patterns
+
+    thetas = sign_patterns(len(radii)) * radii  # (S, k)
+    acc = box_vertices(accel)  # (P, n)
+    dms = dm[:, None] + np.einsum("sk,bkij->bsij", thetas, mats)  # (B, S, n, n)
+    m = np.linalg.norm(np.einsum("bij,bsjl,pl->bspi", a, dms, acc), axis=-1).max(axis=(1, 2))
+    dgs = dg[:, None] + np.einsum("sk,bki->bsi", thetas, grav)
+    g = np.linalg.norm(np.einsum("bij,bsj->bsi", a, dgs), axis=-1).max(axis=1)
+    return m + g
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_split_accel_part_is_the_sum_of_both_sups(seed) -> None:
+    """The path without the joint (q̈_d, θ) enumeration is sup‖AΔM q̈_d‖ + sup‖AΔg‖ over the
+    real parameter box (±r, not ±1), exactly where both enumerate; the grouped path (budget
+    forced low) lies above it; the joint enumeration lies below it."""
+    rb, radii, accel, args = _split_case(seed)
+    ref = _split_reference(radii, accel, *args)
+    np.testing.assert_allclose(rb(10**6)._param_accel(*args, joint=False), ref, rtol=1e-10)
+    low = rb(4)._param_accel(*args, joint=False)
+    assert np.all(low >= ref * (1 - RTOL))
+    assert np.all(rb(10**6)._param_accel(*args, joint=True) <= ref * (1 + RTOL))
