@@ -14,7 +14,8 @@ it, measured in a fresh interpreter (``benchmarks/bench_blocks.py``'s ``measure`
 seconds, and the max RSS of the command and its worker processes). Per DoF it prints the
 median wall time and max RSS over ``--repeats``, the gate and its value, and how each
 velocity-dependent constant was obtained (``bounds.<k>.method``: vertex = exact
-enumeration, sound = a proven bound). A run over ``--timeout`` seconds is stopped and
+enumeration, sound = a proven bound; ``/grouped`` when the basis is the grouped bound over
+the velocity box, ``rctcert/bounds/velocity.py``). A run over ``--timeout`` seconds is stopped and
 reported as such; larger DoFs are then skipped.
 """
 
@@ -103,7 +104,9 @@ def run(folder: Path, n: int, samples: int, timeout: float) -> dict[str, object]
     cert = json.loads((out / "certificate.json").read_text(encoding="utf-8"))
     gate = cert["gating_theorem"]
     return {"wall": wall, "rss": rss, "gate": f"{gate} = {cert['thresholds'][gate]['value']:.4g}",
-            "methods": {k: cert["bounds"][k]["method"] for k in VELOCITY_CONSTANTS}}
+            "methods": {k: cert["bounds"][k]["method"]
+                        + ("/grouped" if "grouped bound" in cert["bounds"][k]["basis"] else "")
+                        for k in VELOCITY_CONSTANTS}}
 
 
 def main() -> None:
