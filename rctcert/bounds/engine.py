@@ -67,8 +67,8 @@ is used instead (parameter vertices times velocity vertices). Vector norms are ~
 cheaper than a spectral norm, so enumerations of vectors get
 :data:`~rctcert.bounds.parameters.VECTOR_FACTOR` times more."""
 
-CHUNK_FLOATS = 1 << 23
-"""Floats (64 MiB) one per-configuration array of a chunk may take: the chunk is the
+CHUNK_FLOATS = 1 << 22
+"""Floats (32 MiB) one per-configuration array of a chunk may take: the chunk is the
 largest number of configurations (at most 256) whose Christoffel tensors per body, or
 whose norms at the vertices enumerated, fit in it (:meth:`BoundEngine.chunk_size`)."""
 
