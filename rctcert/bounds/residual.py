@@ -41,7 +41,8 @@ term by term: ``sup ‖A r‖ ≤ sup‖A(ΔM q̈_d + Δg)‖ + sup‖A ΔC q̇_
   :func:`~rctcert.bounds.vertices.sup_norm_affine` (vertex or triangle).
 * ``‖A ΔC(θ, q̇) q̇_d‖ ≤ ‖A ΔC(θ, q̇)‖₂ ‖q̇_d,max‖``; the spectral norm, linear in q̇ and
   affine in θ, at the velocity vertices and the parameter vertices (or the triangle
-  inequality over the parameters), as ‖ΔC‖ in the engine.
+  inequality over the parameters), as ‖ΔC‖ in the engine; above the velocity budget by the
+  grouped bound of :mod:`rctcert.bounds.velocity` (the function of q̇ is a seminorm).
 * ``sup_{|f_i| ≤ h_i} ‖A f‖``: a convex function on a box, exact at its vertices.
 * ``sup_{‖u‖ ≤ d} ‖A u‖ = ‖A‖₂ d``: ``d/λmin(R)`` and ``d λmin(R)^-½``.
 
@@ -59,7 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rctcert.bounds.vertices import box_vertices, sign_patterns, sup_norm_affine, vector_norm
+from rctcert.bounds.velocity import VelocityBox
+from rctcert.bounds.vertices import sign_patterns, sup_norm_affine, vector_norm
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
 from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms
 
@@ -119,25 +121,36 @@ class ResidualBound:
         disturbance: d (N·m).
         exact_vectors: Vector norms per configuration the joint enumeration may cost.
         params_exact: Whether ‖AΔC‖ enumerates the parameter vertices (as ‖ΔC‖ does).
+        velocity: The velocity box when ‖AΔC‖ takes the grouped bound over it (as ‖ΔC‖
+            does); None to enumerate ``velocity_vertices``.
 
     """
 
     def __init__(self, *, x: float, m_lo: float, m_hi: float, radii: np.ndarray,
                  accel_max: np.ndarray, velocity_vertices: np.ndarray, qd_dot_norm: float,
                  friction: np.ndarray, disturbance: float, exact_vectors: int,
-                 params_exact: bool):
+                 params_exact: bool, velocity: VelocityBox | None = None):
         self.x, self.m_lo, self.m_hi = x, m_lo, m_hi
         self.radii = np.asarray(radii, float)
         self.keep = np.flatnonzero(self.radii > 0)
-        half = box_vertices(np.asarray(accel_max, float))
-        self.accel = np.unique(np.vstack([half, -half]), axis=0)
+        self.patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
+        # The q̈_d and friction boxes: their vertices within the vector budget, else the
+        # grouped bound of rctcert.bounds.velocity (each sup is of a seminorm).
+        self.accel_box = VelocityBox(np.asarray(accel_max, float), exact_vectors)
+        self.friction_box = VelocityBox(np.asarray(friction, float), exact_vectors)
+        half = self.accel_box.vertices
+        self.joint_exact = (half is not None
+                            and 2 * len(half) * len(self.patterns) <= exact_vectors)
+        self.accel = (np.unique(np.vstack([half, -half]), axis=0) if self.joint_exact
+                      and half is not None else None)
+        if self.accel is not None:
+            self.joint_exact = len(self.accel) * len(self.patterns) <= exact_vectors
         self.accel_half = half
         self.v = velocity_vertices
+        self.velocity = velocity
         self.qd_dot_norm = qd_dot_norm
-        self.friction_vertices = box_vertices(np.asarray(friction, float))
+        self.friction_vertices = self.friction_box.vertices
         self.d = disturbance
-        self.patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
-        self.joint_exact = len(self.accel) * len(self.patterns) <= exact_vectors
         self.exact_vectors = exact_vectors
         self.params_exact = params_exact
         m_mid = 0.5 * (m_lo + m_hi)
@@ -220,7 +233,10 @@ class ResidualBound:
         pa = self._param_accel(a, two(dm_nom), two(mats), two(dg_nom), two(grav),
                                self.joint_exact)
         cor = self._coriolis(a, two(gamma_b), two(gams)) * self.qd_dot_norm
-        fr = vector_norm(np.einsum("bij,pj->bpi", a, self.friction_vertices)).max(axis=1)
+        if self.friction_vertices is not None:
+            fr = vector_norm(np.einsum("bij,pj->bpi", a, self.friction_vertices)).max(axis=1)
+        else:
+            fr = self.friction_box.sup(a[:, None], np.ones(1)).value
         dist = self.d * np.concatenate([1 / sigma_ref, 1 / np.sqrt(sigma_ref)])
         parts = np.stack([pa, cor, fr, dist], axis=1)
         return Residual(parts[:n_cfg], parts[n_cfg:], eta, sigma_ref,
@@ -266,17 +282,25 @@ class ResidualBound:
         ak = a[:, None] @ mats  # (B, K, n, n)
         ag = np.einsum("bij,bj->bi", a, dg)
         akg = np.einsum("bij,bkj->bki", a, grav)
-        if not joint:
-            r = self.radii[self.keep]
-            m_part = sup_norm_affine(np.einsum("bij,pj->bpi", am, self.accel_half),
-                                     np.einsum("bkij,pj->bpki", ak, self.accel_half) /
-                                     r[:, None], r, matrix=False,
-                                     exact_limit=self.exact_vectors,
-                                     per_config=len(self.accel_half), worst_over=1)
-            g_part = sup_norm_affine(ag, akg / r[:, None], r, matrix=False,
-                                     exact_limit=self.exact_vectors)
+        r = self.radii[self.keep]
+        half = self.accel_half
+        if not joint and half is not None and 2 ** len(r) * len(half) <= self.exact_vectors:
+            # Every (q̈_d, θ) vertex of ‖AΔM q̈_d‖ (in blocks), plus sup‖AΔg‖.
+            m_part = sup_norm_affine(np.einsum("bij,pj->bpi", am, half),
+                                     np.einsum("bkij,pj->bpki", ak, half), r, matrix=False,
+                                     exact_limit=self.exact_vectors, per_config=len(half),
+                                     worst_over=1)
+            g_part = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
             return m_part.value + g_part.value
+        if not joint:
+            # ‖A ΔM_0 q̈_d‖ + Σ r_k ‖A M_k q̈_d‖ (triangle over θ), a seminorm of q̈_d: every
+            # q̈_d vertex within the vector budget, else the grouped bound; plus sup‖AΔg‖.
+            y = np.concatenate([am[:, None], ak], axis=1)
+            m_sup = self.accel_box.sup(y, np.concatenate([[1.0], r])).value
+            g_sup = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
+            return m_sup + g_sup.value
         pats = self.patterns  # (S, K) signs times radii
+        assert self.accel is not None
         # v(q̈_d, σ) = (A Δg_0 + A ΔM_0 q̈_d) + Σ_k σ_k r_k (A g_k + A M_k q̈_d)
         base = ag[:, None] + np.swapaxes(am @ self.accel.T, 1, 2)  # (B, P, n)
         dirs = akg[:, None] + np.moveaxis(ak @ self.accel.T, -1, 1)  # (B, P, K, n)
@@ -300,6 +324,13 @@ class ResidualBound:
         tb = np.einsum("bmi,bijk->bmjk", a, gamma_b)
         tk = np.einsum("bmi,bcijk->bcmjk", a, gams)
         r = self.radii[self.keep]
+        if self.velocity is not None:  # the grouped bound over q̇ (rctcert.bounds.velocity)
+            if self.params_exact:
+                corners = tb[:, None] + np.einsum("sc,bcmjk->bsmjk", self.patterns, tk)
+                return self.velocity.sup(corners, np.ones(corners.shape[1]),
+                                         reduce="max").value
+            x = np.concatenate([tb[:, None], tk], axis=1)
+            return self.velocity.sup(x, np.concatenate([[1.0], r])).value
         if self.params_exact:
             corners = tb[:, None] + np.einsum("sc,bcmjk->bsmjk", self.patterns, tk)
             return vertex_spectral_norms(corners, self.v).max(axis=(1, 2))
