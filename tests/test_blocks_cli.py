@@ -19,6 +19,7 @@ from cli_output import explain
 from typer.testing import Result
 
 from rctcert.bounds.budget import check_vertex_budget
+from rctcert.bounds.constants import PRODUCT_BY_NAME
 from rctcert.errors import InputError
 
 
@@ -120,6 +121,11 @@ def test_every_constant_agrees_with_the_whole_robot(both) -> None:
     at most the whole robot's triangle bound."""
     blocks, whole, _ = both
     for name, b in whole["bounds"].items():
+        if name in PRODUCT_BY_NAME:
+            # Per block there are no pointwise products (the blocks' per-sample values do
+            # not line up): the tree's thresholds keep the product of sups.
+            assert name not in blocks["bounds"], name
+            continue
         got = blocks["bounds"][name]
         assert STRENGTH[got["method"]] <= STRENGTH[b["method"]], name
         if name == "w_max":
