@@ -125,8 +125,13 @@ def test_chain_sound_bounds_above_exact(tmp_path, n) -> None:
         np.testing.assert_array_equal(low[name].per_sample, exact[name].per_sample)
 
 
-def test_twelve_joints_run_within_budget(tmp_path) -> None:
-    """The 12-joint chain through the engine directly (the CLI run takes > 30 s)."""
+def test_twelve_joints_run_within_budget(tmp_path, monkeypatch) -> None:
+    """The 12-joint chain through the engine directly (the CLI run takes > 30 s).
+
+    Without compiling the 12-joint model: gcc takes minutes on it on a cold cache (a CI
+    machine), and 16 configurations evaluate as well through CasADi's own evaluator.
+    """
+    monkeypatch.setenv("RCTCERT_NO_COMPILE", "1")
     p = chain_problem(tmp_path, 12)
     e = engine(p, 1024)
     assert e.chunk_size() < 256
