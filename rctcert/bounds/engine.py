@@ -33,24 +33,25 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rctcert.bounds.budget import check_vertex_budget
-from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound, ConstantDef, Witness
+from rctcert.bounds.constants import CONSTANTS, Bound, ConstantDef, Witness
 from rctcert.bounds.methods import method_of
-from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c, delta_g, delta_m_accel
-from rctcert.bounds.residual import SPLIT_KEYS, ResidualBound
+from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c
+from rctcert.bounds.residual import ResidualBound
 from rctcert.bounds.velocity import VELOCITY_BUDGET, VelocityBox
 from rctcert.bounds.vertices import (
     box_vertices,
     vector_norm,
 )
+from rctcert.bounds.wbound import w_split, w_split_rows, w_terms, w_values
 from rctcert.dynamics.controller import Controller
-from rctcert.dynamics.symbolic import Basis, christoffel
+from rctcert.dynamics.symbolic import Basis
 from rctcert.native.kernels import (
     available,
     sym_eig_extremes,
@@ -182,8 +183,18 @@ class BoundEngine:
         return int(min(256, max(8, CHUNK_FLOATS // max(tensors, norms, 1))))
 
     # -- one chunk ------------------------------------------------------------------------
-    def evaluate(self, qs: np.ndarray) -> _Chunk:
-        """Every constant's per-configuration value at ``qs`` (N, n)."""
+    def evaluate(self, qs: np.ndarray, need: Collection[str] | None = None) -> _Chunk:
+        """Every constant's per-configuration value at ``qs`` (N, n).
+
+        With ``need`` (constant names), the costly parts no named constant depends on are
+        skipped (κ_relax; ‖C_c‖ and ‖Ṁ_c‖; ‖ΔC‖ unless it or ``w_max`` is named; ``w_max``):
+        a search that reads one value pays only for it (issue 13). What is computed is the
+        same arithmetic either way, so the values named are the same; the eigenvalue
+        constants of M and M_c are always there (they are cheap).
+        """
+        def want(*names: str) -> bool:
+            return need is None or any(k in need for k in names)
+
         bt = self.basis.bodies(qs)
         m0, dm0, g0 = bt.M.sum(axis=1), bt.dM.sum(axis=1), bt.g.sum(axis=1)
         mc, dmc, gamma_c, gc = self.controller.batch(m0, dm0, g0)
@@ -213,53 +224,46 @@ class BoundEngine:
         vals["kappa_life"] = vals["M_max"] / vals["sigma_c"]
         wit["kappa_life"] = wit["M_max"]
 
-        chol = np.linalg.cholesky(mc)
-        relax = []
-        for m in m_hi:
-            half = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, m), -1, -2))
-            relax.append(sym_eig_extremes(0.5 * (half + np.swapaxes(half, -1, -2)))[1])
-        relax_arr = np.stack(relax)
-        vals["kappa_relax"] = relax_arr.max(axis=0)
-        wit["kappa_relax"] = {"payload_position": worst_index(relax_arr, axis=0)}
+        if want("kappa_relax"):
+            chol = np.linalg.cholesky(mc)
+            relax = []
+            for m in m_hi:
+                half = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, m), -1, -2))
+                relax.append(sym_eig_extremes(0.5 * (half + np.swapaxes(half, -1, -2)))[1])
+            relax_arr = np.stack(relax)
+            vals["kappa_relax"] = relax_arr.max(axis=0)
+            wit["kappa_relax"] = {"payload_position": worst_index(relax_arr, axis=0)}
 
         # Velocity-vertex constants: C_c, Ṁ_c (every vertex, or the grouped bound).
         v = self.velocity_vertices
-        if self.velocity.exact(1):
-            cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
-            vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
-            mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
-            vals["Mcdot_max"] = mcdot.max(axis=1)
-            wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
-            vals["_Cc_max_attained"] = vals["Cc_max"]
-            vals["_Mcdot_max_attained"] = vals["Mcdot_max"]
-        else:
-            one = np.ones(1)
-            for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
-                res = self.velocity.sup(x[:, None], one, symmetric=sym)
-                vals[key], wit[key] = res.value, {"qdot": res.index}
-                vals[f"_{key}_attained"] = res.attained
+        if want("Cc_max", "Mcdot_max"):
+            if self.velocity.exact(1):
+                cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
+                vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
+                mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
+                vals["Mcdot_max"] = mcdot.max(axis=1)
+                wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
+                vals["_Cc_max_attained"] = vals["Cc_max"]
+                vals["_Mcdot_max_attained"] = vals["Mcdot_max"]
+            else:
+                one = np.ones(1)
+                for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
+                    res = self.velocity.sup(x[:, None], one, symmetric=sym)
+                    vals[key], wit[key] = res.value, {"qdot": res.index}
+                    vals[f"_{key}_attained"] = res.attained
 
         # ΔC over velocity vertices and the parameter box.
-        dc, dc_att, dc_which = delta_c(self, bt, gamma_c, payloads, v)
-        worst_pos = worst_index(dc, axis=0)
-        rows = np.arange(len(qs))
-        vals["dC_max"] = dc.max(axis=0)
-        wit["dC_max"] = {"payload_position": worst_pos, "qdot": dc_which[worst_pos, rows]}
-        vals["_dC_attained"] = dc_att.max(axis=0)
+        if want("dC_max", "w_max"):
+            dc, dc_att, dc_which = delta_c(self, bt, gamma_c, payloads, v)
+            worst_pos = worst_index(dc, axis=0)
+            rows = np.arange(len(qs))
+            vals["dC_max"] = dc.max(axis=0)
+            wit["dC_max"] = {"payload_position": worst_pos, "qdot": dc_which[worst_pos, rows]}
+            vals["_dC_attained"] = dc_att.max(axis=0)
 
-        # w: the norm inequality, and the Neumann split (rctcert.bounds.residual); the smaller.
-        dma = delta_m_accel(self, bt, m0 - mc, payloads)
-        dg = delta_g(self, bt, g0 - gc, payloads)
-        vals["_w_norm"] = vals["Minv_max"] * (
-            dma + vals["dC_max"] * self.qd_dot_norm + dg + self.friction_norm
-        )
-        vals["_w_terms"] = np.stack([dma, vals["dC_max"] * self.qd_dot_norm, dg,
-                                     np.full(len(qs), self.friction_norm)], axis=1)
-        split, vals["_w_split"] = self.residual.over_positions(
-            m0=m0, dm_nom=m0 - mc, dg_nom=g0 - gc, mk=bt.M, gk=bt.g,
-            gamma_b0=christoffel(dm0) - gamma_c, gamma_k=christoffel(bt.dM),
-            payloads=payloads)
-        vals["w_max"] = np.minimum(vals["_w_norm"], split)
+        # w: the norm inequality and the Neumann split, the smaller (rctcert.bounds.wbound).
+        if want("w_max"):
+            w_values(self, bt, m0, mc, dm0, g0, gc, gamma_c, payloads, vals)
         return _Chunk(vals, wit)
 
     # -- the whole sample -----------------------------------------------------------------
@@ -361,18 +365,5 @@ def _by_joint(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
     return {n: float(v) for n, v in zip(names, values, strict=True)}
 
 
-def w_split_rows(norm: np.ndarray, split: np.ndarray) -> np.ndarray:
-    """``(N, 6)`` rows for :func:`w_split`: norm-inequality value, split value, split parts."""
-    return np.concatenate([norm[:, None], split.sum(axis=1)[:, None], split], axis=1)
-
-
-def w_split(row: np.ndarray) -> dict[str, float]:
-    """The two ‖w‖ bounds at one configuration and the split's parts (rad/s²)."""
-    keys = ("norm inequality", "Neumann split", *SPLIT_KEYS)
-    return {k: float(v) for k, v in zip(keys, row, strict=True)}
-
-
-def w_terms(row: np.ndarray) -> dict[str, float]:
-    """The four parts of the ‖w‖ bound at one configuration, by :data:`W_KEYS` name (N·m)."""
-    return {k: float(v) for k, v in zip(W_KEYS, row, strict=True)}
-
+__all__ = ["EXACT_LIMIT", "BoundEngine", "default_workers", "w_split", "w_split_rows",
+           "w_terms"]

@@ -21,7 +21,14 @@ from typing import Any
 import numpy as np
 
 from rctcert.bounds.constants import PRODUCTS, Bound, ProductDef, Witness
-from rctcert.refine.direct import FIRST_STEP, MIN_STEP, STATUS
+from rctcert.refine.direct import (
+    BUDGET_NOTE,
+    FIRST_STEP,
+    MIN_STEP,
+    STATUS,
+    affordable,
+    evaluate_unique,
+)
 from rctcert.refine.result import Refinement
 from rctcert.status import Method
 from rctcert.ties import worst_index
@@ -36,6 +43,12 @@ REFINED_BY = ("Compass search over q on the engine's per-configuration product o
 
 SEARCH_STARTS = 4
 """Starts of the compass search per product: the best samples."""
+
+BUDGET = 16_000_000
+"""Eigenproblems the products' search may cost (as :data:`rctcert.refine.direct.BUDGET`).
+It never binds at the default 50 batches on the shipped robots (panda: 8 products × 4
+starts × 14 candidates × 50 batches × 710 eigenproblems = 1.59·10⁷) and caps long chains
+(12 joints: 2066 configurations, two batches of 768)."""
 
 
 def product_values(values: Mapping[str, np.ndarray], d: ProductDef) -> np.ndarray:
@@ -71,13 +84,32 @@ def product_bounds(bounds: Mapping[str, Bound], qs: np.ndarray, joint_names: tup
     return out
 
 
+def _products_at(engine: Any, cand: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """``(S, C)`` values of product ``PRODUCTS[which[s]]`` at the candidates ``cand[s]`` (S, C, n).
+
+    The starts are grouped by the factors their products need, and each group is one call
+    of the engine asking for those factors only (``evaluate(need=...)``; a product without
+    ‖w‖ or ‖ΔC‖ skips the residual and the ΔC enumeration), each distinct row once.
+    """
+    out = np.empty(cand.shape[:2])
+    needs = [tuple(sorted({f for f, _ in PRODUCTS[k].factors})) for k in which]
+    for need in sorted(set(needs)):
+        rows = np.array([i for i, x in enumerate(needs) if x == need])
+        vals = evaluate_unique(engine, cand[rows].reshape(-1, cand.shape[2]), need)
+        for j, i in enumerate(rows):
+            sl = slice(j * cand.shape[1], (j + 1) * cand.shape[1])
+            out[i] = product_values({k: v[sl] for k, v in vals.items()}, PRODUCTS[which[i]])
+    return out
+
+
 def _search(engine: Any, starts: np.ndarray, values: np.ndarray, which: np.ndarray,
-            max_iter: int) -> tuple[np.ndarray, np.ndarray, int]:
+            max_iter: int, budget: float) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """The compass search of :func:`rctcert.refine.direct.pattern_search`, every product at once.
 
     Start ``i`` maximises product ``PRODUCTS[which[i]]``; each batch evaluates the
-    candidates of every live start in one call of the engine (one vectorised batch instead
-    of one per product), and each start reads its own product.
+    candidates of every live start together (one engine call per set of factors needed,
+    :func:`_products_at`), and each start reads its own product. It stops before a batch
+    that would take its work past ``budget`` eigenproblems (then the flag is True).
     """
     p = engine.p
     span = p.q_max - p.q_min
@@ -85,18 +117,19 @@ def _search(engine: Any, starts: np.ndarray, values: np.ndarray, which: np.ndarr
     step = np.full(len(q), FIRST_STEP)
     n = q.shape[1]
     dirs = np.vstack([np.eye(n), -np.eye(n)])
-    batches = 0
+    batches = spent = 0
     for _ in range(max_iter):
         live = np.flatnonzero(step >= MIN_STEP)
         if not len(live):
             break
+        if not affordable(engine, spent, 2 * n * len(live), budget):
+            return q, val, batches, True
         cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
         cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
-        vals = engine.evaluate(cand).values
-        every = np.stack([product_values(vals, d) for d in PRODUCTS])  # (P, C)
+        got = _products_at(engine, cand.reshape(len(live), 2 * n, n), which[live])
         cols = np.arange(len(cand)).reshape(len(live), 2 * n)
-        got = every[which[live][:, None], cols]
         batches += 1
+        spent += len(cand)
         best = got.argmax(axis=1)
         top = got[np.arange(len(live)), best]
         for j, i in enumerate(live):
@@ -104,17 +137,19 @@ def _search(engine: Any, starts: np.ndarray, values: np.ndarray, which: np.ndarr
                 q[i], val[i] = cand[cols[j, best[j]]], top[j]
             else:
                 step[i] *= 0.5
-    return q, val, batches
+    return q, val, batches, False
 
 
 def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, *,
-                    max_iter: int = 50) -> dict[str, Refinement]:
+                    max_iter: int = 50, budget: float = BUDGET) -> dict[str, Refinement]:
     """Each product pushed further over q by a compass search on the engine's own product.
 
     ``engine`` is a :class:`~rctcert.bounds.engine.BoundEngine` (its ``evaluate`` gives
     every factor per configuration). Every value is the engine's at an actual
     configuration, so ``value`` is a valid worst-case estimate, never below the sampled one.
-    The searches of all products share the engine's batches (:func:`_search`).
+    The searches of all products share the engine's batches (:func:`_search`); past
+    ``budget`` eigenproblems the search stops and the status says so (its values are
+    still the engine's at the configurations tried).
     """
     t0 = time.perf_counter()
     names = engine.p.joint_names
@@ -127,7 +162,8 @@ def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, 
                                                                              strict=True)])
     which = np.concatenate([np.full(len(idx), index[name]) for name, idx in zip(todo, picks,
                                                                            strict=True)])
-    q, val, batches = _search(engine, starts, values, which, max_iter)
+    q, val, batches, capped = _search(engine, starts, values, which, max_iter, budget)
+    note = f", {BUDGET_NOTE}" if capped else ""
     seconds = time.perf_counter() - t0
     out = {}
     lo = 0
@@ -139,7 +175,7 @@ def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, 
         refined_at = {"q": {j: float(v) for j, v in zip(names, q[i], strict=True)}}
         value, at = ((refined, refined_at) if refined > b.value else (b.value, b.at.to_dict()))
         out[name] = Refinement(name, b.value, refined, value, dict(at["q"]),
-                               f"{STATUS}: {batches} batches (all products together)",
+                               f"{STATUS}: {batches} batches (all products together){note}",
                                len(idx), seconds, at, None, (), {}, refined_at, REFINED_BY)
     return out
 

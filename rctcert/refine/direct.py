@@ -11,6 +11,15 @@ moves to its best point when that is worse than where it stands, else its step h
 until h is below :data:`MIN_STEP` of the joint range or ``max_iter`` batches are spent.
 Every value is the engine's at an actual configuration of the region, so the result is a
 valid worst-case estimate, and the refined value is never below the sampled one.
+
+Cost (issue 13). Each batch asks the engine for ``w_max`` only (``evaluate(need=...)``:
+κ_relax, ‖C_c‖ and ‖Ṁ_c‖ are skipped) and evaluates each distinct candidate once. The
+search also stops before a batch that would take its work past :data:`BUDGET`
+eigenproblems (configurations times
+:meth:`~rctcert.bounds.BoundEngine.eigenproblems_per_configuration`), so its cost is capped
+on long chains; the status then says so. A search stopped at its budget is still the
+engine's sound per-configuration value at the configurations it tried: a valid sampled
+lower estimate of the sup, like every refined value.
 """
 
 from __future__ import annotations
@@ -27,14 +36,40 @@ FIRST_STEP = 0.05
 MIN_STEP = 1e-3
 """Smallest step, as a fraction of each joint's range."""
 STATUS = "pattern search on the engine's value"
+BUDGET = 2_000_000
+"""Eigenproblems one ‖w‖ search may cost. Chosen so that it never binds at the default 50
+batches on the shipped robots (panda, the largest: 4 starts × 14 candidates × 50 batches ×
+710 eigenproblems = 1.99·10⁶), and binds on chains above ~8 joints (12 joints: 7742 per
+configuration, so 258 configurations, two batches of 96)."""
+BUDGET_NOTE = "stopped at its work budget"
+
+
+def affordable(engine: BoundEngine, spent: int, batch: int, budget: float) -> bool:
+    """Whether ``batch`` more configurations keep ``spent + batch`` within ``budget``."""
+    return (spent + batch) * engine.eigenproblems_per_configuration() <= budget
+
+
+def evaluate_unique(engine: BoundEngine, cand: np.ndarray, need: tuple[str, ...]
+                    ) -> dict[str, np.ndarray]:
+    """``engine.evaluate(cand, need).values[k]`` for k in ``need``, each distinct row once.
+
+    Starts that coincide (the same best sample for two products) propose the same
+    candidates; they are evaluated once and the values copied back (the engine's value at
+    a configuration does not depend on the rest of its batch).
+    """
+    uniq, inverse = np.unique(cand, axis=0, return_inverse=True)
+    vals = engine.evaluate(uniq, need=need).values
+    return {k: np.asarray(vals[k])[inverse.reshape(-1)] for k in need}
 
 
 def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
-                   max_iter: int) -> tuple[np.ndarray, np.ndarray, int]:
+                   max_iter: int, budget: float = BUDGET
+                   ) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """Locally maximise the engine's ``w_max`` from ``starts`` (S, n) with ``values`` (S,).
 
     Returns:
-        The best configuration and value of each start, and the batches evaluated.
+        The best configuration and value of each start, the batches evaluated, and whether
+        the search stopped at ``budget`` (eigenproblems) with starts still live.
 
     """
     p = engine.p
@@ -43,15 +78,18 @@ def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
     step = np.full(len(q), FIRST_STEP)
     n = q.shape[1]
     dirs = np.vstack([np.eye(n), -np.eye(n)])
-    batches = 0
+    batches = spent = 0
     for _ in range(max_iter):
         live = np.flatnonzero(step >= MIN_STEP)
         if not len(live):
             break
+        if not affordable(engine, spent, 2 * n * len(live), budget):
+            return q, val, batches, True
         cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
         cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
-        got = engine.evaluate(cand).values["w_max"].reshape(len(live), 2 * n)
+        got = evaluate_unique(engine, cand, ("w_max",))["w_max"].reshape(len(live), 2 * n)
         batches += 1
+        spent += len(cand)
         best = got.argmax(axis=1)
         top = got[np.arange(len(live)), best]
         moved = top > val[live]
@@ -60,14 +98,14 @@ def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
                 q[i], val[i] = cand[j * 2 * n + best[j]], top[j]
             else:
                 step[i] *= 0.5
-    return q, val, batches
+    return q, val, batches, False
 
 
 def refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, idx: np.ndarray,
-             max_iter: int) -> tuple[float, np.ndarray, int, float]:
-    """The search from the samples ``idx``: (best value, its q, batches, seconds)."""
+             max_iter: int) -> tuple[float, np.ndarray, int, float, bool]:
+    """The search from the samples ``idx``: (best value, its q, batches, seconds, capped)."""
     t0 = time.perf_counter()
     starts = qs[idx]
-    q, val, batches = pattern_search(engine, starts, bound.per_sample[idx], max_iter)
+    q, val, batches, capped = pattern_search(engine, starts, bound.per_sample[idx], max_iter)
     i = int(np.argmax(val))
-    return float(val[i]), q[i], batches, time.perf_counter() - t0
+    return float(val[i]), q[i], batches, time.perf_counter() - t0, capped

@@ -12,7 +12,7 @@ import numpy as np
 
 from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
 from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
-from rctcert.refine.direct import STATUS, refine_w
+from rctcert.refine.direct import BUDGET_NOTE, STATUS, refine_w
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
 from rctcert.refine.result import DERIVED, Refinement
@@ -146,7 +146,10 @@ def _refine_one(engine: BoundEngine, prob: _Problem, bound: Bound, qs: np.ndarra
                 solved.append((i, q_star, f_star, tuple(np.round(params, 12))))
         if not solved:
             break
-        check = engine.evaluate(np.array([s[1] for s in solved]))
+        # Only this constant (and the one its witness comes from) is re-evaluated: the
+        # same values as a full evaluation, at a fraction of its cost on long chains.
+        check = engine.evaluate(np.array([s[1] for s in solved]),
+                                need=(name, _WITNESS_OF.get(name, name)))
         vals = check.values[name]
         next_active = []
         for row, (i, q_star, f_star, key) in enumerate(solved):
@@ -190,11 +193,11 @@ def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
     """``w_max`` by the pattern search of :mod:`rctcert.refine.direct` (same quantity)."""
     idx = pre.idx["w_max"]
     sampled = float(bound.value)
-    best, q, batches, seconds = refine_w(engine, bound, qs, idx, max(1, max_iter // 2))
+    best, q, batches, seconds, capped = refine_w(engine, bound, qs, idx, max(1, max_iter // 2))
     check = engine.evaluate(q[None, :])
     refined = float(check.values["w_max"][0])  # the engine's value at q (= best)
     refined_at = _at(engine, bound, q, {})
-    status = f"{STATUS}: {batches} batches"
+    status = f"{STATUS}: {batches} batches" + (f", {BUDGET_NOTE}" if capped else "")
     if refined > sampled:
         value, at, details = refined, refined_at, _details(engine, check, "w_max", 0)
     else:
