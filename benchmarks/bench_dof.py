@@ -15,8 +15,9 @@ seconds, and the max RSS of the command and its worker processes). Per DoF it pr
 median wall time and max RSS over ``--repeats``, the gate and its value, and how each
 velocity-dependent constant was obtained (``bounds.<k>.method``: vertex = exact
 enumeration, sound = a proven bound; ``/grouped`` when the basis is the grouped bound over
-the velocity box, ``rctcert/bounds/velocity.py``). A run over ``--timeout`` seconds is stopped and
-reported as such; larger DoFs are then skipped.
+the velocity box, ``rctcert/bounds/velocity.py``), and which compass searches stopped at
+their work budget (``rctcert/refine/direct.py``, issue 13). A run over ``--timeout``
+seconds is stopped and reported as such; larger DoFs are then skipped.
 """
 
 from __future__ import annotations
@@ -103,7 +104,11 @@ def run(folder: Path, n: int, samples: int, timeout: float) -> dict[str, object]
         raise SystemExit(f"rctcert check failed on {n} joints ({code}):\n{err}")
     cert = json.loads((out / "certificate.json").read_text(encoding="utf-8"))
     gate = cert["gating_theorem"]
+    capped = [k for k in ("w_max", "life_sqrtMw") if "budget" in str(
+        cert["bounds"].get(k, {}).get("refine_status", ""))]
     return {"wall": wall, "rss": rss, "gate": f"{gate} = {cert['thresholds'][gate]['value']:.4g}",
+            "capped": ", ".join(("w search" if k == "w_max" else "product search")
+                                for k in capped) or "none",
             "methods": {k: cert["bounds"][k]["method"]
                         + ("/grouped" if "grouped bound" in cert["bounds"][k]["basis"] else "")
                         for k in VELOCITY_CONSTANTS}}
@@ -134,7 +139,8 @@ def main() -> None:
             rss = statistics.median(float(r["rss"]) for r in done)  # type: ignore[arg-type]
             last = done[-1]
             methods = ", ".join(str(v) for v in last["methods"].values())  # type: ignore[attr-defined]
-            print(f"{n:>4} {wall:8.1f} {rss:11.0f}  {last['gate']}; {methods}", flush=True)
+            print(f"{n:>4} {wall:8.1f} {rss:11.0f}  {last['gate']}; {methods}; "
+                  f"stopped at budget: {last['capped']}", flush=True)
 
 
 if __name__ == "__main__":

@@ -45,10 +45,12 @@ def test_evaluate_need_equals_the_full_evaluation(specs_dir, velocity_budget) ->
             np.testing.assert_array_equal(part.values[k], full.values[k], err_msg=k)
             for key, w in full.witness.get(k, {}).items():
                 np.testing.assert_array_equal(part.witness[k][key], w, err_msg=k)
-    # Repeated rows are evaluated once and copied back: the same values.
-    got = evaluate_unique(engine, np.vstack([qs[3:], qs[:6]]), ("w_max",))["w_max"]
-    np.testing.assert_array_equal(got, np.concatenate([full.values["w_max"][3:],
-                                                       full.values["w_max"][:6]]))
+    # Repeated rows are evaluated once and copied back, in chunks: the same values.
+    for size in (256, 5):
+        engine.chunk_size = lambda size=size: size  # type: ignore[method-assign]
+        got = evaluate_unique(engine, np.vstack([qs[3:], qs[:6]]), ("w_max",))["w_max"]
+        np.testing.assert_array_equal(got, np.concatenate([full.values["w_max"][3:],
+                                                           full.values["w_max"][:6]]))
 
 
 def test_w_search_budget(specs_dir) -> None:

@@ -55,11 +55,16 @@ def evaluate_unique(engine: BoundEngine, cand: np.ndarray, need: tuple[str, ...]
 
     Starts that coincide (the same best sample for two products) propose the same
     candidates; they are evaluated once and the values copied back (the engine's value at
-    a configuration does not depend on the rest of its batch).
+    a configuration does not depend on the rest of its batch). The rows go to the engine
+    in chunks of :meth:`~rctcert.bounds.BoundEngine.chunk_size`, so a search's memory is
+    bounded as the sampling's is (a 12-joint products batch is 768 configurations).
     """
     uniq, inverse = np.unique(cand, axis=0, return_inverse=True)
-    vals = engine.evaluate(uniq, need=need).values
-    return {k: np.asarray(vals[k])[inverse.reshape(-1)] for k in need}
+    size = engine.chunk_size()
+    parts = [engine.evaluate(uniq[lo:lo + size], need=need).values
+             for lo in range(0, len(uniq), size)]
+    return {k: np.concatenate([np.asarray(v[k]) for v in parts])[inverse.reshape(-1)]
+            for k in need}
 
 
 def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
