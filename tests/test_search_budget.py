@@ -19,7 +19,8 @@ from rctcert.bounds.engine import BoundEngine
 from rctcert.bounds.products import product_bounds, product_values, refine_products
 from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem, resolve
-from rctcert.refine.direct import BUDGET_NOTE, evaluate_unique, pattern_search
+from rctcert.refine import direct, refine
+from rctcert.refine.direct import BUDGET_BASIS, BUDGET_NOTE, evaluate_unique, pattern_search
 from rctcert.samples import sample_region
 from rctcert.spec import load_spec
 
@@ -75,6 +76,22 @@ def test_w_search_budget(specs_dir) -> None:
     assert np.all(free[1] >= val)  # more work never finds less
 
 
+def test_w_refinement_says_when_its_search_was_capped(specs_dir, monkeypatch) -> None:
+    p = resolve(load_spec(specs_dir / "planar_2link.toml"))
+    engine = _engine(p)
+    qs = sample_region(p.q_min, p.q_max, 64, seed=4)
+    bounds = engine.run(qs, workers=1)
+    free = refine(engine, bounds, qs, names=["w_max"], workers=1)["w_max"]
+    monkeypatch.setattr(direct, "BUDGET", 4 * 4 * engine.eigenproblems_per_configuration())
+    r = refine(engine, bounds, qs, names=["w_max"], workers=1)["w_max"]
+    assert BUDGET_NOTE in r.status and BUDGET_NOTE not in free.status
+    assert r.refined_by is not None and BUDGET_BASIS in r.refined_by
+    assert free.refined_by is None
+    q = np.array([r.refined_q[j] for j in p.joint_names])  # type: ignore[index]
+    assert engine.evaluate(q[None, :]).values["w_max"][0] == r.refined
+    assert bounds["w_max"].value <= r.value <= free.value
+
+
 def test_products_budget(specs_dir) -> None:
     p = resolve(load_spec(specs_dir / "planar_2link.toml"))
     engine = _engine(p)
@@ -89,6 +106,8 @@ def test_products_budget(specs_dir) -> None:
         assert same[name].value == free[name].value
         assert BUDGET_NOTE not in same[name].status
         assert BUDGET_NOTE in r.status and "2 batches" in r.status
+        assert r.refined_by is not None and BUDGET_BASIS in r.refined_by
+        assert same[name].refined_by is not None and BUDGET_BASIS not in same[name].refined_by
         assert r.value >= products[name].value
         assert free[name].value >= r.refined  # more work never finds less here
         q = np.array([r.refined_q[j] for j in p.joint_names]) if r.refined_q else None

@@ -22,6 +22,7 @@ import numpy as np
 
 from rctcert.bounds.constants import PRODUCTS, Bound, ProductDef, Witness
 from rctcert.refine.direct import (
+    BUDGET_BASIS,
     BUDGET_NOTE,
     FIRST_STEP,
     MIN_STEP,
@@ -176,7 +177,8 @@ def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, 
         value, at = ((refined, refined_at) if refined > b.value else (b.value, b.at.to_dict()))
         out[name] = Refinement(name, b.value, refined, value, dict(at["q"]),
                                f"{STATUS}: {batches} batches (all products together){note}",
-                               len(idx), seconds, at, None, (), {}, refined_at, REFINED_BY)
+                               len(idx), seconds, at, None, (), {}, refined_at,
+                               f"{REFINED_BY} {BUDGET_BASIS}" if capped else REFINED_BY)
     return out
 
 

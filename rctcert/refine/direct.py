@@ -42,6 +42,11 @@ batches on the shipped robots (panda, the largest: 4 starts × 14 candidates × 
 710 eigenproblems = 1.99·10⁶), and binds on chains above ~8 joints (12 joints: 7742 per
 configuration, so 258 configurations, two batches of 96)."""
 BUDGET_NOTE = "stopped at its work budget"
+BUDGET_BASIS = ("The search stopped at its work budget (eigenproblems, scaled by the "
+                "engine's cost per configuration; rctcert.refine.direct) before its steps "
+                "converged: the value is still the engine's sound per-configuration value at "
+                "the configurations tried, a sampled lower estimate of the sup over q.")
+"""Appended to the refinement's basis (``refined_by``) when a search stopped at its budget."""
 
 
 def affordable(engine: BoundEngine, spent: int, batch: int, budget: float) -> bool:
@@ -68,15 +73,17 @@ def evaluate_unique(engine: BoundEngine, cand: np.ndarray, need: tuple[str, ...]
 
 
 def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
-                   max_iter: int, budget: float = BUDGET
+                   max_iter: int, budget: float | None = None
                    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """Locally maximise the engine's ``w_max`` from ``starts`` (S, n) with ``values`` (S,).
 
     Returns:
         The best configuration and value of each start, the batches evaluated, and whether
-        the search stopped at ``budget`` (eigenproblems) with starts still live.
+        the search stopped at ``budget`` (eigenproblems; default :data:`BUDGET`) with
+        starts still live.
 
     """
+    budget = BUDGET if budget is None else budget
     p = engine.p
     span = p.q_max - p.q_min
     q, val = starts.copy(), values.astype(float).copy()

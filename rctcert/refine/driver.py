@@ -12,10 +12,10 @@ import numpy as np
 
 from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
 from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
-from rctcert.refine.direct import BUDGET_NOTE, STATUS, refine_w
+from rctcert.refine.direct import BUDGET_BASIS, BUDGET_NOTE, STATUS, refine_w
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
-from rctcert.refine.result import DERIVED, Refinement
+from rctcert.refine.result import DERIVED, REFINED_BY, Refinement
 from rctcert.ties import worst_first
 
 
@@ -202,8 +202,9 @@ def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
         value, at, details = refined, refined_at, _details(engine, check, "w_max", 0)
     else:
         value, at, details = sampled, bound.at.to_dict(), _sampled_details(engine, bound)
+    basis = f"{REFINED_BY['w_max']} {BUDGET_BASIS}" if capped else None
     return Refinement("w_max", sampled, refined, value, dict(at["q"]), status, len(idx),
-                      seconds, at, None, (), details, refined_at)
+                      seconds, at, None, (), details, refined_at, basis)
 
 
 def _details(engine: BoundEngine, chunk: Any, name: str, row: int) -> dict[str, Any]:
