@@ -39,7 +39,7 @@ STATUS = "pattern search on the engine's value"
 BUDGET = 2_000_000
 """Eigenproblems one ‖w‖ search may cost. Chosen so that it never binds at the default 50
 batches on the shipped robots (panda, the largest: 4 starts × 14 candidates × 50 batches ×
-710 eigenproblems = 1.99·10⁶), and binds on chains above ~8 joints (12 joints: 7742 per
+710 eigenproblems = 1.99·10⁶), and binds on bench_dof.py's chains from 8 joints (12: 7742 per
 configuration, so 258 configurations, two batches of 96)."""
 BUDGET_NOTE = "stopped at its work budget"
 BUDGET_BASIS = ("The search stopped at its work budget (eigenproblems, scaled by the "
