@@ -173,12 +173,12 @@ def test_more_than_21_joints_in_small_blocks(cli: Callable[..., Result],
     assert cli("verify", tmp_path / "out" / "certificate.json").exit_code == 0
 
 
-def test_a_block_over_the_joint_cap_is_refused_by_name() -> None:
-    """Above the velocity budget a block takes the grouped bound (issue 13), so only the
-    URDF cap of 32 movable joints limits it; the message names the block."""
-    names = [f"big{i}_j" for i in range(33)] + ["small0_j", "small1_j"]
-    blocks = [list(range(33)), [33, 34]]
-    with pytest.raises(InputError, match="33 moving joints") as err:
-        check_vertex_budget(np.ones(35), "<test>", blocks, names)
+def test_a_block_over_the_joint_limit_is_refused_by_name() -> None:
+    """Above the velocity budget a block takes the grouped bound (issue 13); what limits a
+    block is MAX_VELOCITY_JOINTS (the model's cost), and the message names the block."""
+    names = [f"big{i}_j" for i in range(22)] + ["small0_j", "small1_j"]
+    blocks = [list(range(22)), [22, 23]]
+    with pytest.raises(InputError, match="22 moving joints") as err:
+        check_vertex_budget(np.ones(24), "<test>", blocks, names)
     assert "'big0_j'" in str(err.value) and "'small0_j'" not in str(err.value)
-    check_vertex_budget(np.ones(24), "<test>", [list(range(22)), [22, 23]], names[:24])
+    check_vertex_budget(np.ones(23), "<test>", [list(range(21)), [21, 22]], names[:23])

@@ -3,9 +3,9 @@
 Per configuration the engine enumerates the vertices of the joint-velocity box, 2^(n−1)
 up to sign, within a budget, and above it takes the grouped bound of
 :mod:`rctcert.bounds.velocity` (sound, linear in the number of joints), so the velocity box
-no longer limits the robot's size; :data:`MAX_VELOCITY_JOINTS` is the URDF validator's cap
-on movable joints (:data:`rctcert.robot.urdf.validate.MAX_MOVABLE_JOINTS`), beyond which a
-robot is refused before loading, naming what to lock. A tree robot
+no longer limits the robot's size. What still does is the rest of the run:
+:data:`MAX_VELOCITY_JOINTS` is the most moving joints a robot may have before it is refused
+before loading, naming what to lock. A tree robot
 whose branches share no moving ancestor (M block-diagonal) is enumerated block by block
 (:mod:`rctcert.bounds.blocks`), so there the limit applies to each block (:func:`tree_blocks`).
 """
@@ -19,9 +19,11 @@ import numpy as np
 
 from rctcert.errors import InputError
 
-MAX_VELOCITY_JOINTS = 32
-"""Most moving joints the engine certifies (the URDF validator's cap): above the velocity
-budget no vertex array is built (the grouped bound), so this is no longer 21."""
+MAX_VELOCITY_JOINTS = 21
+"""Most moving joints certified (per block for a tree). Not the velocity box any more (the
+grouped bound is linear in n) but the model: compiling a 22-joint chain's generated C took
+over ten minutes on this 2-core machine (issue 13), and chains beyond 12 joints have not
+been run end to end. Raise it with a measured end-to-end run."""
 
 
 NO_BLOCKS_ENV = "RCTCERT_NO_BLOCKS"
@@ -50,7 +52,7 @@ def check_vertex_budget(qdot_max: np.ndarray, source: str,
                 joints = ", ".join(repr(names[i]) for i in idx) if names else str(idx)
                 raise InputError(
                     f"a dynamically independent block of the tree (joints {joints}) has "
-                    f"{moving} moving joints (qdot_max > 0), more than this engine handles "
+                    f"{moving} moving joints (qdot_max > 0), more than this engine certifies "
                     f"(at most {MAX_VELOCITY_JOINTS} joints per block): "
                     "certify a part of that block, locking the other joints (lock_joints "
                     "in the spec, or `rctcert init FILE --lock JOINT`)",
@@ -60,7 +62,7 @@ def check_vertex_budget(qdot_max: np.ndarray, source: str,
     if moving > MAX_VELOCITY_JOINTS:
         raise InputError(
             f"{moving} unlocked joints move (qdot_max > 0), more than this engine "
-            f"handles (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
+            f"certifies (at most {MAX_VELOCITY_JOINTS} joints): certify a part of "
             "the robot, locking the other joints (lock_joints in the spec, or `rctcert "
             "init FILE --tip LINK` for one chain, `--lock JOINT` for others)",
             source=source, where="lock_joints")

@@ -25,7 +25,7 @@ rests on reached the gap target (a derived constant's own gap may be larger, it 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import casadi as ca
@@ -33,7 +33,7 @@ import numpy as np
 
 from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, prove
-from rctcert.prove.ctargets import derive_velocity
+from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_terms
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
@@ -166,7 +166,7 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["Mcinv_max"] = _inv(out["sigma_c"], "Mcinv_max")
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
-    out.update(derive_velocity(problem, models, done, _const, _point))
+    out.update(_derive_velocity(problem, models, done, _const, _point))
     return out
 
 
@@ -238,3 +238,42 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
                   problem, rests, "Product of proven bounds M_max · Mcinv_max (sound, loose: "
                   "λmax(M_c^-½ M M_c^-½) ≤ ‖M‖ ‖M_c⁻¹‖); attained: its value at M_max's or "
                   "sigma_c's configuration.")
+
+
+def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search],
+                    const: Callable[..., ConstantProof], point: Callable[..., ConstantProof]
+                    ) -> dict[str, ConstantProof]:
+    """Cc_max, Mcdot_max and dC_max from their finished searches, or 0 where they vanish.
+
+    ``const`` and ``point`` are :mod:`rctcert.prove.constants`' makers of a constant
+    resting on searches and of one needing none.
+    """
+    c = problem.spec.controller
+    out: dict[str, ConstantProof] = {}
+    zero: dict[str, str] = {}
+    if c.coriolis != "nominal":
+        zero["Cc_max"] = "No Coriolis compensation (coriolis = none): C_c = 0 exactly."
+    if c.inertia == "constant":
+        zero["Mcdot_max"] = "Constant M_c: Ṁ_c = 0 exactly."
+    if dc_provable(models) and not dc_terms(models):
+        zero["dC_max"] = ("Nominal C_c and no inertia or payload uncertainty: ΔC = 0 "
+                          "exactly.")
+    for name, why in zero.items():
+        out[name] = point(name, "sup", 0.0, 0.0, why)
+    what: dict[str, tuple[str, Any]] = {
+        "Cc_max": (CC_KEY, "sup over q-cells of max over the velocity vertices of ‖C_c‖ "
+                   "(Christoffel matrix of the nominal M)"),
+        "Mcdot_max": (MCDOT_KEY, "sup over q-cells of max over the velocity vertices of "
+                      f"‖Ṁ_c‖ ({c.inertia} M_c)"),
+        "dC_max": (DC_KEY, "sup over q-cells of max over the velocity vertices of the "
+                   "triangle bound of ‖C − C_c‖ over the parameter box (x Σ_k ‖C_k‖ + "
+                   "payload term; its attained value is that bound at a real q, not a "
+                   "value of ‖ΔC‖)"),
+    }
+    for name, (key, text) in what.items():
+        if key in done:
+            s = done[key]
+            out[name] = const(name, "sup", s.result.bound, s.result.attained, s.result.at,
+                              problem, [s], f"B&B of {text}; per cell ‖mid‖ + ‖rad‖ of "
+                              "interval enclosures of ∂M (mean-value form ∩ hull).")
+    return out

@@ -26,19 +26,12 @@ Units: kg·m²/s.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any
-
 import casadi as ca
 
 from rctcert.prove.coriolis import CORIOLIS, MDOT, MDOT_DIAGONAL
 from rctcert.prove.model import crba
 from rctcert.prove.targets import Models, with_payload
 from rctcert.prove.velocity import VelocitySpec
-
-if TYPE_CHECKING:  # pragma: no cover
-    from rctcert.problem import Problem
-    from rctcert.prove.proofset import ConstantProof, Search
 
 CC_KEY, MCDOT_KEY, DC_KEY = "coriolis_max", "mcdot_max", "dc_max"
 """The searches' keys in a :class:`~rctcert.prove.proofset.ProofSet`."""
@@ -89,44 +82,5 @@ def velocity_specs(models: Models) -> dict[str, VelocitySpec]:
     return out
 
 
-def derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search],
-                    const: Callable[..., ConstantProof], point: Callable[..., ConstantProof]
-                    ) -> dict[str, ConstantProof]:
-    """Cc_max, Mcdot_max and dC_max from their finished searches, or 0 where they vanish.
-
-    ``const`` and ``point`` are :mod:`rctcert.prove.constants`' makers of a constant
-    resting on searches and of one needing none.
-    """
-    c = problem.spec.controller
-    out: dict[str, ConstantProof] = {}
-    zero: dict[str, str] = {}
-    if c.coriolis != "nominal":
-        zero["Cc_max"] = "No Coriolis compensation (coriolis = none): C_c = 0 exactly."
-    if c.inertia == "constant":
-        zero["Mcdot_max"] = "Constant M_c: Ṁ_c = 0 exactly."
-    if dc_provable(models) and not dc_terms(models):
-        zero["dC_max"] = ("Nominal C_c and no inertia or payload uncertainty: ΔC = 0 "
-                          "exactly.")
-    for name, why in zero.items():
-        out[name] = point(name, "sup", 0.0, 0.0, why)
-    what: dict[str, tuple[str, Any]] = {
-        "Cc_max": (CC_KEY, "sup over q-cells of max over the velocity vertices of ‖C_c‖ "
-                   "(Christoffel matrix of the nominal M)"),
-        "Mcdot_max": (MCDOT_KEY, "sup over q-cells of max over the velocity vertices of "
-                      f"‖Ṁ_c‖ ({c.inertia} M_c)"),
-        "dC_max": (DC_KEY, "sup over q-cells of max over the velocity vertices of the "
-                   "triangle bound of ‖C − C_c‖ over the parameter box (x Σ_k ‖C_k‖ + "
-                   "payload term; its attained value is that bound at a real q, not a "
-                   "value of ‖ΔC‖)"),
-    }
-    for name, (key, text) in what.items():
-        if key in done:
-            s = done[key]
-            out[name] = const(name, "sup", s.result.bound, s.result.attained, s.result.at,
-                              problem, [s], f"B&B of {text}; per cell ‖mid‖ + ‖rad‖ of "
-                              "interval enclosures of ∂M (mean-value form ∩ hull).")
-    return out
-
-
-__all__ = ["CC_KEY", "DC_KEY", "MCDOT_KEY", "derive_velocity", "dc_provable", "dc_terms",
+__all__ = ["CC_KEY", "DC_KEY", "MCDOT_KEY", "dc_provable", "dc_terms",
            "velocity_specs"]
