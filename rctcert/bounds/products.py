@@ -24,11 +24,9 @@ from rctcert.bounds.constants import PRODUCTS, Bound, ProductDef, Witness
 from rctcert.refine.direct import (
     BUDGET_BASIS,
     BUDGET_NOTE,
-    FIRST_STEP,
-    MIN_STEP,
     STATUS,
-    affordable,
     evaluate_unique,
+    pattern_search,
 )
 from rctcert.refine.result import Refinement
 from rctcert.status import Method
@@ -112,33 +110,10 @@ def _search(engine: Any, starts: np.ndarray, values: np.ndarray, which: np.ndarr
     :func:`_products_at`), and each start reads its own product. It stops before a batch
     that would take its work past ``budget`` eigenproblems (then the flag is True).
     """
-    p = engine.p
-    span = p.q_max - p.q_min
-    q, val = starts.copy(), values.astype(float).copy()
-    step = np.full(len(q), FIRST_STEP)
-    n = q.shape[1]
-    dirs = np.vstack([np.eye(n), -np.eye(n)])
-    batches = spent = 0
-    for _ in range(max_iter):
-        live = np.flatnonzero(step >= MIN_STEP)
-        if not len(live):
-            break
-        if not affordable(engine, spent, 2 * n * len(live), budget):
-            return q, val, batches, True
-        cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
-        cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
-        got = _products_at(engine, cand.reshape(len(live), 2 * n, n), which[live])
-        cols = np.arange(len(cand)).reshape(len(live), 2 * n)
-        batches += 1
-        spent += len(cand)
-        best = got.argmax(axis=1)
-        top = got[np.arange(len(live)), best]
-        for j, i in enumerate(live):
-            if top[j] > val[i]:
-                q[i], val[i] = cand[cols[j, best[j]]], top[j]
-            else:
-                step[i] *= 0.5
-    return q, val, batches, False
+    def objective(cand: np.ndarray, live: np.ndarray) -> np.ndarray:
+        return _products_at(engine, cand, which[live])
+
+    return pattern_search(engine, starts, values, max_iter, budget, objective)
 
 
 def refine_products(engine: Any, products: Mapping[str, Bound], qs: np.ndarray, *,

@@ -25,6 +25,7 @@ lower estimate of the sup, like every refined value.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -72,10 +73,31 @@ def evaluate_unique(engine: BoundEngine, cand: np.ndarray, need: tuple[str, ...]
             for k in need}
 
 
+Objective = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""``objective(candidates (L, 2n, n), live (L,)) -> values (L, 2n)`` for
+:func:`pattern_search`."""
+
+
 def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
-                   max_iter: int, budget: float | None = None
+                   max_iter: int, budget: float | None = None,
+                   objective: Objective | None = None
                    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
-    """Locally maximise the engine's ``w_max`` from ``starts`` (S, n) with ``values`` (S,).
+    """Locally maximise an objective from ``starts`` (S, n) with ``values`` (S,).
+
+    A compass search: each live start tries ``±step·span`` along every joint, moves to the
+    best candidate when it improves, else halves its step; all live starts' candidates are
+    evaluated in one batch.
+
+    Args:
+        engine: The bound engine (its region, and its cost per configuration for the
+            budget).
+        starts: ``(S, n)`` start configurations.
+        values: ``(S,)`` the objective at the starts.
+        max_iter: Most batches.
+        budget: Eigenproblems the search may cost (default :data:`BUDGET`).
+        objective: ``objective(candidates, live)`` gives the values ``(L, 2n)`` of the
+            candidates ``(L, 2n, n)`` of the live starts ``live`` (indices into ``starts``);
+            default: the engine's ``w_max``.
 
     Returns:
         The best configuration and value of each start, the batches evaluated, and whether
@@ -84,6 +106,10 @@ def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
 
     """
     budget = BUDGET if budget is None else budget
+    if objective is None:
+        def objective(cand: np.ndarray, live: np.ndarray) -> np.ndarray:
+            flat = cand.reshape(-1, cand.shape[-1])
+            return evaluate_unique(engine, flat, ("w_max",))["w_max"].reshape(cand.shape[:2])
     p = engine.p
     span = p.q_max - p.q_min
     q, val = starts.copy(), values.astype(float).copy()
@@ -98,16 +124,15 @@ def pattern_search(engine: BoundEngine, starts: np.ndarray, values: np.ndarray,
         if not affordable(engine, spent, 2 * n * len(live), budget):
             return q, val, batches, True
         cand = q[live, None, :] + step[live, None, None] * dirs[None] * span
-        cand = np.clip(cand, p.q_min, p.q_max).reshape(-1, n)
-        got = evaluate_unique(engine, cand, ("w_max",))["w_max"].reshape(len(live), 2 * n)
+        cand = np.clip(cand, p.q_min, p.q_max)
+        got = objective(cand, live)
         batches += 1
-        spent += len(cand)
+        spent += cand.shape[0] * cand.shape[1]
         best = got.argmax(axis=1)
         top = got[np.arange(len(live)), best]
-        moved = top > val[live]
         for j, i in enumerate(live):
-            if moved[j]:
-                q[i], val[i] = cand[j * 2 * n + best[j]], top[j]
+            if top[j] > val[i]:
+                q[i], val[i] = cand[j, best[j]], top[j]
             else:
                 step[i] *= 0.5
     return q, val, batches, False
