@@ -88,10 +88,7 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
         gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
         gamma_b = gamma_b0 + e.m_mid * gamma_p
         if norm_k is None:  # exact: every parameter vertex, every velocity vertex
-            dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
-            dirs = dirs * r[keep][:, None, None, None]
-            corners = gamma_b[:, None] + np.moveaxis(
-                np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+            corners = _parameter_corners(gamma_b, gamma_k, gamma_p, r, keep)
             norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
             worst = worst_index(norms, axis=1)
             out.append(norms.max(axis=1))
@@ -108,6 +105,18 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
             att.append(np.maximum(spectral_norm(c_b + c_t), spectral_norm(c_b - c_t)))
         which.append(worst)
     return np.stack(out), np.stack(att), np.stack(which)
+
+def _parameter_corners(gamma_b: np.ndarray, gamma_k: np.ndarray, gamma_p: np.ndarray,
+                       r: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """ΔC's Christoffel tensor at every vertex of the parameter box, ``(N, 2^K, n, n, n)``.
+
+    ``gamma_b + Σ_k ±r_k Γ_k`` over the bodies and the payload mass with ``r_k > 0``.
+    """
+    dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
+    dirs = dirs * r[keep][:, None, None, None]
+    return gamma_b[:, None] + np.moveaxis(
+        np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+
 
 def _delta_c_grouped(e: Sets, gamma_k: np.ndarray, gamma_b0: np.ndarray,
                      payloads: list[BodyTerms]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -127,10 +136,7 @@ def _delta_c_grouped(e: Sets, gamma_k: np.ndarray, gamma_b0: np.ndarray,
         gamma_p = np.zeros_like(gamma_b0) if pt is None else christoffel(pt.dM[:, 0])
         gamma_b = gamma_b0 + e.m_mid * gamma_p
         if e.params_exact:
-            dirs = np.concatenate([gamma_k, gamma_p[:, None]], axis=1)[:, keep]
-            dirs = dirs * r[keep][:, None, None, None]
-            x = gamma_b[:, None] + np.moveaxis(
-                np.tensordot(sign_patterns(len(keep)), dirs, axes=([1], [1])), 0, 1)
+            x = _parameter_corners(gamma_b, gamma_k, gamma_p, r, keep)
             res = e.velocity.sup(x, np.ones(x.shape[1]), reduce="max")
             out.append(res.value)
             att.append(res.attained)
