@@ -25,7 +25,7 @@ from rctcert.bounds.budget import use_blocks
 from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound
 from rctcert.bounds.engine import EXACT_LIMIT, BoundEngine
 from rctcert.bounds.iid_samples import sample_with_iid
-from rctcert.bounds.products import product_bounds, refine_products
+from rctcert.bounds.products import product_bounds
 from rctcert.bounds.scenario_bound import stopping_looks
 from rctcert.certificate import Certificate
 from rctcert.certificate.build import Stages, checks_entry, document
@@ -39,6 +39,7 @@ from rctcert.rounding import eigenvalue_allowance, exceeds, refuted
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
 from rctcert.status import Verdict
 from rctcert.theorems import Robustness, Threshold, gating, robustness, thresholds
+from rctcert.threads import one_blas_thread
 
 if TYPE_CHECKING:  # pragma: no cover
     from rctcert.prove.proofset import ProofSet
@@ -107,6 +108,13 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         InputError: The spec or the URDF is invalid (a failed certificate is not an error).
 
     """
+    with one_blas_thread():  # batches of small matrices: BLAS threads only spin (threads.py)
+        return _check(spec, progress=progress, exact_limit=exact_limit, command=command,
+                      options=options, resources=resources)
+
+
+def _check(spec: Spec, *, progress: Progress | None, exact_limit: int, command: str | None,
+           options: CheckOptions | None, resources: Resources | None) -> Result:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     problem = resolve(spec)
@@ -137,22 +145,21 @@ def check(spec: Spec, *, progress: Progress | None = None, exact_limit: int = EX
         count *= 2
     timings["bounds"] = time.perf_counter() - t0
 
+    # Pointwise products need the per-sample values on one sample set (not per block).
+    products = (product_bounds(bounds, qs, problem.joint_names)
+                if isinstance(engine, BoundEngine) else {})
     refinements: dict[str, Refinement] = {}
     if opts.refine:
         t0 = time.perf_counter()
         if progress is not None:
             progress("refine", 0, 1)
+        # The products' searches run in the refinement's worker pool, beside the constants.
         refinements = (refine_blocks(engine, bounds, qs) if isinstance(engine, BlockEngine)
-                       else refine(engine, bounds, qs))
+                       else refine(engine, {**bounds, **products}, qs))
         timings["refine"] = time.perf_counter() - t0
-    witnesses = refined_witnesses(refinements, problem.joint_names)
-    if isinstance(engine, BoundEngine):  # per-sample values on one sample set (not per block)
-        t0 = time.perf_counter()
-        products = product_bounds(bounds, qs, problem.joint_names)
-        if opts.refine:
-            refinements = {**refinements, **refine_products(engine, products, qs)}
-        bounds = {**bounds, **products}
-        timings["products"] = time.perf_counter() - t0
+    witnesses = refined_witnesses({k: r for k, r in refinements.items()
+                                   if k not in PRODUCT_BY_NAME}, problem.joint_names)
+    bounds = {**bounds, **products}
     computed = {name: (refinements[name].value if name in refinements else b.value)
                 for name, b in bounds.items()}
     looks = (stopping_looks(s.samples, opts.max_samples)

@@ -11,6 +11,15 @@ from typer.testing import CliRunner, Result
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _one_blas_thread():
+    """The tests run as the command line does: one BLAS thread (rctcert/threads.py)."""
+    from rctcert.threads import one_blas_thread
+
+    with one_blas_thread():
+        yield
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The repository checkout (holds ``specs/`` and ``rctcert/``)."""

@@ -16,11 +16,12 @@ from test_pointwise import brute_force_products
 
 from rctcert.bounds.constants import PRODUCT_BY_NAME, PRODUCTS
 from rctcert.bounds.engine import BoundEngine
-from rctcert.bounds.products import product_bounds, product_values, refine_products
+from rctcert.bounds.products import product_bounds, product_values
 from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import Problem, resolve
 from rctcert.refine import direct, refine
 from rctcert.refine.direct import BUDGET_BASIS, BUDGET_NOTE, evaluate_unique, pattern_search
+from rctcert.refine.products import refine_products
 from rctcert.samples import sample_region
 from rctcert.spec import load_spec
 
@@ -120,3 +121,25 @@ def test_products_budget(specs_dir) -> None:
     q = np.array([r.refined_q[j] for j in p.joint_names])
     brute = brute_force_products(p, q, 120, seed=0)
     assert r.refined >= brute["life_sqrtMw"] * (1 - 1e-9)
+
+
+def test_products_grouped_in_the_refinement_pool(specs_dir) -> None:
+    """The products' searches split into groups and run by ``refine`` (in its pool) give
+    the values of one search over all products: a start's path does not depend on the
+    other starts of its batch. The groups cover every product once, ‖w‖'s first."""
+    from rctcert.refine.products import search_groups
+
+    groups = search_groups(d.name for d in PRODUCTS)
+    assert sorted(n for g in groups for n in g) == sorted(d.name for d in PRODUCTS)
+    assert all("w_max" in {f for f, _ in PRODUCT_BY_NAME[n].factors} for n in groups[0])
+    p = resolve(load_spec(specs_dir / "planar_2link.toml"))
+    engine = _engine(p)
+    qs = sample_region(p.q_min, p.q_max, 64, seed=3)
+    bounds = engine.run(qs, workers=1)
+    products = product_bounds(bounds, qs, p.joint_names)
+    together = refine_products(engine, products, qs)
+    for workers in (1, 2):
+        refs = refine(engine, {**bounds, **products}, qs, workers=workers)
+        assert list(refs)[-len(PRODUCTS):] == [d.name for d in PRODUCTS]
+        for name, r in together.items():
+            assert (refs[name].value, refs[name].refined_q) == (r.value, r.refined_q)

@@ -52,8 +52,11 @@ for _command in (check.check, certificates.report, certificates.verify, tune.tun
 
 def main() -> None:
     """Console-script entry point: no traceback reaches a user for bad input."""
+    from rctcert.threads import one_blas_thread  # loads numpy: not for `import rctcert.cli`
+
     try:
-        app()
+        with one_blas_thread():
+            app()
     except InputError as err:  # pragma: no cover - commands catch their own
         note(f"error: {err}")
         sys.exit(2)

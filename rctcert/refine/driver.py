@@ -10,11 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, Bound
+from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, PRODUCT_BY_NAME, PRODUCTS, Bound
 from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
 from rctcert.refine.direct import BUDGET_BASIS, BUDGET_NOTE, STATUS, refine_w
 from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
+from rctcert.refine.products import refine_products, search_groups
 from rctcert.refine.result import DERIVED, REFINED_BY, Refinement
 from rctcert.ties import worst_first
 
@@ -284,6 +285,8 @@ _JOB: tuple[Any, ...] | None = None
 def _refine_named(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray,
                   names: Sequence[str], pre: _Starts, max_iter: int, rounds: int
                   ) -> list[Refinement]:
+    if names[0] in PRODUCT_BY_NAME:  # one search over a group of pointwise products
+        return list(refine_products(engine, bounds, qs, names=names).values())
     out = []
     cache = _cache(engine, max_iter)
     for name in names:
@@ -316,7 +319,10 @@ def refine(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray, *,
     Args:
         engine: The engine that computed ``bounds``.
         bounds: ``engine.run(qs)``: the sampled bounds, with ``per_sample`` in the order
-            of ``qs``.
+            of ``qs``; with the pointwise products of
+            :func:`~rctcert.bounds.products.product_bounds` among them, those are refined
+            too, by their compass searches (one task per
+            :func:`~rctcert.refine.products.search_groups` group, in the same pool).
         qs: The sampled configurations, ``(N, n)``.
         starts: NLP starts per constant (an int for all, or a mapping that overrides
             :data:`STARTS` by name): the best sample, then the best ones farther than a fifth
@@ -333,7 +339,8 @@ def refine(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray, *,
 
     Returns:
         One :class:`Refinement` per constant of ``bounds`` (or of ``names``), in the order
-        of :data:`rctcert.bounds.CONSTANTS`. ``refined`` is always the engine's own value
+        of :data:`rctcert.bounds.CONSTANTS`, then the products in that of
+        :data:`~rctcert.bounds.constants.PRODUCTS`. ``refined`` is always the engine's own value
         at a configuration of the region; ``value`` is the worse of ``sampled`` and
         ``refined``.
 
@@ -357,6 +364,9 @@ def refine(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray, *,
             tasks.append((name,))
         elif not any(_FAMILY.get(t[0]) == family for t in tasks):
             tasks.append(tuple(n for n in todo if _FAMILY.get(n) == family))
+    groups = search_groups(n for n in bounds if n in PRODUCT_BY_NAME
+                           and (names is None or n in names))
+    tasks[1:1] = groups  # the products' searches: after the ‖w‖ search, the costliest task
     pre = _all_starts(engine, bounds, qs, todo, starts)
     workers = min(default_workers() if workers is None else workers, len(tasks))
     out: dict[str, Refinement] = {}
@@ -375,4 +385,4 @@ def refine(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray, *,
     for name, src in DERIVED.items():
         if name in wanted and (names is None or name in names):
             out[name] = _derived(engine, name, bounds[name], out[src])
-    return {c.name: out[c.name] for c in CONSTANTS if c.name in out}
+    return {c.name: out[c.name] for c in (*CONSTANTS, *PRODUCTS) if c.name in out}
