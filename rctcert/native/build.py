@@ -22,8 +22,27 @@ from pathlib import Path
 
 from rctcert.files import cache_root
 
-FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 doubles compile time for ~10 % speed
-"""Compiler flags of every shared library (part of its cache hash)."""
+FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")  # -O2: twice the compile, ~10 % faster
+"""Compiler flags of a shared library (part of its cache hash); :data:`LARGE_FLAGS` above
+:data:`LARGE_SOURCE`."""
+
+LARGE_SOURCE = 1_000_000
+"""Characters of C above which :data:`LARGE_FLAGS` are used. A 12-joint chain's model is
+3.3 MB of generated C: gcc took 74 s at -O1 and 29 s at -O0 here, and the -O0 code costs
+0.16 ms per configuration instead of 0.07 ms, against ~48 ms for the engine's work per
+configuration at 12 joints (``benchmarks/bench_compile.py``). The shipped robots' models
+(≤ 7 joints) stay below it."""
+
+LARGE_FLAGS = ("-O0", "-ffp-contract=off", "-fPIC", "-shared")
+"""Flags for sources above :data:`LARGE_SOURCE`. Neither level reorders floating-point
+operations (no -ffast-math) or fuses a product into an addition (``-ffp-contract=off``,
+which matters where the base instruction set has FMA, e.g. aarch64), so both give the
+same values."""
+
+
+def flags_for(source: str) -> tuple[str, ...]:
+    """The compiler flags for ``source``: :data:`LARGE_FLAGS` above :data:`LARGE_SOURCE`."""
+    return LARGE_FLAGS if len(source) > LARGE_SOURCE else FLAGS
 
 NATIVE = Path(__file__).resolve().parent
 """The C sources shipped with the package (``rctcert/native/``)."""
@@ -60,7 +79,8 @@ def shared_library(source: str, name: str) -> ctypes.CDLL | None:
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256((source + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    flags = flags_for(source)
+    digest = hashlib.sha256((source + " ".join(flags)).encode()).hexdigest()[:24]
     target = cache_dir() / f"{name}-{digest}.so"
     if not target.exists():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -68,7 +88,7 @@ def shared_library(source: str, name: str) -> ctypes.CDLL | None:
             src = Path(tmp) / f"{name}.c"
             src.write_text(source)
             out = Path(tmp) / f"{name}.so"
-            cmd = [cc, *FLAGS, str(src), "-o", str(out), "-lm"]
+            cmd = [cc, *flags, str(src), "-o", str(out), "-lm"]
             if subprocess.run(cmd, capture_output=True).returncode != 0:
                 return None
             tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
