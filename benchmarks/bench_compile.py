@@ -8,7 +8,8 @@ compiles it with :data:`rctcert.native.build.FLAGS` and with ``LARGE_FLAGS`` (gc
 each time, not the cache) and times one batch of ``--rows`` configurations through each
 library. It prints the source size, which flags :func:`~rctcert.native.build.flags_for`
 picks, and for each level the compile seconds, the compiler's max RSS (of the compiles so
-far: RUSAGE_CHILDREN keeps the maximum) and the cost per configuration; and whether the two libraries' outputs are identical.
+far: RUSAGE_CHILDREN keeps the maximum) and the cost per configuration; and whether the
+two libraries' outputs are identical.
 """
 
 from __future__ import annotations

@@ -43,6 +43,7 @@ from rctcert.bounds.budget import check_vertex_budget
 from rctcert.bounds.constants import CONSTANTS, Bound, ConstantDef, Witness
 from rctcert.bounds.methods import method_of
 from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c
+from rctcert.bounds.pruning import vertex_max
 from rctcert.bounds.residual import ResidualBound
 from rctcert.bounds.velocity import VELOCITY_BUDGET, VelocityBox
 from rctcert.bounds.vertices import (
@@ -52,12 +53,7 @@ from rctcert.bounds.vertices import (
 from rctcert.bounds.wbound import w_split, w_split_rows, w_terms, w_values
 from rctcert.dynamics.controller import Controller
 from rctcert.dynamics.symbolic import Basis
-from rctcert.native.kernels import (
-    available,
-    sym_eig_extremes,
-    vertex_spectral_norms,
-    vertex_sym_abs_max,
-)
+from rctcert.native.kernels import available, sym_eig_extremes
 from rctcert.problem import Problem
 from rctcert.status import Method
 from rctcert.ties import worst_index
@@ -238,11 +234,10 @@ class BoundEngine:
         v = self.velocity_vertices
         if want("Cc_max", "Mcdot_max"):
             if self.velocity.exact(1):
-                cc = vertex_spectral_norms(gamma_c, v)  # (N, P)
-                vals["Cc_max"], wit["Cc_max"] = cc.max(axis=1), {"qdot": worst_index(cc, axis=1)}
-                mcdot = vertex_sym_abs_max(dmc, v)  # (N, P)
-                vals["Mcdot_max"] = mcdot.max(axis=1)
-                wit["Mcdot_max"] = {"qdot": worst_index(mcdot, axis=1)}
+                one = np.ones(1)  # every vertex (pruning.vertex_max: the same numbers)
+                for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
+                    top, best = vertex_max(x[:, None], v, one, "sum", sym)
+                    vals[key], wit[key] = top, {"qdot": best}
                 vals["_Cc_max_attained"] = vals["Cc_max"]
                 vals["_Mcdot_max_attained"] = vals["Mcdot_max"]
             else:

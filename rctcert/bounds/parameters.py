@@ -17,6 +17,7 @@ from typing import Protocol
 
 import numpy as np
 
+from rctcert.bounds.pruning import vertex_max
 from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import contract, sign_patterns, spectral_norm, sup_norm_affine
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
@@ -78,7 +79,6 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
         return _delta_c_grouped(e, gamma_k, gamma_b0, payloads)
     r = e.radii  # (K + 1,): the bodies, then the payload mass
     keep = np.flatnonzero(r > 0)
-    rows = np.arange(len(gamma_k))
     # Sound bound: the body norms ‖Γ_k·v‖ do not depend on the payload position.
     norm_k = None if e.params_exact else vertex_spectral_norms(gamma_k, v)  # (N, K, P)
     out: list[np.ndarray] = []
@@ -89,10 +89,11 @@ def delta_c(e: Sets, bt: BodyTerms, gamma_c: np.ndarray, payloads: list[BodyTerm
         gamma_b = gamma_b0 + e.m_mid * gamma_p
         if norm_k is None:  # exact: every parameter vertex, every velocity vertex
             corners = _parameter_corners(gamma_b, gamma_k, gamma_p, r, keep)
-            norms = vertex_spectral_norms(corners, v).max(axis=1)  # (N, P)
-            worst = worst_index(norms, axis=1)
-            out.append(norms.max(axis=1))
-            att.append(norms[rows, worst])
+            # max over the parameter vertices, then the velocity vertices (pruning.vertex_max:
+            # the numbers of the full enumeration, fewer eigenproblems)
+            top, worst = vertex_max(corners, v, np.ones(corners.shape[1]), "max", False)
+            out.append(top)
+            att.append(top)
         else:  # sound: ‖B(v)‖ + Σ_k r_k ‖C_k(v)‖ per velocity vertex
             value = vertex_spectral_norms(gamma_b, v) + np.einsum("k,bkp->bp", r[:-1], norm_k)
             if pt is not None and r[-1] > 0:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rctcert.bounds.pruning import vertex_max
 from rctcert.bounds.vertices import box_vertices, sign_patterns
 from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms, vertex_sym_abs_max
 from rctcert.ties import worst_index
@@ -147,9 +148,7 @@ class VelocityBox:
         n_cfg, n_l = x.shape[:2]
         if self.exact(n_l):
             assert self.vertices is not None
-            vals = self._combine(self._norms(x, self.vertices, symmetric), weights, reduce)
-            best = worst_index(vals, axis=1)
-            value = vals.max(axis=1)
+            value, best = self._vertex_max(x, self.vertices, weights, reduce, symmetric)
             return VelocitySup(value, value, best.astype(np.int64), True,
                                (len(self.active),))
         scaled = x * self.half
@@ -166,9 +165,8 @@ class VelocityBox:
             size = min(s, m - lo)
             pats = np.zeros((2 ** (size - 1), self.n))
             pats[:, lo:lo + size] = sign_patterns(size, symmetric=True)
-            vals = self._combine(self._norms(xp, pats, symmetric), weights, reduce)
-            best = worst_index(vals, axis=1)
-            value += vals.max(axis=1)
+            top, best = self._vertex_max(xp, pats, weights, reduce, symmetric)
+            value += top
             picks.append(pats[best])
             sizes.append(size)
             lo += size
@@ -183,6 +181,18 @@ class VelocityBox:
         signs = np.zeros((n_cfg, self.n))
         np.put_along_axis(signs, perm, u, axis=1)
         return VelocitySup(value, att, self.index_of(signs), False, tuple(sizes))
+
+    def _vertex_max(self, x: np.ndarray, vertices: np.ndarray, weights: np.ndarray,
+                    reduce: str, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Max of f over ``vertices`` and its worst index per configuration.
+
+        Matrices go through :func:`rctcert.bounds.pruning.vertex_max` (the numbers of the
+        full enumeration, fewer eigenproblems).
+        """
+        if x.ndim == 5:
+            return vertex_max(x, vertices, weights, reduce, symmetric)
+        vals = self._combine(self._norms(x, vertices, symmetric), weights, reduce)
+        return vals.max(axis=1), worst_index(vals, axis=1)
 
     @staticmethod
     def _norms(x: np.ndarray, vertices: np.ndarray, symmetric: bool) -> np.ndarray:
