@@ -24,7 +24,7 @@ TOL = {
     "rtol": 1e-12,
 }
 
-SIZES = (2, 3, 6, 7, 12)
+SIZES = (2, 3, 6, 7, 12, 16, 21)
 FAMILIES = ("gauss", "rank1", "rank_half", "zero", "sparse", "orthogonal", "repeated",
             "cluster", "graded", "integer", "tiny", "huge", "extreme")
 
@@ -323,3 +323,10 @@ def test_library_is_cached_under_cache_dir(tmp_path: Path) -> None:
     libs = list((tmp_path / "compiled").glob("rct_kernels-*.so"))
     assert len(libs) == 1
     assert not list((tmp_path / "compiled").glob("*.tmp"))
+
+
+def test_c_and_python_agree_on_the_largest_size() -> None:
+    """``N_MAX`` is the C source's ``NMAX`` (its stack arrays' size)."""
+    from rctcert.native.build import native_source
+
+    assert f"#define NMAX {kernels.N_MAX}\n" in native_source("kernels.c")

@@ -3,7 +3,7 @@
 #include <math.h>
 #include <float.h>
 
-#define NMAX 16
+#define NMAX 21
 #define MAXIT 60
 #define LAGUERRE_MAXIT 16
 

@@ -46,8 +46,12 @@ import numpy as np
 
 from rctcert.native.build import compiler, native_source, shared_library
 
-N_MAX = 16
-"""Largest matrix size the C kernels handle (numpy takes over above it)."""
+N_MAX = 21
+"""Largest matrix size the C kernels handle (numpy takes over above it): the most moving
+joints rctcert takes (``rctcert.bounds.budget.MAX_VELOCITY_JOINTS``), so that every robot's
+norms and the vertex pruning (:mod:`rctcert.bounds.pruning`) run in C. Must equal ``NMAX``
+in kernels.c. At 32 the clustered-singular-value tests of tests/test_kernels.py miss their
+1e-12 relative tolerance (1.8e-11), so the size stops at what is used and tested."""
 
 Backend = Literal["auto", "c", "numpy"]
 
