@@ -300,3 +300,77 @@ def unpack_upper(flat: np.ndarray, n: int) -> np.ndarray:
     out[..., iu[0], iu[1]] = flat
     out[..., iu[1], iu[0]] = flat
     return out
+
+
+def _sum(terms: list[ca.SX]) -> ca.SX:
+    """Σ terms, leaving structural zeros out of the graph."""
+    acc = ca.SX(0)
+    for t in terms:
+        if not t.is_zero():
+            acc = t if acc.is_zero() else acc + t
+    return acc
+
+
+def _rotz_t(c: ca.SX, s: ca.SX, v: Vec) -> Vec:
+    """Rz(q)ᵀ v, with c, s = cos q, sin q."""
+    return [_sum([c * v[0] if not v[0].is_zero() else ca.SX(0),
+                  s * v[1] if not v[1].is_zero() else ca.SX(0)]),
+            _sum([-s * v[0] if not v[0].is_zero() else ca.SX(0),
+                  c * v[1] if not v[1].is_zero() else ca.SX(0)]), v[2]]
+
+
+def _rot_vec_t(r: np.ndarray, v: Vec) -> Vec:
+    """Rᵀ v for a constant rotation R (zero coefficients and zero entries left out)."""
+    return [_sum([float(r[a, k]) * v[a] for a in range(3) if r[a, k] != 0 and not v[a].is_zero()])
+            for k in range(3)]
+
+
+def gravity(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None) -> ca.SX:
+    """g(q) (N·m or N, n×1 SX), the generalised gravity of a fixed-base chain, in body frames.
+
+    The composite of the subtree of joint i, mass ``m_i`` (kg) and first moment ``h_i``
+    (kg·m) in body frame i, is accumulated child to parent as in :func:`crba`; the gravity
+    vector (m/s², pinocchio's ``model.gravity``) is carried from the base down into each
+    joint's pre-joint frame, ``ĝ_i = Cᵢᵀ g_parent`` (then ``g_i = Rz(q_i)ᵀ ĝ_i`` for the
+    children). The gravity wrench on the subtree about joint i's origin is ``(m g, h × g)``
+    and ``g_i = −S_iᵀ`` of it: ``−((Rz(q_i) h_i) × ĝ_i)_z`` for a revolute joint (the z
+    component of a cross product is invariant under Rz, and this way q_i enters one factor
+    only), ``−m_i ĝ_i,z`` for a prismatic one. Checked against pinocchio's
+    ``computeGeneralizedGravity``.
+
+    Args:
+        model: As for :func:`crba`.
+        q: SX column of the n joint coordinates (rad or m).
+        scales: Optional factor per joint multiplying its body's mass (default all ones).
+
+    """
+    n = model.nv
+    links = _links(model, np.ones(n) if scales is None else np.asarray(scales, float))
+    trig = [(ca.cos(q[i]), ca.sin(q[i])) for i in range(n)]
+    g_world: Vec = [ca.SX(float(v)) for v in np.asarray(model.gravity.linear, float)]
+    pre: list[Vec] = []  # ĝ_i, gravity in joint i's pre-joint frame
+    body: list[Vec] = []  # gravity in body frame i
+    for i, lk in enumerate(links):
+        parent = g_world if lk.parent < 0 else body[lk.parent]
+        g_hat = _rot_vec_t(lk.rotation, parent)
+        pre.append(g_hat)
+        body.append(_rotz_t(*trig[i], g_hat) if lk.revolute else g_hat)
+    mass: list[ca.SX] = [ca.SX(lk.mass) for lk in links]
+    first: list[Vec] = [[ca.SX(float(v)) for v in lk.first_moment] for lk in links]
+    out = ca.SX.zeros(n, 1)
+    for i in reversed(range(n)):
+        lk, h, g_hat = links[i], first[i], pre[i]
+        if lk.revolute:
+            c, s = trig[i]
+            h = [_sum([c * h[0], -s * h[1]]), _sum([s * h[0], c * h[1]]), h[2]]
+            out[i] = _sum([h[1] * g_hat[0], -(h[0] * g_hat[1])])  # −(h × ĝ)_z
+        else:
+            h = [h[0], h[1], _sum([h[2], q[i] * mass[i]])]
+            out[i] = -(mass[i] * g_hat[2])
+        if lk.parent >= 0:
+            h2 = _rot_vec(lk.rotation, h)
+            p = lk.parent
+            mass[p] = mass[p] + mass[i]
+            first[p] = [_sum([first[p][k], h2[k], float(lk.translation[k]) * mass[i]])
+                        for k in range(3)]
+    return out
