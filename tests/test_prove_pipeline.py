@@ -30,8 +30,8 @@ from rctcert.spec import load_spec
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "planar_2link.toml"
 QUICK = CheckOptions(sdp=False, riccati=False, scenarios=0, refine=False, prove=True)
 M_FAMILY = ("M_max", "sigma", "Minv_max", "Mc_max", "sigma_c", "Mcinv_max", "kappa_life",
-            "kappa_relax", "Cc_max", "Mcdot_max", "dC_max")
-"""Every constant proven on planar_2link (the M family and the velocity constants)."""
+            "kappa_relax", "Cc_max", "Mcdot_max", "dC_max", "w_max")
+"""Every constant proven on planar_2link (the M family, the velocity constants and ‖w‖)."""
 
 
 @functools.cache
@@ -51,7 +51,7 @@ def test_the_verdict_rests_on_the_proven_bounds() -> None:
     cert = proven_run().certificate.data
     assert cert["run"]["prove"] is True
     assert cert["basis"]["proof"]["proven"] == list(M_FAMILY)
-    assert cert["basis"]["proof"]["sampled"] == ["w_max"]  # the one constant not proven
+    assert cert["basis"]["proof"]["sampled"] == []  # w_max too (tests/test_prove_w.py)
     for name in M_FAMILY:
         b = cert["bounds"][name]
         p = b["proof"]
@@ -65,9 +65,9 @@ def test_the_verdict_rests_on_the_proven_bounds() -> None:
             assert p["bound"] <= b["sampled"] and p["bound"] <= p["attained"], name
         assert "fp_allowance" not in b
         assert b["over_q"].startswith("proven over the whole region")
-    assert "proof" not in cert["bounds"]["w_max"]
-    assert "w_max" in cert["basis"]["proof"]["statement"].split("Not proven:")[1]
-    assert "proven over q (basis.proof)" in cert["summary"]
+    assert "norm-inequality form" in cert["basis"]["proof"]["statement"]
+    assert "w_max" not in cert["basis"]["proof"]["statement"].split("Not proven:")[1]
+    assert "proven over q (basis.proof), none sampled" in cert["summary"]
     assert any("proven over q" in a for a in cert["basis"]["assumptions"])
 
 
@@ -206,6 +206,8 @@ def test_a_proof_without_a_positive_sigma_proves_no_gain(tmp_path: Path) -> None
     sigma = cert["bounds"]["sigma"]["proof"]
     assert sigma["status"] == "budget" and sigma["bound"] <= 0
     assert cert["bounds"]["Minv_max"]["value"] == float("inf")
+    w = cert["bounds"]["w_max"]["proof"]  # the norm inequality divides by σ on every cell
+    assert w["status"] == "budget" and w["bound"] is None
     assert all(cert["thresholds"][k]["value"] == float("inf")
                for k in ("k_life", "k_relax", "k_original"))
     assert cert["verdict"] == "fail" and run.exit_code == 1

@@ -31,12 +31,17 @@ def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float
     joint = basis["scenario"]
     proven = basis.get("proof", {}).get("proven", [])
     rest = "the other bounds" if proven else "bounds"
-    caveat = ((f" It rests on {len(proven)} bounds proven over q (basis.proof) and on "
-               if proven else " It rests on ")
-              + f"{rest} sampled over q (all together, with confidence "
-              f"{joint['confidence']:.0%}, they hold on all but {joint['joint_epsilon']:.3g} "
-              "of the region by volume) and assumes the closed loop stays in the region (H4; "
-              "basis.assumptions lists every assumption).")
+    h4 = ("assumes the closed loop stays in the region (H4; basis.assumptions lists every "
+          "assumption).")
+    if proven and not basis["proof"].get("sampled"):
+        caveat = (f" It rests on {len(proven)} bounds proven over q (basis.proof), none "
+                  f"sampled, and {h4}")
+    else:
+        caveat = ((f" It rests on {len(proven)} bounds proven over q (basis.proof) and on "
+                   if proven else " It rests on ")
+                  + f"{rest} sampled over q (all together, with confidence "
+                  f"{joint['confidence']:.0%}, they hold on all but "
+                  f"{joint['joint_epsilon']:.3g} of the region by volume) and {h4}")
     if not math.isfinite(th):
         lead = ("No gain given" if verdict == Verdict.NO_GAINS else
                 f"k_v = {kv:.4g} 1/s is not proven sufficient")
@@ -83,9 +88,11 @@ def basis(bounds: Mapping[str, Bound], samples: int, n_iid: int, method: str,
     over_q = (f"Every bound is the worst case over {drawn}: a sampled estimate of the sup "
               "over the region, not a proof over q." if not proven else
               f"{len(proven)} bounds ({', '.join(proven)}) are proven over the whole region "
-              "(basis.proof). The other "
-              f"{len(sampled)} ({', '.join(sampled)}) are each the worst case over {drawn}: a "
-              "sampled estimate of the sup over the region, not a proof over q.")
+              "(basis.proof)." + (
+                  f" The other {len(sampled)} ({', '.join(sampled)}) are each the worst case "
+                  f"over {drawn}: a sampled estimate of the sup over the region, not a proof "
+                  "over q." if sampled else " No bound constant is sampled over q; the "
+                  "scenario statements below are then about the samples only."))
     out = {
         "statement": (
             over_q + " By the scenario bound over the independent "
@@ -128,10 +135,17 @@ def proof(proven: Sequence[str], sampled: Sequence[str]) -> dict[str, Any]:
             "in q̇) from interval enclosures of ∂M/∂q (mean-value form with an interval "
             "Hessian, intersected with the interval hull), each norm bounded by ‖mid‖ "
             "(certified) + ‖rad‖; dC_max by the triangle inequality over the parameter box. "
-            "A proof whose status is budget proves its looser bound. Not proven: "
-            f"{', '.join(sampled)} (sampled over q, as basis.scenario states), and the "
-            "checks, which run at sampled states. The leaf cells are in the proof artefact "
-            "(proof.artifact), which `rctcert verify --proof` re-evaluates."),
+            + ("w_max is proven in the norm-inequality form (A + D‖q̇_d‖ + B + φ)/σ, every "
+               "factor bounded on the same cell (σ at the all-lower vertex; A, B the triangle "
+               "bounds of ‖ΔM q̈_d‖ over the q̈_d box's vertices and of ‖Δg‖ over the "
+               "parameter box, from body-frame M and g; D dC_max's function; φ friction and "
+               "the disturbance bound), not the sampled engine's smaller Neumann split. "
+               if "w_max" in proven else "")
+            + "A proof whose status is budget proves its looser bound. Not proven: "
+            + (f"{', '.join(sampled)} (sampled over q, as basis.scenario states), and " if
+               sampled else "")
+            + "the checks, which run at sampled states. The leaf cells are in the proof "
+            "artefact (proof.artifact), which `rctcert verify --proof` re-evaluates."),
     }
 
 
@@ -165,7 +179,8 @@ def assumptions(problem: Problem, proven: Sequence[str] = ()) -> list[str]:
         f"gravity {c.gravity!r}) are continuous and positive definite on the region.",
         ("The bound constants are sampled over q, not proven (basis.scenario)." if not proven
          else f"The bound constants {', '.join(proven)} are proven over q (basis.proof); the "
-         "others are sampled over q, not proven (basis.scenario)."),
+         "others, if any (basis.proof.sampled), are sampled over q, not proven "
+         "(basis.scenario)."),
     ]
     return out + list(problem.robot.assumptions)
 

@@ -103,8 +103,9 @@ def _search(key: str, want: Search, got: Search, problem: Problem, family: CellF
     assert fresh is not None  # complete whenever no problem was found
     sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
     scale = np.maximum(np.abs(fresh), np.abs(recorded))
-    unsafe = sign * (recorded - fresh) < 0
-    off = unsafe | (np.abs(recorded - fresh) > LEAF_RTOL * scale)
+    with np.errstate(invalid="ignore"):  # inf − inf (both unbounded) agrees: NaN is no flag
+        unsafe = sign * (recorded - fresh) < 0
+        off = unsafe | (np.abs(recorded - fresh) > LEAF_RTOL * scale)
     for k in np.flatnonzero(off)[:MAX_PROBLEMS]:
         out.append(f"search {key}: leaf {k} recorded bound {recorded[k]:.12g} differs from "
                    f"its recomputed bound {fresh[k]:.12g}")

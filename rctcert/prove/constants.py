@@ -39,6 +39,7 @@ from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.velocity import build_family
+from rctcert.prove.wtargets import W_KEY
 
 ProgressFn = Callable[[str, float, float, int], None]
 """Called as ``progress(search, bound, attained, cells)`` after a search finishes."""
@@ -167,7 +168,24 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
     out.update(_derive_velocity(problem, models, done, _const, _point))
+    if W_KEY in done:
+        s = done[W_KEY]
+        out["w_max"] = _const(
+            "w_max", "sup", s.result.bound, s.result.attained, s.result.at, problem, [s],
+            W_BASIS)
     return out
+
+
+W_BASIS = (
+    "B&B over q-cells of the norm inequality (A + D‖q̇_d‖ + B + φ)/σ with every factor "
+    "bounded on the same cell: σ = (1 − x) λmin at the all-lower parameter vertex (Taylor "
+    "model, exact corners), A = max over the q̈_d vertices of the triangle bound of ‖ΔM q̈_d‖ "
+    "over the parameter box, D the triangle bound of sup‖ΔC‖ over the velocity box "
+    "(dC_max's function), B the triangle bound of ‖Δg‖ (body-frame gravity), φ friction "
+    "plus the disturbance bound; vectors enclosed by the mean-value form ∩ the interval "
+    "hull. It bounds the sampled engine's per-configuration ‖w‖ (the smaller of this norm "
+    "inequality, with exact vertices where they fit, and the Neumann split); the Neumann "
+    "split itself is not proven. Attained: that function at a real q.")
 
 
 def _scale_down(f: float, v: float) -> float:

@@ -21,10 +21,12 @@ from typing import Any
 import numpy as np
 
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
-from rctcert.prove.ctargets import velocity_specs
+from rctcert.prove.ctargets import DC_KEY, velocity_specs
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.targets import Models, digest, relative
 from rctcert.prove.velocity import VelocitySpec
+from rctcert.prove.wbound import WSpec
+from rctcert.prove.wtargets import W_KEY, w_provable, w_spec
 
 RELAX_MAX_DOF = 3
 """Largest dof for which κ_relax of a nominal controller with a payload is searched per
@@ -98,7 +100,7 @@ class Search:
 
     key: str
     quantity: str
-    specs: tuple[MatrixSpec | VelocitySpec, ...]
+    specs: tuple[MatrixSpec | VelocitySpec | WSpec, ...]
     digest: str
     proof: Proof | None = None
 
@@ -140,8 +142,14 @@ def plan(models: Models) -> dict[str, Search]:
             models.m_plus > 0 and models.problem.robot.dof <= RELAX_MAX_DOF)):
         add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
                                        relative(mc, e)) for k, e in enumerate(models.upper())])
-    for key, vs in velocity_specs(models).items():  # the C family (rctcert.prove.ctargets)
+    velocity = velocity_specs(models)
+    for key, vs in velocity.items():  # the C family (rctcert.prove.ctargets)
         out[key] = Search(key, LAMBDA_MAX, (vs,), digest([vs]))
+    if w_provable(models):  # ‖w‖ by the norm inequality, per cell (rctcert.prove.wtargets)
+        sigma = out["lower_min" if "lower_min" in out else "nominal_min"].specs
+        ws = w_spec(models, [s for s in sigma if isinstance(s, MatrixSpec)],
+                    velocity.get(DC_KEY))
+        out[W_KEY] = Search(W_KEY, LAMBDA_MAX, (ws,), digest([ws]))
     return out
 
 

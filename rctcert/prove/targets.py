@@ -35,6 +35,7 @@ from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import crba
 from rctcert.prove.velocity import VelocitySpec
+from rctcert.prove.wbound import WSpec
 
 
 def scale_up(factor: float, value: float) -> float:
@@ -192,10 +193,11 @@ class Models:
         return np.triu(m) + np.triu(m, 1).T
 
 
-def digest(specs: Sequence[MatrixSpec | VelocitySpec]) -> str:
+def digest(specs: Sequence[MatrixSpec | VelocitySpec | WSpec]) -> str:
     """SHA-256 of the members' serialised CasADi functions (what a proof was proven for).
 
-    A velocity spec adds its kind, weights and velocity vertices (its fingerprint).
+    A velocity spec adds its kind, weights and velocity vertices, a w spec its gravity and
+    ΔM terms, weights, q̈_d vertices, σ members and ΔC spec (their fingerprints).
     """
     h = hashlib.sha256()
     for s in specs:

@@ -235,13 +235,21 @@ class VelocityFamily:
         return -np.inf, self.value(q)
 
 
-def build_family(specs: Sequence[MatrixSpec | VelocitySpec]) -> Family | VelocityFamily:
-    """The family that evaluates a search's members (matrix functions or one velocity spec)."""
+def build_family(specs: Sequence[Any]) -> Any:
+    """The family that evaluates a search's members.
+
+    Matrix functions (a :class:`Family`), one velocity spec, or one
+    :class:`~rctcert.prove.wbound.WSpec` (its :class:`~rctcert.prove.wbound.WFamily`).
+    """
+    from rctcert.prove.wbound import WFamily, WSpec  # wbound builds on this module
+
     if len(specs) == 1 and isinstance(specs[0], VelocitySpec):
         return VelocityFamily(specs[0])
+    if len(specs) == 1 and isinstance(specs[0], WSpec):
+        return WFamily(specs[0])
     if all(isinstance(s, MatrixSpec) for s in specs):
         return Family.of([s for s in specs if isinstance(s, MatrixSpec)])
-    raise ValueError("a search is over matrix functions or over one velocity spec")
+    raise ValueError("a search is over matrix functions, one velocity spec or one w spec")
 
 
 __all__ = ["VelocityFamily", "VelocitySpec", "build_family"]

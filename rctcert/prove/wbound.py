@@ -1,0 +1,348 @@
+"""Per-cell bounds of ‖w‖ by the norm inequality, every factor taken on the same q-cell.
+
+The engine's per-configuration ‖w‖ (:mod:`rctcert.bounds.wbound`) is at most the norm
+inequality of theory.md, "Closed loop"::
+
+    W(q) = ( A(q) + D(q)·‖q̇_d‖_max + B(q) + φ ) / σ(q)
+
+with, at each configuration q,
+
+* ``σ(q) = (1 − x) λ_min(M_lo(q))``: the all-lower parameter vertex (M is Loewner-monotone
+  in the parameters), so ``1/σ(q) ≥ ‖M⁻¹‖`` for every admissible robot;
+* ``A(q) = max_a Σ_m w_m ‖M_m(q) a‖`` over the q̈_d box's vertices a (up to sign): the
+  triangle inequality of ``ΔM = M − M_c`` over the parameter box, one term per body
+  (weight x), the payload, and what the controller's model leaves (e.g. M_nom − diag M_nom);
+  a sum of seminorms of a is convex, so the vertices give its sup over the box;
+* ``D(q)``: the triangle bound of sup‖ΔC‖ over the velocity box
+  (:mod:`rctcert.prove.velocity`, the ``dC_max`` search's function);
+* ``B(q) = Σ_m w_m ‖g_m(q)‖``: the triangle inequality of ``Δg = g − g_c`` over the
+  parameter box (gravity of the body-frame recursion, :func:`rctcert.prove.model.gravity`);
+* ``φ = ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max``, friction and the disturbance bound, a
+  constant (rounded up).
+
+Over a cell ``c ± r`` every vector ``y(q)`` (the columns ``M_m(q) a`` and ``g_m(q)``) is
+enclosed by the mean-value form ``y(c) + Σ_k [−r_k, r_k] ∂_k y(ξ)`` (``∂_k y`` by interval
+evaluation of the graph's Jacobian over the cell) intersected with the interval hull, and
+``‖y‖ ≤ √(Σ_i |y_i|²)`` with magnitudes, rounded up. σ's lower bound on the cell is the M
+family's (:class:`~rctcert.prove.cell.CellBounder`, Taylor model with exact corners),
+D's the velocity family's. The bound is ``W_cell = up(num / σ_cell)``, every sum and
+product rounded up; ``+inf`` where σ_cell ≤ 0. The value at the centre (floating point) is
+W at a real configuration. Units: rad/s² (w), N·m (the numerator), kg·m² (σ).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from rctcert.prove import intervals as iv
+from rctcert.prove.cell import CellBounds
+from rctcert.prove.family import Family, MatrixSpec
+from rctcert.prove.interpreter import IntervalFunction
+from rctcert.prove.velocity import VelocityFamily, VelocitySpec
+
+
+def norm_upper(lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:
+    """A float ≥ the largest Euclidean norm of a vector in the box ``[lo, hi]`` (along axis)."""
+    m = iv.mag(lo, hi)
+    sq = iv.up(m * m)
+    acc = np.take(sq, 0, axis=axis)
+    for k in range(1, sq.shape[axis]):
+        acc = iv.up(acc + np.take(sq, k, axis=axis))
+    return iv.up(np.sqrt(acc))
+
+
+def vector_norm_upper(x: np.ndarray) -> float:
+    """A float ≥ ‖x‖₂ of a float vector."""
+    x = np.asarray(x, float).reshape(1, -1)
+    return float(norm_upper(x, x, axis=1)[0])
+
+
+def _sum_up(values: Sequence[float]) -> float:
+    acc = np.array(0.0)
+    for v in values:
+        acc = iv.up(acc + float(v))
+    return float(acc)
+
+
+@dataclass(frozen=True)
+class WSpec:
+    """What the ‖w‖ search is over, as picklable functions and numbers.
+
+    Attributes:
+        name: For messages.
+        sigma: The M-family members whose worst λ_min, times ``sigma_factor``, is σ.
+        sigma_factor: A float ≤ 1 − x (applied to the certified λ_min, rounded down).
+        mass_scale: x, for the floating-point value at a point (``(1 − x) λ_min``).
+        dc: The ΔC search's spec, or None when ΔC = 0.
+        accel: Per term, q → M_m(q) (n×n SX function) of the ΔM triangle bound.
+        accel_weights: Their weights (≥ 0).
+        accel_vertices: The q̈_d box's vertices up to sign (P × n, rad/s²).
+        gravity: Per term, q → g_m(q) (n×1) of the Δg triangle bound.
+        gravity_weights: Their weights (≥ 0).
+        qd_dot_norm: A float ≥ ‖q̇_d,max‖ (rad/s).
+        friction: A float ≥ φ (N·m).
+        revolute: Per joint, revolute (every term is 2π-periodic in it).
+
+    """
+
+    name: str
+    sigma: tuple[MatrixSpec, ...]
+    sigma_factor: float
+    mass_scale: float
+    dc: VelocitySpec | None
+    accel: tuple[ca.Function, ...]
+    accel_weights: tuple[float, ...]
+    accel_vertices: tuple[tuple[float, ...], ...]
+    gravity: tuple[ca.Function, ...]
+    gravity_weights: tuple[float, ...]
+    qd_dot_norm: float
+    friction: float
+    revolute: tuple[bool, ...]
+
+    @classmethod
+    def of(cls, name: str, q: ca.SX, *, sigma: Sequence[MatrixSpec], sigma_factor: float,
+           mass_scale: float, dc: VelocitySpec | None,
+           accel: Sequence[tuple[str, ca.SX, float]], accel_vertices: np.ndarray,
+           gravity: Sequence[tuple[str, ca.SX, float]], qd_dot_norm: float,
+           friction: float, revolute: Sequence[bool]) -> WSpec:
+        """The spec of SX terms ``(label, expression of q, weight)``."""
+        def fns(prefix: str, terms: Sequence[tuple[str, ca.SX, float]]) -> tuple[ca.Function, ...]:
+            return tuple(ca.Function(f"rct_{prefix}_{k}_" + "_".join(
+                re.findall(r"[A-Za-z0-9]+", label)), [q], [e])
+                for k, (label, e, _) in enumerate(terms))
+
+        if min([w for *_, w in (*accel, *gravity)] or [0.0]) < 0:
+            raise ValueError("the weights of the triangle bounds must be nonnegative")
+        return cls(name, tuple(sigma), float(sigma_factor), float(mass_scale), dc,
+                   fns("dm", accel), tuple(float(w) for *_, w in accel),
+                   tuple(tuple(float(v) for v in row) for row in np.asarray(accel_vertices)),
+                   fns("dg", gravity), tuple(float(w) for *_, w in gravity),
+                   float(qd_dot_norm), float(friction), tuple(bool(r) for r in revolute))
+
+    def fingerprint(self) -> bytes:
+        """Everything the bound depends on, as bytes (for the proof's digest)."""
+        h = hashlib.sha256()
+        h.update(f"{self.name}|{self.sigma_factor!r}|{self.mass_scale!r}|"
+                 f"{self.accel_weights!r}|{self.accel_vertices!r}|{self.gravity_weights!r}|"
+                 f"{self.qd_dot_norm!r}|{self.friction!r}|{self.revolute!r}".encode())
+        for s in self.sigma:
+            h.update(s.name.encode())
+            h.update(s.function.serialize().encode())
+        h.update(b"dc:" + (self.dc.fingerprint() if self.dc is not None else b"none"))
+        for f in (*self.accel, *self.gravity):
+            h.update(f.serialize().encode())
+        return h.digest()
+
+
+class VectorEnclosure:
+    """Enclosures over cells of a vector function y(q) (mean-value form ∩ hull)."""
+
+    def __init__(self, fn: ca.Function):
+        n = int(fn.nnz_in(0))
+        q = ca.SX.sym("q", n)
+        y = ca.reshape(fn(q), -1, 1)
+        dep = ca.Function("rct_dep", [q], [y]).which_depends("i0", ["o0"], 1, False)
+        self.active = tuple(i for i, d in enumerate(dep) if d)
+        self.n, self.size = n, int(y.shape[0])
+        qa = ca.vertcat(*[q[i] for i in self.active]) if self.active else ca.SX(0, 1)
+        value = ca.Function("rct_vec", [q], [y, ca.jacobian(y, qa)])
+        self._value = IntervalFunction(value)
+        self._float = ca.Function("rct_vec_float", [q], [y])
+
+    def _full(self, x: np.ndarray) -> np.ndarray:
+        out = np.zeros((x.shape[0], self.n))
+        out[:, list(self.active)] = x
+        return out
+
+    def enclose(self, centre: np.ndarray, radius: np.ndarray
+                ) -> tuple[iv.Pair, iv.Pair, iv.Pair]:
+        """Enclose y at the centres, y over the cells, and ∂y/∂q_A over the cells (lo, hi).
+
+        ``centre``, ``radius``: (N, d) in this function's active joints. Shapes (N, m) and
+        (N, m, d) (column-major jacobian unpacked).
+        """
+        lo, hi = iv.down(centre - radius), iv.up(centre + radius)
+        (yc_lo, yc_hi), _ = self._value.points(self._full(centre))
+        (yb_lo, yb_hi), (jb_lo, jb_hi) = self._value((self._full(lo), self._full(hi)))
+        size, d = centre.shape[0], len(self.active)
+        jac = (jb_lo.reshape(size, d, self.size).transpose(0, 2, 1),
+               jb_hi.reshape(size, d, self.size).transpose(0, 2, 1))
+        return (yc_lo, yc_hi), (yb_lo, yb_hi), jac
+
+    def at(self, q: np.ndarray) -> np.ndarray:
+        """The value y(q) in floating point."""
+        return np.asarray(self._float(np.asarray(q, float)).full()).ravel()
+
+
+def _matvec(lo: np.ndarray, hi: np.ndarray, a: np.ndarray) -> iv.Pair:
+    """[A]·a for interval matrices (N, ..., n, n) and float columns a (n, P): (N, ..., n, P)."""
+    return iv.matmul(lo, hi, a, a)
+
+
+class WFamily:
+    """Per-cell upper bounds of W(q) (see the module docstring); the CellFamily interface.
+
+    Args:
+        spec: What to bound.
+
+    """
+
+    def __init__(self, spec: WSpec):
+        self.spec = spec
+        self.specs = (spec,)
+        self.sigma = Family.of(list(spec.sigma))
+        self.dc = VelocityFamily(spec.dc) if spec.dc is not None else None
+        self.accel = [VectorEnclosure(f) for f in spec.accel]
+        self.gravity = [VectorEnclosure(f) for f in spec.gravity]
+        self.vertices = np.array(spec.accel_vertices, dtype=float).T  # (n, P)
+        self.n = self.sigma.n
+        self.revolute = spec.revolute
+        parts: list[tuple[int, ...]] = [self.sigma.active]
+        parts += [self.dc.active] if self.dc is not None else []
+        parts += [t.active for t in (*self.accel, *self.gravity)]
+        self.active = tuple(sorted(set().union(*parts)))
+        self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["spec"])  # type: ignore[misc]
+
+    def _accel(self, t: VectorEnclosure, w: float, centre: np.ndarray, radius: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per cell and vertex: bound and centre value of w‖M_m a‖, each joint's share."""
+        n, size = self.n, centre.shape[0]
+        (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = t.enclose(centre, radius)
+        shape = (size, n, n)  # column-major vec(M) -> M[i, j] = y[j·n + i]
+        a = self.vertices
+        yc = _matvec(c_lo.reshape(shape).transpose(0, 2, 1),
+                     c_hi.reshape(shape).transpose(0, 2, 1), a)  # (N, n, P)
+        yb = _matvec(b_lo.reshape(shape).transpose(0, 2, 1),
+                     b_hi.reshape(shape).transpose(0, 2, 1), a)
+        spread = np.zeros_like(yc[0])
+        share = np.zeros((size, len(t.active)))
+        for k in range(len(t.active)):
+            jk_lo = j_lo[:, :, k].reshape(shape).transpose(0, 2, 1)
+            jk_hi = j_hi[:, :, k].reshape(shape).transpose(0, 2, 1)
+            d_lo, d_hi = _matvec(jk_lo, jk_hi, a)
+            part = iv.up(radius[:, k, None, None] * iv.mag(d_lo, d_hi))
+            spread = iv.up(spread + part)
+            share[:, k] = w * np.linalg.norm(part, axis=1).max(axis=1)
+        lo = np.maximum(iv.down(yc[0] - spread), yb[0])
+        hi = np.minimum(iv.up(yc[1] + spread), yb[1])
+        bound = iv.up(w * norm_upper(lo, hi, axis=1))  # (N, P)
+        value = w * np.linalg.norm(0.5 * yc[0] + 0.5 * yc[1], axis=1)
+        return bound, value, share
+
+    def _gravity(self, t: VectorEnclosure, w: float, centre: np.ndarray, radius: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per cell: bound and centre value of w‖g_m‖, each joint's share."""
+        (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = t.enclose(centre, radius)
+        part = iv.up(radius[:, None, :] * iv.mag(j_lo, j_hi))  # (N, n, d)
+        spread = np.zeros_like(c_lo)
+        for k in range(part.shape[2]):
+            spread = iv.up(spread + part[:, :, k])
+        lo = np.maximum(iv.down(c_lo - spread), b_lo)
+        hi = np.minimum(iv.up(c_hi + spread), b_hi)
+        bound = iv.up(w * norm_upper(lo, hi, axis=1))
+        value = w * np.linalg.norm(0.5 * c_lo + 0.5 * c_hi, axis=1)
+        return bound, value, w * np.linalg.norm(part, axis=1)
+
+    def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = False,
+                 upper: bool = True) -> CellBounds:
+        """Upper bounds of W over the cells ``centre ± radius`` (N, d), d = |active|."""
+        if lower:
+            raise ValueError("‖w‖ is a sup: no lower bound is computed")
+        centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
+        size, d = centre.shape
+        cols = iter(self._cols)
+        cs = next(cols)
+        with np.errstate(invalid="ignore", over="ignore"):
+            sb = self.sigma(centre[:, cs], radius[:, cs], lower=True, upper=False)
+        lam = np.where(np.isnan(sb.lam_min), -np.inf, sb.lam_min)
+        sigma = np.where(lam > 0, iv.down(self.spec.sigma_factor * np.maximum(lam, 0.0)), 0.0)
+        sigma_c = (1.0 - self.spec.mass_scale) * sb.centre_min
+        split = np.zeros((size, d))
+        shares: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (cols, loss, share)
+        dc_b, dc_v = np.zeros(size), np.zeros(size)
+        if self.dc is not None:
+            cd = next(cols)
+            db = self.dc(centre[:, cd], radius[:, cd])
+            dc_b, dc_v = np.where(np.isnan(db.lam_max), np.inf, db.lam_max), db.centre_max
+            shares.append((cd, self.spec.qd_dot_norm * (dc_b - dc_v), db.split))
+        qn = self.spec.qd_dot_norm
+        n_vertices = self.vertices.shape[1]
+        a_b, a_v = np.zeros((size, n_vertices)), np.zeros((size, n_vertices))
+        a_share = []
+        for t, w in zip(self.accel, self.spec.accel_weights, strict=True):
+            ct = next(cols)
+            b, v, s = self._accel(t, w, centre[:, ct], radius[:, ct])
+            a_b, a_v = iv.up(a_b + b), a_v + v
+            a_share.append((ct, s))
+        acc_b, acc_v = a_b.max(axis=1), a_v.max(axis=1)
+        for ct, s in a_share:
+            shares.append((ct, acc_b - acc_v, s))
+        g_b, g_v = np.zeros(size), np.zeros(size)
+        for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True):
+            ct = next(cols)
+            b, v, s = self._gravity(t, w, centre[:, ct], radius[:, ct])
+            g_b, g_v = iv.up(g_b + b), g_v + v
+            shares.append((ct, b - v, s))
+        num = iv.up(iv.up(iv.up(acc_b + iv.up(dc_b * qn)) + g_b) + self.spec.friction)
+        num_v = acc_v + dc_v * qn + g_v + self.spec.friction
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = np.where(sigma > 0, iv.up(num / np.where(sigma > 0, sigma, 1.0)), np.inf)
+            bound = np.where(np.isnan(bound), np.inf, bound)
+            value = np.where(sigma_c > 0, num_v / sigma_c, -np.inf)
+        # Split heuristic: each factor's relative looseness spread over its joints' shares.
+        loss_sigma = np.where(sigma > 0, (sigma_c - sigma) / np.maximum(sigma_c, 1e-300), 1.0)
+        split[:, cs] += loss_sigma[:, None] * _normalised(sb.split)
+        for ct, loss, s in shares:
+            split[:, ct] += (np.maximum(loss, 0.0) / np.maximum(num_v, 1e-300))[:, None] \
+                * _normalised(s)
+        split = np.where(np.isfinite(split), split, 0.0)
+        split = np.where(split.sum(axis=1, keepdims=True) > 0, split, radius)
+        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
+                          centre_min=np.full(size, -np.inf), centre_max=value,
+                          rho=np.full(size, np.inf), split=split)
+
+    def parts(self, q: np.ndarray) -> dict[str, float]:
+        """W's factors at q (n) in floating point: σ, A, D, B, φ and W itself."""
+        q = np.asarray(q, float)
+        lam = self.sigma.eigenvalues(q)[0]
+        sigma = (1.0 - self.spec.mass_scale) * lam
+        a = np.zeros(self.vertices.shape[1])
+        for t, w in zip(self.accel, self.spec.accel_weights, strict=True):
+            m = t.at(q).reshape(self.n, self.n).T
+            a = a + w * np.linalg.norm(m @ self.vertices, axis=0)
+        b = sum((w * float(np.linalg.norm(t.at(q)))
+                 for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
+        dc = self.dc.value(q) if self.dc is not None else 0.0
+        num = float(a.max()) + dc * self.spec.qd_dot_norm + b + self.spec.friction
+        return {"sigma": sigma, "accel": float(a.max()), "dC": dc, "gravity": b,
+                "friction": self.spec.friction,
+                "w": num / sigma if sigma > 0 else np.inf}
+
+    def value(self, q: np.ndarray) -> float:
+        """W(q) in floating point."""
+        return self.parts(q)["w"]
+
+    def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
+        """``(−inf, W(q))``: the family interface's (inf side, sup side) at q."""
+        return -np.inf, self.value(q)
+
+
+def _normalised(s: np.ndarray) -> np.ndarray:
+    total = s.sum(axis=1, keepdims=True)
+    return np.where(total > 0, s / np.where(total > 0, total, 1.0), 0.0)
+
+
+__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "vector_norm_upper"]

@@ -1,0 +1,139 @@
+"""The ‖w‖ bound of a Problem as one search: which terms its triangle bounds have.
+
+With the real robot ``M = Σ_k s_k M_k + m_p M_p``, ``g = Σ_k s_k g_k + m_p g_p``
+(s_k ∈ [1 − x, 1 + x], m_p ∈ [m_lo, m_hi], payload at its frame's origin) and the
+controller's M_c, g_c (:mod:`rctcert.dynamics.controller`), with m̄ and r_m the payload
+mass range's centre and half-width:
+
+* ``ΔM = (M_nom − M_c + m̄ M_p) + Σ_k (s_k − 1) M_k + (m_p − m̄) M_p``, so
+  ``‖ΔM a‖ ≤ ‖(M_nom − M_c + m̄ M_p) a‖ + x Σ_k ‖M_k a‖ + r_m ‖M_p a‖``; with a nominal
+  M_c the first and last terms merge into ``m_hi ‖M_p a‖``;
+* ``Δg`` likewise, with g_c = g_nom (``gravity = "nominal"``: ``m_hi ‖g_p‖ + x Σ ‖g_k‖``)
+  or g_c = 0 (``‖g_nom + m̄ g_p‖ + r_m ‖g_p‖ + x Σ ‖g_k‖``);
+* D is the ``dC_max`` search's triangle bound (:mod:`rctcert.prove.ctargets`), σ the
+  ``sigma`` search's all-lower vertex (:mod:`rctcert.prove.constants`).
+
+Not searched (w stays sampled, as dC_max does) with a payload offset cube, where M_p, g_p
+and C_p depend on the position in a way no vertex argument covers, and above
+:data:`MAX_ACCEL_VERTICES` vertices of the q̈_d box.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from rctcert.bounds.vertices import box_vertices
+from rctcert.prove.ctargets import dc_provable
+from rctcert.prove.family import MatrixSpec
+from rctcert.prove.model import gravity
+from rctcert.prove.targets import Models, with_payload
+from rctcert.prove.velocity import VelocitySpec
+from rctcert.prove.wbound import WSpec, vector_norm_upper
+
+W_KEY = "w_norm_max"
+"""The search's key in a :class:`~rctcert.prove.proofset.ProofSet`."""
+MAX_ACCEL_VERTICES = 256
+"""Most q̈_d vertices (up to sign) enumerated per cell (9 joints); beyond, w stays sampled."""
+
+Term = tuple[str, ca.SX, float]
+
+
+def w_provable(models: Models) -> bool:
+    """Whether w_max is proven: one payload position, and few enough q̈_d vertices."""
+    return dc_provable(models) and len(box_vertices(models.problem.qd_ddot_max)) \
+        <= MAX_ACCEL_VERTICES
+
+
+def _payload_gravity(models: Models) -> ca.SX:
+    """``g_p(q)`` of a 1 kg point mass at the payload frame's origin, alone."""
+    model = pin.Model(models.problem.robot.model)
+    for j in range(1, model.njoints):
+        model.inertias[j] = pin.Inertia.Zero()
+    j = models.problem.robot.payload_joint
+    model.inertias[j] = pin.Inertia(1.0, models.problem.robot.payload_placement.act(
+        np.zeros(3)), np.zeros((3, 3)))
+    return gravity(model, models.q)
+
+
+def _body_gravity(models: Models) -> list[tuple[str, ca.SX]]:
+    """``g_k(q)`` per body with inertia (the bodies of :meth:`Models.bodies`)."""
+    model = models.problem.robot.model
+    out = []
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
+            scales = np.zeros(model.nv)
+            scales[j - 1] = 1.0
+            out.append((str(model.names[j]), gravity(model, models.q, scales=scales)))
+    return out
+
+
+def accel_terms(models: Models) -> list[Term]:
+    """``(label, M_m(q), weight)`` of the triangle bound of ‖ΔM a‖ (empty: ΔM = 0)."""
+    p = models.problem
+    inertia = p.spec.controller.inertia
+    half, mid = 0.5 * (models.m_hi - models.m_lo), 0.5 * (models.m_hi + models.m_lo)
+    terms: list[Term] = []
+    if inertia == "nominal":
+        if models.m_hi > 0:
+            terms.append(("payload", models.payload_unit(), models.m_hi))
+    else:
+        mc = models.controller()
+        base = models.nominal - (ca.SX(models.constant()) if mc is None else mc)
+        if mid > 0:
+            base = base + mid * models.payload_unit()
+        terms.append(("nominal - controller + mean payload", base, 1.0))
+        if half > 0:
+            terms.append(("payload", models.payload_unit(), half))
+    if models.x > 0:
+        terms += [(f"body {name}", expr, models.x) for name, expr in models.bodies()]
+    return terms
+
+
+def gravity_terms(models: Models) -> list[Term]:
+    """``(label, g_m(q), weight)`` of the triangle bound of ‖Δg‖ (empty: Δg = 0)."""
+    p = models.problem
+    half, mid = 0.5 * (models.m_hi - models.m_lo), 0.5 * (models.m_hi + models.m_lo)
+    terms: list[Term] = []
+    if p.spec.controller.gravity == "nominal":
+        if models.m_hi > 0:
+            terms.append(("payload", _payload_gravity(models), models.m_hi))
+    else:
+        model = (p.robot.model if mid == 0 else with_payload(p, mid, models.positions[0]))
+        terms.append(("nominal + mean payload", gravity(model, models.q), 1.0))
+        if half > 0:
+            terms.append(("payload", _payload_gravity(models), half))
+    if models.x > 0:
+        terms += [(f"body {name}", expr, models.x) for name, expr in _body_gravity(models)]
+    return terms
+
+
+def friction_bound(models: Models) -> float:
+    """A float ≥ ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max (N·m), the engine's φ."""
+    p = models.problem
+    parts = [vector_norm_upper(p.viscous * p.qdot_max), vector_norm_upper(p.coulomb),
+             float(p.spec.uncertainty.disturbance)]
+    acc = np.array(0.0)
+    for v in parts:
+        acc = np.nextafter(acc + v, np.inf)
+    return float(acc)
+
+
+def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None) -> WSpec:
+    """The ‖w‖ search of a Problem, given the σ search's members and the ΔC search's spec."""
+    p = models.problem
+    accel, grav = accel_terms(models), gravity_terms(models)
+    return WSpec.of(
+        "norm inequality of w: (A + D |qd_dot| + B + friction) / sigma", models.q,
+        sigma=sigma, sigma_factor=models.f_down, mass_scale=models.x, dc=dc,
+        accel=accel, accel_vertices=box_vertices(p.qd_ddot_max), gravity=grav,
+        qd_dot_norm=vector_norm_upper(p.qd_dot_max), friction=friction_bound(models),
+        revolute=models.revolute)
+
+
+__all__ = ["MAX_ACCEL_VERTICES", "W_KEY", "accel_terms", "friction_bound", "gravity_terms",
+           "w_provable", "w_spec"]
