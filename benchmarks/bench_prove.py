@@ -1,7 +1,8 @@
 """Time to a gap of the proof over q of the constants (rctcert.prove.constants).
 
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
-                                     [--velocity-only] [robot ...]
+                                     [--velocity-only | --w-only] [--region-radius R]
+                                     [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
 :func:`rctcert.prove.constants.prove_constants` with the budget in seconds shared by all
@@ -14,21 +15,30 @@ its bound.
 ``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
 dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
 apart from the M family with which they share the budget in a full proof.
+
+``--w-only`` runs only the ‖w‖ search (rctcert.prove.wtargets: the norm inequality with
+every factor on the same cell) with the whole budget. ``--region-radius R`` replaces the
+spec's region by q_centre ± R rad (a spec copy with ``[region] q_min, q_max``; the
+centre is the region's, the home pose 0 on ur5) to measure a smaller region.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from rctcert.problem import Problem, resolve
 from rctcert.prove.bnb import Proof, prove
 from rctcert.prove.constants import prove_constants
 from rctcert.prove.ctargets import velocity_specs
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.proofset import ConstantProof
+from rctcert.prove.proofset import ConstantProof, plan
 from rctcert.prove.targets import Models
-from rctcert.prove.velocity import VelocityFamily
+from rctcert.prove.velocity import VelocityFamily, build_family
+from rctcert.prove.wtargets import W_KEY
 from rctcert.spec import load_spec
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
@@ -71,6 +81,36 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
                   + " / ".join(gap_at(p, c) for c in MILESTONES))
 
 
+def w_only(problem: Problem, budget: float, gap: float, workers: int | None) -> None:
+    """The ‖w‖ search alone, with the whole budget."""
+    searches = plan(Models(problem))
+    if W_KEY not in searches:
+        print("  w_max is not searched for this spec (payload offset cube or too many "
+              "q̈_d vertices): it stays sampled")
+        return
+    fam = build_family(searches[W_KEY].specs)
+    with Evaluator({W_KEY: fam}, workers=workers) as ev:
+        p = prove(fam, problem.q_min, problem.q_max, "lambda_max", gap=gap, seconds=budget,
+                  mapper=ev.mapper(W_KEY))
+    parts = fam.parts(p.at)
+    print(f"  {'search':<11} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>10} "
+          f"{'attained':>10} {'status':>7} {'cells':>8} {'seconds':>8}")
+    print(f"  {W_KEY:<11} {reached(p, 0.10)} {reached(p, 0.05)} {100 * p.gap:8.2f}% "
+          f"{p.bound:10.5g} {p.attained:10.5g} {p.status:>7} {p.cells:>8} {p.seconds:8.1f}")
+    print("  at the attaining q: " + ", ".join(f"{k} {v:.5g}" for k, v in parts.items()))
+
+
+def region_copy(name: str, radius: float, folder: Path) -> Path:
+    """A copy of specs/<name>.toml whose region is q_centre ± radius (rad)."""
+    source = SPECS / f"{name}.toml"
+    centre = resolve(load_spec(source)).q_centre
+    text = source.read_text().replace("[region]", "[region]\nq_min = {}\nq_max = {}".format(
+        np.round(centre - radius, 12).tolist(), np.round(centre + radius, 12).tolist()), 1)
+    out = folder / f"{name}_r{radius:g}.toml"
+    out.write_text(text)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("robots", nargs="*", default=["ur5"])
@@ -78,9 +118,20 @@ def main() -> None:
     ap.add_argument("--gap", type=float, default=0.05)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--velocity-only", action="store_true")
+    ap.add_argument("--w-only", action="store_true")
+    ap.add_argument("--region-radius", type=float, default=None)
     args = ap.parse_args()
+    folder = Path(tempfile.mkdtemp(prefix="bench_prove_"))
     for name in args.robots:
-        problem = resolve(load_spec(SPECS / f"{name}.toml"))
+        path = (SPECS / f"{name}.toml" if args.region_radius is None
+                else region_copy(name, args.region_radius, folder))
+        problem = resolve(load_spec(path))
+        if args.region_radius is not None:
+            print(f"{name}: region q_centre ± {args.region_radius:g} rad ({path})")
+        if args.w_only:
+            print(f"{name}: the ‖w‖ search only, budget {args.budget:g} s")
+            w_only(problem, args.budget, args.gap, args.workers)
+            continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
             velocity_only(problem, args.budget, args.gap, args.workers)
