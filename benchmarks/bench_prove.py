@@ -104,8 +104,8 @@ def region_copy(name: str, radius: float, folder: Path) -> Path:
     """A copy of specs/<name>.toml whose region is q_centre ± radius (rad)."""
     source = SPECS / f"{name}.toml"
     centre = resolve(load_spec(source)).q_centre
-    text = source.read_text().replace("[region]", "[region]\nq_min = {}\nq_max = {}".format(
-        np.round(centre - radius, 12).tolist(), np.round(centre + radius, 12).tolist()), 1)
+    lo, hi = np.round(centre - radius, 12).tolist(), np.round(centre + radius, 12).tolist()
+    text = source.read_text().replace("[region]", f"[region]\nq_min = {lo}\nq_max = {hi}", 1)
     out = folder / f"{name}_r{radius:g}.toml"
     out.write_text(text)
     return out
