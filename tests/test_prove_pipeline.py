@@ -65,7 +65,7 @@ def test_the_verdict_rests_on_the_proven_bounds() -> None:
             assert p["bound"] <= b["sampled"] and p["bound"] <= p["attained"], name
         assert "fp_allowance" not in b
         assert b["over_q"].startswith("proven over the whole region")
-    assert "norm-inequality form" in cert["basis"]["proof"]["statement"]
+    assert "the smaller of two forms" in cert["basis"]["proof"]["statement"]
     assert "w_max" not in cert["basis"]["proof"]["statement"].split("Not proven:")[1]
     assert "proven over q (basis.proof), none sampled" in cert["summary"]
     assert any("proven over q" in a for a in cert["basis"]["assumptions"])

@@ -45,10 +45,10 @@ WIDTH_LIMIT = 3.0
 """Largest ‖enclosure width‖ / ‖sampled range‖ of g over a cell (ur5, 12 cells, radii
 0.2, 0.05, 0.01 rad): measured 2.05-2.62 for the interval hull (median 1.03-1.15) and
 1.07-2.05 for the mean-value form ∩ hull the proof uses (median 1.03-1.15)."""
-PLANAR_GAP_LIMIT = 0.10
-"""Proven w_max over the dense brute force of the norm inequality on planar_2link: the
-gap target (5 % over the attained value) plus the triangle bounds' excess over the exact
-vertex maxima; measured 1.049."""
+PLANAR_GAP_LIMIT = 0.15
+"""Proven w_max over the dense brute force of the smaller of the two forms on planar_2link:
+the gap target (5 % over the attained value) plus the triangle bounds' excess over the
+exact vertex maxima; measured 1.097 (64.18 against 58.52)."""
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "planar_2link", "z1", "kinova"])
@@ -135,41 +135,59 @@ def planar_proof() -> ProofSet:
     return prove_constants(problem("planar_2link"), gap=GAP, workers=1)
 
 
-def planar_truth(n1: int = 61, n2: int = 721) -> tuple[float, np.ndarray]:
-    """max over a (q1, q2) grid of the norm inequality with every vertex enumerated exactly.
+def planar_truth(n1: int = 61, n2: int = 721) -> tuple[float, float, np.ndarray]:
+    """max over a (q1, q2) grid of both forms of W with every vertex enumerated exactly.
 
-    At each q: σ = min over the parameter vertices of λ_min(M), A = max over the parameter
-    and q̈_d vertices of ‖(M − M_c) a‖, D = max over the parameter and q̇ vertices of
-    ‖C − C_c‖, B = max over the parameter vertices of ‖g − g_c‖ (closed form; nominal
-    controller), φ = ‖viscous q̇_max‖ + ‖coulomb‖ + d. Returns the max and the grid.
+    At each q, every parameter vertex θ (closed form; nominal controller, so the lower
+    vertex is M_lo = (1 − x) M_nom, the payload dropped at m_lo = 0): the norm inequality
+    (A + D‖q̇_d‖ + B + φ)/σ with σ = min λ_min(M_θ), A = max over θ and the q̈_d vertices
+    of ‖(M_θ − M_c) a‖, D = max over θ and the q̇ vertices of ‖C_θ − C_c‖, B = max over θ
+    of ‖g_θ − g_c‖, φ = ‖viscous q̇_max‖ + ‖coulomb‖ + d; and the energy form
+    λ^-½ (A_P + min(λ^-½ D, D_P)‖q̇_d‖ + B_P + F_P + λ^-½ d)/(1 − x), λ = λ_min(M_nom),
+    each vector measured in ‖v‖_P = ‖L⁻¹ v‖ (M_nom = L Lᵀ), D_P = max ‖L⁻¹(C − C_c)‖₂,
+    F_P over the friction box's vertices.
+    Returns the max of the smaller form, the max of the norm inequality, and the grid.
     """
     p = problem("planar_2link")
     c = p.spec.controller
     assert (c.inertia, c.coriolis, c.gravity) == ("nominal", "nominal", "nominal")
     u = p.spec.uncertainty
     x, (m_lo, m_hi) = u.mass_scale, u.payload_mass
+    assert m_lo == 0
     q1 = np.linspace(p.q_min[0], p.q_max[0], n1)
     q2 = np.linspace(p.q_min[1], p.q_max[1], n2)
     q = np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1).reshape(-1, 2)
     nom = cf.robot(q)
+    chol_inv = np.linalg.inv(np.linalg.cholesky(nom.M))  # L⁻¹, (N, 2, 2)
+    lam = np.linalg.eigvalsh(nom.M)[:, 0]
     accel = box_vertices(p.qd_ddot_max)
     vel = box_vertices(p.qdot_max)
     sigma = np.full(len(q), np.inf)
-    a_max, d_max, b_max = (np.zeros(len(q)) for _ in range(3))
+    a_max, d_max, b_max, a_p, b_p, d_p = (np.zeros(len(q)) for _ in range(6))
     for s1, s2, m in itertools.product((1 - x, 1 + x), (1 - x, 1 + x), (m_lo, m_hi)):
         real = cf.robot(q, (s1, s2), m)
         sigma = np.minimum(sigma, np.linalg.eigvalsh(real.M)[:, 0])
         dm = real.M - nom.M
         for a in accel:
             a_max = np.maximum(a_max, np.linalg.norm(dm @ a, axis=1))
+            a_p = np.maximum(a_p, np.linalg.norm(np.einsum("nij,nj->ni", chol_inv, dm @ a),
+                                                 axis=1))
         for v in vel:
             diff = real.coriolis(v) - nom.coriolis(v)
             d_max = np.maximum(d_max, np.linalg.norm(diff, ord=2, axis=(1, 2)))
-        b_max = np.maximum(b_max, np.linalg.norm(real.g - nom.g, axis=1))
-    phi = (np.linalg.norm(p.viscous * p.qdot_max) + np.linalg.norm(p.coulomb)
-           + u.disturbance)
-    w = (a_max + d_max * np.linalg.norm(p.qd_dot_max) + b_max + phi) / sigma
-    return float(w.max()), q
+            d_p = np.maximum(d_p, np.linalg.norm(chol_inv @ diff, ord=2, axis=(1, 2)))
+        dg = real.g - nom.g
+        b_max = np.maximum(b_max, np.linalg.norm(dg, axis=1))
+        b_p = np.maximum(b_p, np.linalg.norm(np.einsum("nij,nj->ni", chol_inv, dg), axis=1))
+    h = p.viscous * p.qdot_max + p.coulomb
+    f_p = np.max([np.linalg.norm(chol_inv @ f, axis=1) for f in box_vertices(h)], axis=0)
+    phi = np.linalg.norm(p.viscous * p.qdot_max) + np.linalg.norm(p.coulomb) + u.disturbance
+    qn = np.linalg.norm(p.qd_dot_max)
+    w_norm = (a_max + d_max * qn + b_max + phi) / sigma
+    root = 1 / np.sqrt(lam)
+    w_energy = root * (a_p + np.minimum(root * d_max, d_p) * qn + b_p + f_p
+                       + root * u.disturbance) / (1 - x)
+    return float(np.minimum(w_norm, w_energy).max()), float(w_norm.max()), q
 
 
 def test_planar_w_is_proven_above_the_brute_force_and_the_engine() -> None:
@@ -177,22 +195,54 @@ def test_planar_w_is_proven_above_the_brute_force_and_the_engine() -> None:
     c = ps.constants["w_max"]
     assert c.status == ProofStatus.PROVEN and c.kind == "sup"
     assert c.searches == (W_KEY,)
-    truth, grid = planar_truth()
+    truth, norm_truth, grid = planar_truth()
     assert c.bound >= truth, (c.bound, truth)
     assert c.bound <= (1 + PLANAR_GAP_LIMIT) * truth, (c.bound, truth)
+    assert c.bound < 0.3 * norm_truth  # the energy form is what binds here (4x smaller)
     # The sampled engine's per-configuration ‖w‖ (the smaller of the norm inequality and
     # the Neumann split) and its norm inequality alone, on the same grid.
     p = problem("planar_2link")
     engine = BoundEngine(p, Basis(p.robot.model, p.robot.payload_joint,
                                   p.robot.payload_placement))
     vals = engine.evaluate(grid).values
-    assert c.bound >= float(vals["_w_norm"].max()) >= float(vals["w_max"].max())
+    assert c.bound >= float(vals["w_max"].max())
+    assert float(vals["_w_norm"].max()) <= norm_truth * (1 + 1e-12)  # same function
     # attained: the proven function at a real point, not above the bound
     fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
     at = np.array([c.at[j] for j in p.joint_names])
     assert np.all((p.q_min <= at) & (at <= p.q_max))
     assert c.attained == pytest.approx(fam.value(at), rel=1e-12)
-    assert truth * (1 - 1e-9) <= c.attained <= c.bound  # triangle ≥ exact at every q
+    assert c.attained <= c.bound
+
+
+def test_the_proven_function_is_at_least_the_true_w_at_random_states() -> None:
+    """‖M(θ)⁻¹ r‖ at random q, θ in the box, q̇, q̈_d, friction and disturbance (closed
+    form): never above the proof's per-configuration W at that q."""
+    p = problem("planar_2link")
+    fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
+    u = p.spec.uncertainty
+    x, (m_lo, m_hi) = u.mass_scale, u.payload_mass
+    rng = np.random.default_rng(9)
+    h = p.viscous * p.qdot_max + p.coulomb
+    for _ in range(40):
+        q = rng.uniform(p.q_min, p.q_max)
+        nom = cf.robot(q[None])
+        w_q = fam.value(q)
+        for _ in range(50):
+            s1, s2 = rng.choice([1 - x, 1 + x], 2) if rng.random() < 0.5 else \
+                rng.uniform(1 - x, 1 + x, 2)
+            real = cf.robot(q[None], (float(s1), float(s2)), float(rng.uniform(m_lo, m_hi)))
+            qd = rng.choice([-1, 1], 2) * p.qd_dot_max
+            qdot = rng.choice([-1, 1], 2) * p.qdot_max
+            a = rng.choice([-1, 1], 2) * p.qd_ddot_max
+            f = rng.choice([-1, 1], 2) * h
+            r = ((real.M - nom.M)[0] @ a + (real.coriolis(qdot) - nom.coriolis(qdot))[0] @ qd
+                 + (real.g - nom.g)[0] + f)
+            m_inv_r = np.linalg.solve(real.M[0], r)
+            u_dir = np.linalg.solve(real.M[0], m_inv_r)  # the disturbance's worst direction
+            d = u.disturbance * u_dir / np.linalg.norm(u_dir)
+            w = np.linalg.norm(np.linalg.solve(real.M[0], r + d))
+            assert w <= w_q * (1 + 1e-12), (q, w, w_q)
 
 
 def test_the_w_search_is_over_every_factor_it_needs() -> None:
@@ -200,9 +250,10 @@ def test_the_w_search_is_over_every_factor_it_needs() -> None:
     fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
     assert fam.active == (0, 1)  # g depends on q1, M and C on q2 only
     parts = fam.parts(np.array([0.3, 1.1]))
-    assert parts["w"] == pytest.approx(
+    assert parts["w_norm"] == pytest.approx(
         (parts["accel"] + parts["dC"] * np.linalg.norm(p.qd_dot_max) + parts["gravity"]
          + parts["friction"]) / parts["sigma"])
+    assert parts["w"] == min(parts["w_norm"], parts["w_energy"]) == parts["w_energy"]
 
 
 def test_a_fresh_w_proof_rechecks_and_a_tampered_leaf_fails() -> None:
@@ -238,3 +289,58 @@ def test_the_digest_covers_what_w_depends_on(tmp_path, old: str, new: str) -> No
     spec.write_text(text.replace(old, new))
     problems = recheck(planar_proof(), resolve(load_spec(spec)))
     assert any(m.startswith(f"search {W_KEY}: model digest") for m in problems), problems
+
+
+@pytest.mark.parametrize("name,radius", [("planar_2link", 0.3), ("ur5", 0.05)])
+def test_cell_bounds_hold_at_random_points_of_their_cells(name: str, radius: float) -> None:
+    """Each cell's bound (the smaller of the two forms) ≥ W at random points inside it."""
+    p = problem(name)
+    fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
+    act = list(fam.active)
+    rng = np.random.default_rng(4)
+    lo, hi = p.q_min[act] + radius, p.q_max[act] - radius
+    centres = rng.uniform(np.maximum(lo, -1.5), np.minimum(hi, 1.5), (6, len(act)))
+    cb = fam(centres, np.full_like(centres, radius))
+    assert np.all(np.isfinite(cb.lam_max))  # σ is certified positive on these cells
+    for c, bound, value in zip(centres, cb.lam_max, cb.centre_max, strict=True):
+        q = np.zeros(p.robot.dof)
+        q[act] = c
+        assert value == pytest.approx(fam.value(q), rel=1e-9)
+        assert value <= bound
+        for _ in range(15):
+            q[act] = c + rng.uniform(-radius, radius, len(act))
+            assert fam.value(q) <= bound, (c, bound)
+
+
+def test_verify_proof_fails_on_a_tampered_w_leaf(tmp_path) -> None:
+    """End to end: `check --prove` writes the w leaves; verify --proof passes, then fails
+    on one w leaf's bound halved (artefact re-hashed, so only the re-evaluation sees it)."""
+    import json
+
+    from rctcert import certify
+    from rctcert.certificate.verify import verify
+    from rctcert.options import CheckOptions, Resources
+    from rctcert.prove.proofset import content_sha256
+
+    spec = load_spec(SPECS / "planar_2link.toml", {"sampling.samples": 64})
+    run = certify(spec, options=CheckOptions(sdp=False, riccati=False, scenarios=0,
+                                             refine=False, prove=True),
+                  resources=Resources(workers=1), use_cache=False)
+    assert run.certificate.data["bounds"]["w_max"]["proof"]["searches"] == [W_KEY]
+    path = run.write(tmp_path / "out")
+    assert verify(path, proof=True).ok
+    npz = path.parent / "proof.npz"
+    with np.load(npz, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays.pop("sha256")
+    key = f"{W_KEY}.leaf_bound"
+    arrays[key] = arrays[key].copy()
+    arrays[key][int(np.argmax(arrays[key]))] *= 0.5
+    sha = content_sha256(arrays)
+    np.savez_compressed(npz, **arrays, sha256=np.array(sha))
+    cert = json.loads(path.read_text())
+    cert["proof"]["sha256"] = sha
+    path.write_text(json.dumps(cert))
+    rep = verify(path, proof=True)
+    assert not rep.ok
+    assert any(W_KEY in str(m) for m in rep.mismatches), rep.render()

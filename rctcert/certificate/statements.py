@@ -135,11 +135,13 @@ def proof(proven: Sequence[str], sampled: Sequence[str]) -> dict[str, Any]:
             "in q̇) from interval enclosures of ∂M/∂q (mean-value form with an interval "
             "Hessian, intersected with the interval hull), each norm bounded by ‖mid‖ "
             "(certified) + ‖rad‖; dC_max by the triangle inequality over the parameter box. "
-            + ("w_max is proven in the norm-inequality form (A + D‖q̇_d‖ + B + φ)/σ, every "
-               "factor bounded on the same cell (σ at the all-lower vertex; A, B the triangle "
-               "bounds of ‖ΔM q̈_d‖ over the q̈_d box's vertices and of ‖Δg‖ over the "
-               "parameter box, from body-frame M and g; D dC_max's function; φ friction and "
-               "the disturbance bound), not the sampled engine's smaller Neumann split. "
+            + ("w_max is proven as the smaller of two forms per cell, every factor bounded "
+               "on the same cell: the norm inequality (A + D‖q̇_d‖ + B + φ)/σ and the energy "
+               "form in the all-lower vertex's energy norm (σ at the all-lower vertex; A, B "
+               "the triangle bounds of ‖ΔM q̈_d‖ over the q̈_d box's vertices and of ‖Δg‖ "
+               "over the parameter box, from body-frame M and g; D dC_max's function; φ "
+               "friction and the disturbance bound); the sampled engine's Neumann split "
+               "around a reference inertia is not proven. "
                if "w_max" in proven else "")
             + "A proof whose status is budget proves its looser bound. Not proven: "
             + (f"{', '.join(sampled)} (sampled over q, as basis.scenario states), and " if

@@ -2,7 +2,8 @@
 
 * :mod:`~rctcert.prove.intervals`: outward-rounded interval arithmetic on numpy arrays.
 * :mod:`~rctcert.prove.interpreter`: a CasADi SX function evaluated on interval boxes.
-* :mod:`~rctcert.prove.model`: M(q) as a body-frame CRBA, written for tight intervals.
+* :mod:`~rctcert.prove.model`: M(q) as a body-frame CRBA, and g(q), written for tight
+  intervals.
 * :mod:`~rctcert.prove.eig`: certified eigenvalue bounds (Cholesky with an error bound).
 * :mod:`~rctcert.prove.corners`: certified λ_min of an affine model at a box's corners.
 * :mod:`~rctcert.prove.cell`: per-cell bounds of λ_min(M) and λ_max(M) (Taylor model).
@@ -16,6 +17,8 @@
 * :mod:`~rctcert.prove.parallel`: chunks of cells on local processes or a Dask cluster.
 * :mod:`~rctcert.prove.targets`: the matrices of a Problem (uncertainty, controller).
 * :mod:`~rctcert.prove.ctargets`: its velocity constants as searches (Cc, Ṁc, ΔC).
+* :mod:`~rctcert.prove.wbound`: per-cell bounds of ‖w‖ (norm inequality, energy form).
+* :mod:`~rctcert.prove.wtargets`: the ‖w‖ search of a Problem (ΔM, Δg terms, friction).
 * :mod:`~rctcert.prove.proofset`: the searches' leaves and the constants; ``proof.npz``.
 * :mod:`~rctcert.prove.constants`: :func:`prove_constants`, the entry point.
 * :mod:`~rctcert.prove.artefact`: a ``proof.npz`` re-checked against a Problem.

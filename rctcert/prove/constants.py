@@ -177,15 +177,17 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
 
 
 W_BASIS = (
-    "B&B over q-cells of the norm inequality (A + D‖q̇_d‖ + B + φ)/σ with every factor "
-    "bounded on the same cell: σ = (1 − x) λmin at the all-lower parameter vertex (Taylor "
-    "model, exact corners), A = max over the q̈_d vertices of the triangle bound of ‖ΔM q̈_d‖ "
-    "over the parameter box, D the triangle bound of sup‖ΔC‖ over the velocity box "
-    "(dC_max's function), B the triangle bound of ‖Δg‖ (body-frame gravity), φ friction "
-    "plus the disturbance bound; vectors enclosed by the mean-value form ∩ the interval "
-    "hull. It bounds the sampled engine's per-configuration ‖w‖ (the smaller of this norm "
-    "inequality, with exact vertices where they fit, and the Neumann split); the Neumann "
-    "split itself is not proven. Attained: that function at a real q.")
+    "B&B over q-cells of the smaller of two sound forms of ‖w‖, every factor bounded on the "
+    "same cell: the norm inequality (A + D‖q̇_d‖ + B + φ)/σ and the energy form "
+    "λ^-½(A_P + λ^-½D‖q̇_d‖ + B_P + F_P + λ^-½d)/(1 − x) (‖·‖_P the energy norm of the "
+    "all-lower vertex P, λ = λmin P, certified per cell through a float congruence T and "
+    "μ ≤ λmin(T P Tᵀ)); σ = (1 − x) λmin P (Taylor model, exact corners); A, B the triangle "
+    "bounds over the parameter box of ‖ΔM q̈_d‖ (every q̈_d vertex) and ‖Δg‖ (body-frame "
+    "gravity), D the triangle bound of sup‖ΔC‖ over the velocity box (dC_max's function), "
+    "φ and F_P friction (F_P over the friction box's vertices), d the disturbance bound; "
+    "vectors enclosed by the mean-value form ∩ the interval hull. Not the sampled engine's "
+    "Neumann split around a reference inertia (often smaller). Attained: that function at "
+    "a real q.")
 
 
 def _scale_down(f: float, v: float) -> float:

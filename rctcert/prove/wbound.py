@@ -1,14 +1,14 @@
-"""Per-cell bounds of ‖w‖ by the norm inequality, every factor taken on the same q-cell.
+"""Per-cell bounds of ‖w‖: the smaller of two sound forms, every factor on the same q-cell.
 
-The engine's per-configuration ‖w‖ (:mod:`rctcert.bounds.wbound`) is at most the norm
-inequality of theory.md, "Closed loop"::
+w = M(θ)⁻¹ r with r = ΔM q̈_d + ΔC q̇_d + Δg + f + u (theory.md, "Closed loop"). The
+search bounds, over the q-box, the per-configuration function W(q) = min(W_N, W_E):
 
-    W(q) = ( A(q) + D(q)·‖q̇_d‖_max + B(q) + φ ) / σ(q)
+**Norm inequality** (the form the sampled engine also computes)::
 
-with, at each configuration q,
+    W_N(q) = ( A(q) + D(q)·‖q̇_d‖_max + B(q) + φ ) / σ(q)
 
-* ``σ(q) = (1 − x) λ_min(M_lo(q))``: the all-lower parameter vertex (M is Loewner-monotone
-  in the parameters), so ``1/σ(q) ≥ ‖M⁻¹‖`` for every admissible robot;
+* ``σ(q) = (1 − x) λ_min(P(q))``, P the all-lower parameter vertex's model (M is
+  Loewner-monotone in the parameters), so ``1/σ(q) ≥ ‖M(θ)⁻¹‖`` for every admissible θ;
 * ``A(q) = max_a Σ_m w_m ‖M_m(q) a‖`` over the q̈_d box's vertices a (up to sign): the
   triangle inequality of ``ΔM = M − M_c`` over the parameter box, one term per body
   (weight x), the payload, and what the controller's model leaves (e.g. M_nom − diag M_nom);
@@ -17,17 +17,36 @@ with, at each configuration q,
   (:mod:`rctcert.prove.velocity`, the ``dC_max`` search's function);
 * ``B(q) = Σ_m w_m ‖g_m(q)‖``: the triangle inequality of ``Δg = g − g_c`` over the
   parameter box (gravity of the body-frame recursion, :func:`rctcert.prove.model.gravity`);
-* ``φ = ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max``, friction and the disturbance bound, a
-  constant (rounded up).
+* ``φ = ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d``, friction and the disturbance bound.
 
-Over a cell ``c ± r`` every vector ``y(q)`` (the columns ``M_m(q) a`` and ``g_m(q)``) is
-enclosed by the mean-value form ``y(c) + Σ_k [−r_k, r_k] ∂_k y(ξ)`` (``∂_k y`` by interval
-evaluation of the graph's Jacobian over the cell) intersected with the interval hull, and
+**Energy form** (the half split of :mod:`rctcert.bounds.residual`, in P's energy norm
+``‖v‖_P = (vᵀP⁻¹v)^½``): since ``M(θ) ⪰ (1 − x) P``, ``‖M⁻¹r‖ ≤ ‖M^-½‖ ‖M^-½ r‖ ≤
+σ^-½ (1 − x)^-½ ‖r‖_P``, so with ``λ = λ_min(P(q))``::
+
+    W_E(q) = λ^-½ ( A_P + min(λ^-½ D, D_P) ‖q̇_d‖_max + B_P + F_P + λ^-½ d ) / (1 − x)
+
+with A_P, B_P the same triangle sums measured in ‖·‖_P, ``D_P = max_v Σ_m w_m
+‖P^-½ C_m(q, v)‖₂`` the ΔC triangle with P^-½ inside the norm (any T with TᵀT = P⁻¹ gives
+the same value), and ``F_P`` the max of ‖f‖_P over the friction box's vertices
+(|f_i| ≤ viscous_i q̇_max,i + coulomb_i). It keeps the light
+wrist's M⁻¹ with the small torques it meets; 4x below W_N on planar_2link.
+
+**Over a cell** ``c ± r``: every vector ``y(q)`` (the columns ``M_m(q) a``, ``g_m(q)``, and
+vec P) is enclosed by the mean-value form ``y(c) + Σ_k [−r_k, r_k] ∂_k y(ξ)`` (``∂_k y``
+by interval evaluation of the graph's Jacobian over the cell) ∩ the interval hull, and
 ``‖y‖ ≤ √(Σ_i |y_i|²)`` with magnitudes, rounded up. σ's lower bound on the cell is the M
 family's (:class:`~rctcert.prove.cell.CellBounder`, Taylor model with exact corners),
-D's the velocity family's. The bound is ``W_cell = up(num / σ_cell)``, every sum and
-product rounded up; ``+inf`` where σ_cell ≤ 0. The value at the centre (floating point) is
-W at a real configuration. Units: rad/s² (w), N·m (the numerator), kg·m² (σ).
+D's the velocity family's. For W_E a float matrix T per cell (T P(c) Tᵀ ≈ I, from the
+centre's eigendecomposition) and a certified ``μ ≤ λ_min(T P(q) Tᵀ)`` over the cell give
+``P(q)⁻¹ ⪯ TᵀT/μ``, so ``‖v‖_P ≤ ‖T v‖/√μ`` and ``λ^-½ ≤ ‖T‖₂/√μ``, and with σ_cell ≤ (1 − x)λ::
+
+    W_E ≤ ( ΣA‖T·‖ + min(‖T‖ D, D_T) ‖q̇_d‖ + ΣB‖T·‖ + max_f ‖T f‖ + ‖T‖ d ) / √(σ_cell f⁻ μ)
+
+(D_T from T times the ΔC family's first-order enclosures of C_m over the cell)
+
+(f⁻ ≤ 1 − x). Every sum, product, root and quotient is rounded outward; a form whose
+σ_cell or μ is not positive is +inf. The value at the centre (floating point, T with
+TᵀT = P(c)⁻¹) is W at a real configuration. Units: rad/s² (w), N·m (torques), kg·m² (σ).
 """
 
 from __future__ import annotations
@@ -41,8 +60,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rctcert.bounds.vertices import box_vertices
+from rctcert.prove import coriolis as co
 from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounds
+from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
@@ -88,6 +110,8 @@ class WSpec:
         gravity_weights: Their weights (≥ 0).
         qd_dot_norm: A float ≥ ‖q̇_d,max‖ (rad/s).
         friction: A float ≥ φ (N·m).
+        friction_box: h, the friction box |f_i| ≤ h_i = viscous_i q̇_max,i + coulomb_i (N·m).
+        disturbance: d, the disturbance bound ‖u‖ ≤ d (N·m).
         revolute: Per joint, revolute (every term is 2π-periodic in it).
 
     """
@@ -104,6 +128,8 @@ class WSpec:
     gravity_weights: tuple[float, ...]
     qd_dot_norm: float
     friction: float
+    friction_box: tuple[float, ...]
+    disturbance: float
     revolute: tuple[bool, ...]
 
     @classmethod
@@ -111,7 +137,8 @@ class WSpec:
            mass_scale: float, dc: VelocitySpec | None,
            accel: Sequence[tuple[str, ca.SX, float]], accel_vertices: np.ndarray,
            gravity: Sequence[tuple[str, ca.SX, float]], qd_dot_norm: float,
-           friction: float, revolute: Sequence[bool]) -> WSpec:
+           friction: float, friction_box: np.ndarray, disturbance: float,
+           revolute: Sequence[bool]) -> WSpec:
         """The spec of SX terms ``(label, expression of q, weight)``."""
         def fns(prefix: str, terms: Sequence[tuple[str, ca.SX, float]]) -> tuple[ca.Function, ...]:
             return tuple(ca.Function(f"rct_{prefix}_{k}_" + "_".join(
@@ -124,14 +151,17 @@ class WSpec:
                    fns("dm", accel), tuple(float(w) for *_, w in accel),
                    tuple(tuple(float(v) for v in row) for row in np.asarray(accel_vertices)),
                    fns("dg", gravity), tuple(float(w) for *_, w in gravity),
-                   float(qd_dot_norm), float(friction), tuple(bool(r) for r in revolute))
+                   float(qd_dot_norm), float(friction),
+                   tuple(float(h) for h in np.asarray(friction_box, float)), float(disturbance),
+                   tuple(bool(r) for r in revolute))
 
     def fingerprint(self) -> bytes:
         """Everything the bound depends on, as bytes (for the proof's digest)."""
         h = hashlib.sha256()
         h.update(f"{self.name}|{self.sigma_factor!r}|{self.mass_scale!r}|"
                  f"{self.accel_weights!r}|{self.accel_vertices!r}|{self.gravity_weights!r}|"
-                 f"{self.qd_dot_norm!r}|{self.friction!r}|{self.revolute!r}".encode())
+                 f"{self.qd_dot_norm!r}|{self.friction!r}|{self.friction_box!r}|"
+                 f"{self.disturbance!r}|{self.revolute!r}".encode())
         for s in self.sigma:
             h.update(s.name.encode())
             h.update(s.function.serialize().encode())
@@ -202,11 +232,15 @@ class WFamily:
         self.accel = [VectorEnclosure(f) for f in spec.accel]
         self.gravity = [VectorEnclosure(f) for f in spec.gravity]
         self.vertices = np.array(spec.accel_vertices, dtype=float).T  # (n, P)
+        self.friction_vertices = box_vertices(np.array(spec.friction_box)).T  # (n, F)
+        # The energy form needs the one σ member P(q) as a vector function (vec P).
+        self.energy = VectorEnclosure(spec.sigma[0].function) if len(spec.sigma) == 1 else None
         self.n = self.sigma.n
         self.revolute = spec.revolute
         parts: list[tuple[int, ...]] = [self.sigma.active]
         parts += [self.dc.active] if self.dc is not None else []
         parts += [t.active for t in (*self.accel, *self.gravity)]
+        parts += [self.energy.active] if self.energy is not None else []
         self.active = tuple(sorted(set().union(*parts)))
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
 
@@ -217,8 +251,11 @@ class WFamily:
         self.__init__(state["spec"])  # type: ignore[misc]
 
     def _accel(self, t: VectorEnclosure, w: float, centre: np.ndarray, radius: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per cell and vertex: bound and centre value of w‖M_m a‖, each joint's share."""
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, iv.Pair, np.ndarray]:
+        """Per cell and vertex: bound and centre value of w‖M_m a‖, and more.
+
+        Also each joint's share, the enclosure of M_m a (N, n, P) and its centre value.
+        """
         n, size = self.n, centre.shape[0]
         (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = t.enclose(centre, radius)
         shape = (size, n, n)  # column-major vec(M) -> M[i, j] = y[j·n + i]
@@ -239,12 +276,15 @@ class WFamily:
         lo = np.maximum(iv.down(yc[0] - spread), yb[0])
         hi = np.minimum(iv.up(yc[1] + spread), yb[1])
         bound = iv.up(w * norm_upper(lo, hi, axis=1))  # (N, P)
-        value = w * np.linalg.norm(0.5 * yc[0] + 0.5 * yc[1], axis=1)
-        return bound, value, share
+        mid = 0.5 * yc[0] + 0.5 * yc[1]
+        return bound, w * np.linalg.norm(mid, axis=1), share, (lo, hi), mid
 
     def _gravity(self, t: VectorEnclosure, w: float, centre: np.ndarray, radius: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per cell: bound and centre value of w‖g_m‖, each joint's share."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, iv.Pair, np.ndarray]:
+        """Per cell: bound and centre value of w‖g_m‖, and more.
+
+        Also each joint's share, the enclosure of g_m (N, n) and its centre value.
+        """
         (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = t.enclose(centre, radius)
         part = iv.up(radius[:, None, :] * iv.mag(j_lo, j_hi))  # (N, n, d)
         spread = np.zeros_like(c_lo)
@@ -253,8 +293,9 @@ class WFamily:
         lo = np.maximum(iv.down(c_lo - spread), b_lo)
         hi = np.minimum(iv.up(c_hi + spread), b_hi)
         bound = iv.up(w * norm_upper(lo, hi, axis=1))
-        value = w * np.linalg.norm(0.5 * c_lo + 0.5 * c_hi, axis=1)
-        return bound, value, w * np.linalg.norm(part, axis=1)
+        mid = 0.5 * c_lo + 0.5 * c_hi
+        return bound, w * np.linalg.norm(mid, axis=1), w * np.linalg.norm(part, axis=1), \
+            (lo, hi), mid
 
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = False,
                  upper: bool = True) -> CellBounds:
@@ -282,26 +323,34 @@ class WFamily:
         n_vertices = self.vertices.shape[1]
         a_b, a_v = np.zeros((size, n_vertices)), np.zeros((size, n_vertices))
         a_share = []
+        vecs: list[tuple[float, iv.Pair, np.ndarray]] = []  # accel terms: (w, M_m a, centre)
         for t, w in zip(self.accel, self.spec.accel_weights, strict=True):
             ct = next(cols)
-            b, v, s = self._accel(t, w, centre[:, ct], radius[:, ct])
+            b, v, s, enc, mid = self._accel(t, w, centre[:, ct], radius[:, ct])
             a_b, a_v = iv.up(a_b + b), a_v + v
             a_share.append((ct, s))
+            vecs.append((w, enc, mid))
         acc_b, acc_v = a_b.max(axis=1), a_v.max(axis=1)
         for ct, s in a_share:
             shares.append((ct, acc_b - acc_v, s))
         g_b, g_v = np.zeros(size), np.zeros(size)
+        gvecs: list[tuple[float, iv.Pair, np.ndarray]] = []
         for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True):
             ct = next(cols)
-            b, v, s = self._gravity(t, w, centre[:, ct], radius[:, ct])
+            b, v, s, enc, mid = self._gravity(t, w, centre[:, ct], radius[:, ct])
             g_b, g_v = iv.up(g_b + b), g_v + v
             shares.append((ct, b - v, s))
+            gvecs.append((w, enc, mid))
         num = iv.up(iv.up(iv.up(acc_b + iv.up(dc_b * qn)) + g_b) + self.spec.friction)
         num_v = acc_v + dc_v * qn + g_v + self.spec.friction
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(sigma > 0, iv.up(num / np.where(sigma > 0, sigma, 1.0)), np.inf)
             bound = np.where(np.isnan(bound), np.inf, bound)
             value = np.where(sigma_c > 0, num_v / sigma_c, -np.inf)
+        if self.energy is not None:
+            e_bound, e_value = self._energy(next(cols), centre, radius, sigma, dc_b, dc_v,
+                                            vecs, gvecs)
+            bound, value = np.minimum(bound, e_bound), np.minimum(value, e_value)
         # Split heuristic: each factor's relative looseness spread over its joints' shares.
         loss_sigma = np.where(sigma > 0, (sigma_c - sigma) / np.maximum(sigma_c, 1e-300), 1.0)
         split[:, cs] += loss_sigma[:, None] * _normalised(sb.split)
@@ -313,6 +362,99 @@ class WFamily:
         return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
                           centre_min=np.full(size, -np.inf), centre_max=value,
                           rho=np.full(size, np.inf), split=split)
+
+    def _energy(self, ce: np.ndarray, centre: np.ndarray, radius: np.ndarray,
+                sigma: np.ndarray, dc_b: np.ndarray, dc_v: np.ndarray,
+                vecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
+                gvecs: Sequence[tuple[float, iv.Pair, np.ndarray]]
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The energy form's bound and centre value per cell (module docstring, form 2).
+
+        ``sigma`` is the cell's certified σ (≤ f λmin P), ``dc_b``/``dc_v`` D's bound and
+        centre value, ``vecs``/``gvecs`` per ΔM/Δg term its weight, enclosure and centre
+        value (from :meth:`_accel`, :meth:`_gravity`).
+        """
+        assert self.energy is not None
+        n, size, f_down = self.n, centre.shape[0], self.spec.sigma_factor
+        (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = self.energy.enclose(centre[:, ce],
+                                                                       radius[:, ce])
+
+        def mat(x: np.ndarray) -> np.ndarray:
+            return x.reshape(size, n, n).transpose(0, 2, 1)
+
+        part = iv.up(radius[:, ce][:, None, :] * iv.mag(j_lo, j_hi))  # (N, n², d)
+        spread = np.zeros_like(c_lo)
+        for k in range(part.shape[2]):
+            spread = iv.up(spread + part[:, :, k])
+        p_lo = mat(np.maximum(iv.down(c_lo - spread), b_lo))
+        p_hi = mat(np.minimum(iv.up(c_hi + spread), b_hi))
+        p_c = mat(0.5 * c_lo + 0.5 * c_hi)
+        lam, vec = np.linalg.eigh(0.5 * (p_c + np.swapaxes(p_c, 1, 2)))
+        ok = lam[:, 0] > 0
+        tm = np.swapaxes(vec, 1, 2) / np.sqrt(np.where(lam > 0, lam, 1.0))[:, :, None]
+        tt = np.ascontiguousarray(np.swapaxes(tm, 1, 2))
+        # μ ≤ λmin(T P(q) Tᵀ) over the cell, ‖T‖₂ ≤ tn (both certified).
+        tp = iv.matmul(tm, tm, p_lo, p_hi)
+        mu = lambda_min_lower(*iv.matmul(*tp, tt, tt))
+        tn = iv.up(np.sqrt(np.maximum(lambda_max_upper(*iv.matmul(tt, tt, tm, tm)), 0.0)))
+
+        def tnorm(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+            return norm_upper(*iv.matmul(tm, tm, lo, hi), axis=1)  # ‖T y‖ over [y]
+
+        def tval(y: np.ndarray) -> np.ndarray:
+            return np.linalg.norm(np.einsum("nij,nj...->ni...", tm, y), axis=1)
+
+        a_b = np.zeros((size, self.vertices.shape[1]))
+        a_v = np.zeros_like(a_b)
+        for w, (lo, hi), mid in vecs:
+            a_b, a_v = iv.up(a_b + iv.up(w * tnorm(lo, hi))), a_v + w * tval(mid)
+        g_b, g_v = np.zeros(size), np.zeros(size)
+        for w, (lo, hi), mid in gvecs:
+            g_b = iv.up(g_b + iv.up(w * tnorm(lo[:, :, None], hi[:, :, None])[:, 0]))
+            g_v = g_v + w * tval(mid)
+        dp_b, dp_v = self._dc_energy(centre, radius, tm)
+        fv = self.friction_vertices
+        f_b = tnorm(fv, fv).max(axis=1)
+        f_v = np.linalg.norm(np.einsum("nij,jf->nif", tm, fv), axis=1).max(axis=1)
+        qn, d = self.spec.qd_dot_norm, self.spec.disturbance
+        dq = np.minimum(iv.up(tn * dc_b), dp_b)  # ≥ √μ sup‖ΔC‖ in P's energy norm
+        total = iv.up(iv.up(iv.up(a_b.max(axis=1) + iv.up(dq * qn)) + g_b)
+                      + iv.up(f_b + iv.up(tn * d)))
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            good = ok & (sigma > 0) & (mu > 0)
+            prod = iv.down(iv.down(sigma * f_down) * np.where(good, mu, 1.0))
+            root = iv.down(np.sqrt(np.where(good, prod, 1.0)))
+            bound = np.where(good & (prod > 0), iv.up(total / root), np.inf)
+            bound = np.where(np.isnan(bound), np.inf, bound)
+            inv_root = 1.0 / np.sqrt(np.where(ok, lam[:, 0], np.nan))
+            value = (inv_root * (a_v.max(axis=1) + np.minimum(inv_root * dc_v, dp_v) * qn
+                                 + g_v + f_v + inv_root * d) / (1.0 - self.spec.mass_scale))
+        return bound, np.where(ok, value, np.inf)
+
+    def _dc_energy(self, centre: np.ndarray, radius: np.ndarray, tm: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Bound and centre value of max_v Σ_m w_m ‖T A_m(q, v)‖₂ over each cell.
+
+        A_m the ΔC triangle's terms (:class:`~rctcert.prove.velocity.VelocityFamily`'s
+        first-order enclosures), T (N, n, n) the cell's congruence: ‖ΔC‖ measured from P's
+        energy norm, ≥ √μ ‖P^-½ ΔC‖₂ on the cell. Zero when ΔC = 0.
+        """
+        size = centre.shape[0]
+        if self.dc is None:
+            return np.zeros(size), np.zeros(size)
+        dc = self.dc
+        cols = np.array([self.active.index(j) for j in dc.active], dtype=int)
+        c, r = centre[:, cols], radius[:, cols]
+        bound = np.zeros((size, len(dc.vertices)))
+        value = np.zeros_like(bound)
+        t4 = tm[:, None]
+        for m, (tcols, w) in enumerate(zip(dc._cols, dc.weights, strict=True)):
+            lo, hi, mid, _ = dc.enclosure(m, c[:, tcols], r[:, tcols])
+            b = co.norm_upper(*iv.matmul(t4, t4, lo, hi), symmetric=False)
+            bound = iv.up(bound + iv.up(w * b))
+            value = value + w * co.float_norms(np.einsum("nij,npjk->npik", tm, mid))
+        bound = np.where(np.isnan(bound), np.inf, bound)
+        return bound.max(axis=1), value.max(axis=1)
 
     def parts(self, q: np.ndarray) -> dict[str, float]:
         """W's factors at q (n) in floating point: σ, A, D, B, φ and W itself."""
@@ -327,9 +469,41 @@ class WFamily:
                  for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
         dc = self.dc.value(q) if self.dc is not None else 0.0
         num = float(a.max()) + dc * self.spec.qd_dot_norm + b + self.spec.friction
-        return {"sigma": sigma, "accel": float(a.max()), "dC": dc, "gravity": b,
-                "friction": self.spec.friction,
-                "w": num / sigma if sigma > 0 else np.inf}
+        w_norm = num / sigma if sigma > 0 else np.inf
+        out = {"sigma": sigma, "accel": float(a.max()), "dC": dc, "gravity": b,
+               "friction": self.spec.friction, "w_norm": w_norm, "w": w_norm}
+        if self.energy is not None:
+            out["w_energy"] = self._energy_at(q, dc)
+            out["w"] = min(w_norm, out["w_energy"])
+        return out
+
+    def _energy_at(self, q: np.ndarray, dc: float) -> float:
+        """The energy form at q in floating point (T with TᵀT = P(q)⁻¹)."""
+        assert self.energy is not None
+        p = self.energy.at(q).reshape(self.n, self.n).T
+        lam, vec = np.linalg.eigh(0.5 * (p + p.T))
+        if lam[0] <= 0:
+            return np.inf
+        tm = vec.T / np.sqrt(lam)[:, None]
+        a = np.zeros(self.vertices.shape[1])
+        for t, w in zip(self.accel, self.spec.accel_weights, strict=True):
+            m = t.at(q).reshape(self.n, self.n).T
+            a = a + w * np.linalg.norm(tm @ m @ self.vertices, axis=0)
+        b = sum((w * float(np.linalg.norm(tm @ t.at(q)))
+                 for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
+        f = float(np.linalg.norm(tm @ self.friction_vertices, axis=0).max())
+        inv_root = 1.0 / np.sqrt(lam[0])
+        dp = inv_root * dc
+        if self.dc is not None:
+            total = np.zeros(len(self.dc.vertices))
+            for term, w in zip(self.dc.terms, self.dc.weights, strict=True):
+                d = term.derivs_at(q)
+                a_m, _ = co.apply(d, np.zeros_like(d), self.dc.vertices, self.dc.kind)
+                total = total + w * co.float_norms(np.einsum("ij,npjk->npik", tm, a_m))[0]
+            dp = min(dp, float(total.max()))
+        return float(inv_root * (a.max() + dp * self.spec.qd_dot_norm + b + f
+                                 + inv_root * self.spec.disturbance)
+                     / (1.0 - self.spec.mass_scale))
 
     def value(self, q: np.ndarray) -> float:
         """W(q) in floating point."""

@@ -132,7 +132,8 @@ def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None)
         sigma=sigma, sigma_factor=models.f_down, mass_scale=models.x, dc=dc,
         accel=accel, accel_vertices=box_vertices(p.qd_ddot_max), gravity=grav,
         qd_dot_norm=vector_norm_upper(p.qd_dot_max), friction=friction_bound(models),
-        revolute=models.revolute)
+        friction_box=p.viscous * p.qdot_max + p.coulomb,
+        disturbance=float(p.spec.uncertainty.disturbance), revolute=models.revolute)
 
 
 __all__ = ["MAX_ACCEL_VERTICES", "W_KEY", "accel_terms", "friction_bound", "gravity_terms",
