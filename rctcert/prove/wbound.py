@@ -314,11 +314,11 @@ class WFamily:
         split = np.zeros((size, d))
         shares: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (cols, loss, share)
         dc_b, dc_v = np.zeros(size), np.zeros(size)
+        dc_encs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
         if self.dc is not None:
             cd = next(cols)
-            db = self.dc(centre[:, cd], radius[:, cd])
-            dc_b, dc_v = np.where(np.isnan(db.lam_max), np.inf, db.lam_max), db.centre_max
-            shares.append((cd, self.spec.qd_dot_norm * (dc_b - dc_v), db.split))
+            dc_b, dc_v, dc_split, dc_encs = self._dc(centre[:, cd], radius[:, cd])
+            shares.append((cd, self.spec.qd_dot_norm * (dc_b - dc_v), dc_split))
         qn = self.spec.qd_dot_norm
         n_vertices = self.vertices.shape[1]
         a_b, a_v = np.zeros((size, n_vertices)), np.zeros((size, n_vertices))
@@ -349,7 +349,7 @@ class WFamily:
             value = np.where(sigma_c > 0, num_v / sigma_c, -np.inf)
         if self.energy is not None:
             e_bound, e_value = self._energy(next(cols), centre, radius, sigma, dc_b, dc_v,
-                                            vecs, gvecs)
+                                            vecs, gvecs, dc_encs)
             bound, value = np.minimum(bound, e_bound), np.minimum(value, e_value)
         # Split heuristic: each factor's relative looseness spread over its joints' shares.
         loss_sigma = np.where(sigma > 0, (sigma_c - sigma) / np.maximum(sigma_c, 1e-300), 1.0)
@@ -366,13 +366,14 @@ class WFamily:
     def _energy(self, ce: np.ndarray, centre: np.ndarray, radius: np.ndarray,
                 sigma: np.ndarray, dc_b: np.ndarray, dc_v: np.ndarray,
                 vecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
-                gvecs: Sequence[tuple[float, iv.Pair, np.ndarray]]
+                gvecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
+                dc_encs: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray]]
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The energy form's bound and centre value per cell (module docstring, form 2).
 
         ``sigma`` is the cell's certified σ (≤ f λmin P), ``dc_b``/``dc_v`` D's bound and
         centre value, ``vecs``/``gvecs`` per ΔM/Δg term its weight, enclosure and centre
-        value (from :meth:`_accel`, :meth:`_gravity`).
+        value (from :meth:`_accel`, :meth:`_gravity`), ``dc_encs`` ΔC's (:meth:`_dc`).
         """
         assert self.energy is not None
         n, size, f_down = self.n, centre.shape[0], self.spec.sigma_factor
@@ -412,7 +413,7 @@ class WFamily:
         for w, (lo, hi), mid in gvecs:
             g_b = iv.up(g_b + iv.up(w * tnorm(lo[:, :, None], hi[:, :, None])[:, 0]))
             g_v = g_v + w * tval(mid)
-        dp_b, dp_v = self._dc_energy(centre, radius, tm)
+        dp_b, dp_v = self._dc_energy(tm, dc_encs, size)
         fv = self.friction_vertices
         f_b = tnorm(fv, fv).max(axis=1)
         f_v = np.linalg.norm(np.einsum("nij,jf->nif", tm, fv), axis=1).max(axis=1)
@@ -431,28 +432,55 @@ class WFamily:
                                  + g_v + f_v + inv_root * d) / (1.0 - self.spec.mass_scale))
         return bound, np.where(ok, value, np.inf)
 
-    def _dc_energy(self, centre: np.ndarray, radius: np.ndarray, tm: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
-        """Bound and centre value of max_v Σ_m w_m ‖T A_m(q, v)‖₂ over each cell.
+    def _dc(self, centre: np.ndarray, radius: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                       list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]]:
+        """D over each cell: bound, centre value, joint shares, and the terms' enclosures.
 
-        A_m the ΔC triangle's terms (:class:`~rctcert.prove.velocity.VelocityFamily`'s
-        first-order enclosures), T (N, n, n) the cell's congruence: ‖ΔC‖ measured from P's
-        energy norm, ≥ √μ ‖P^-½ ΔC‖₂ on the cell. Zero when ΔC = 0.
+        ``centre``, ``radius`` in the ΔC family's active joints. The first-order bound of
+        :class:`~rctcert.prove.velocity.VelocityFamily` (``‖mid‖ + ‖rad‖`` of the
+        mean-value ∩ hull enclosure of each term C_m(q, v), weighted, max over the velocity
+        vertices), without its corner form on small cells: the enclosures are kept for the
+        energy form's ‖T C_m‖ (:meth:`_dc_energy`), which is what binds.
         """
-        size = centre.shape[0]
-        if self.dc is None:
-            return np.zeros(size), np.zeros(size)
+        assert self.dc is not None
         dc = self.dc
-        cols = np.array([self.active.index(j) for j in dc.active], dtype=int)
-        c, r = centre[:, cols], radius[:, cols]
+        size = centre.shape[0]
         bound = np.zeros((size, len(dc.vertices)))
         value = np.zeros_like(bound)
-        t4 = tm[:, None]
+        split = np.zeros((size, len(dc.active)))
+        encs = []
         for m, (tcols, w) in enumerate(zip(dc._cols, dc.weights, strict=True)):
-            lo, hi, mid, _ = dc.enclosure(m, c[:, tcols], r[:, tcols])
-            b = co.norm_upper(*iv.matmul(t4, t4, lo, hi), symmetric=False)
+            lo, hi, mid, share = dc.enclosure(m, centre[:, tcols], radius[:, tcols])
+            b = co.norm_upper(lo, hi, symmetric=dc.kind != co.CORIOLIS)
             bound = iv.up(bound + iv.up(w * b))
-            value = value + w * co.float_norms(np.einsum("nij,npjk->npik", tm, mid))
+            value = value + w * co.float_norms(mid)
+            split[:, tcols] += w * share
+            encs.append((float(w), lo, hi, mid))
+        bound = np.where(np.isnan(bound), np.inf, bound)
+        return bound.max(axis=1), value.max(axis=1), split, encs
+
+    @staticmethod
+    def _dc_energy(tm: np.ndarray, encs: Sequence[tuple[float, np.ndarray, np.ndarray,
+                                                        np.ndarray]], size: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Bound and centre value of max_v Σ_m w_m ‖T C_m(q, v)‖₂ over each cell.
+
+        ``encs`` the ΔC terms' enclosures from :meth:`_dc`, T (N, n, n) the cell's
+        congruence: ‖ΔC‖ measured from P's energy norm, ≥ √μ ‖P^-½ ΔC‖₂ on the cell.
+        Zero when ΔC = 0 (no terms).
+        """
+        if not encs:
+            return np.zeros(size), np.zeros(size)
+        t4 = tm[:, None]
+        bound: np.ndarray | None = None
+        value: np.ndarray | None = None
+        for w, lo, hi, mid in encs:
+            b = iv.up(w * co.norm_upper(*iv.matmul(t4, t4, lo, hi), symmetric=False))
+            v = w * co.float_norms(np.einsum("nij,npjk->npik", tm, mid))
+            bound = b if bound is None else iv.up(bound + b)
+            value = v if value is None else value + v
+        assert bound is not None and value is not None
         bound = np.where(np.isnan(bound), np.inf, bound)
         return bound.max(axis=1), value.max(axis=1)
 
