@@ -39,6 +39,7 @@ from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.velocity import build_family
+from rctcert.prove.wtargets import W_KEY
 
 ProgressFn = Callable[[str, float, float, int], None]
 """Called as ``progress(search, bound, attained, cells)`` after a search finishes."""
@@ -167,7 +168,26 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
     out.update(_derive_velocity(problem, models, done, _const, _point))
+    if W_KEY in done:
+        s = done[W_KEY]
+        out["w_max"] = _const(
+            "w_max", "sup", s.result.bound, s.result.attained, s.result.at, problem, [s],
+            W_BASIS)
     return out
+
+
+W_BASIS = (
+    "B&B over q-cells of the smaller of two sound forms of ‖w‖, every factor bounded on the "
+    "same cell: the norm inequality (A + D‖q̇_d‖ + B + φ)/σ and the energy form "
+    "λ^-½(A_P + λ^-½D‖q̇_d‖ + B_P + F_P + λ^-½d)/(1 − x) (‖·‖_P the energy norm of the "
+    "all-lower vertex P, λ = λmin P, certified per cell through a float congruence T and "
+    "μ ≤ λmin(T P Tᵀ)); σ = (1 − x) λmin P (Taylor model, exact corners); A, B the triangle "
+    "bounds over the parameter box of ‖ΔM q̈_d‖ (every q̈_d vertex) and ‖Δg‖ (body-frame "
+    "gravity), D the triangle bound of sup‖ΔC‖ over the velocity box (dC_max's function), "
+    "φ and F_P friction (F_P over the friction box's vertices), d the disturbance bound; "
+    "vectors enclosed by the mean-value form ∩ the interval hull. Not the sampled engine's "
+    "Neumann split around a reference inertia (often smaller). Attained: that function at "
+    "a real q.")
 
 
 def _scale_down(f: float, v: float) -> float:
