@@ -37,7 +37,7 @@ from rctcert.refine import Refinement, refine
 from rctcert.refine.blocks import refine_blocks
 from rctcert.rounding import eigenvalue_allowance, exceeds, refuted
 from rctcert.spec import DEFAULT_ULTIMATE_BOUND, Spec
-from rctcert.status import Verdict
+from rctcert.status import Method, Verdict
 from rctcert.theorems import Robustness, Threshold, gating, robustness, thresholds
 from rctcert.threads import one_blas_thread
 
@@ -172,7 +172,8 @@ def _check(spec: Spec, *, progress: Progress | None, exact_limit: int, command: 
     proofs = None
     if opts.prove:
         t0 = time.perf_counter()
-        proofs = _prove(problem, computed, resources or Resources(), progress)
+        proofs = _prove(problem, _attained(bounds, computed), resources or Resources(),
+                        progress)
         values.update({name: p.bound for name, p in proofs.constants.items()})
         # No product is proven: the thresholds take the product of the (proven) sups.
         values = {k: v for k, v in values.items() if k not in PRODUCT_BY_NAME}
@@ -207,14 +208,35 @@ def _check(spec: Spec, *, progress: Progress | None, exact_limit: int, command: 
                   proofs)
 
 
-def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources,
+def _attained(bounds: Mapping[str, Bound], computed: Mapping[str, float]
+              ) -> dict[str, float]:
+    """Per constant, a value the constant really takes at a sampled or refined state.
+
+    Where the engine's per-configuration value is exact (``vertex``, or an eigenvalue),
+    that is its sampled or refined value. Where it is ``sound`` (an upper bound per
+    configuration: the triangle inequality, the grouped bound, ‖w‖'s split), its value is
+    not one the constant takes, and a proof of a different sound form may lie below it
+    without contradiction; the value attained at a real vertex (``Bound.attained``) is
+    used instead, or nothing when there is none (‖w‖).
+    """
+    out = {}
+    for name, b in bounds.items():
+        if b.method != Method.SOUND:
+            out[name] = computed[name]
+        elif b.attained is not None:
+            out[name] = float(b.attained)
+    return out
+
+
+def _prove(problem: Problem, seen_values: Mapping[str, float], resources: Resources,
            progress: Progress | None) -> ProofSet:
     """The constants proven over the region (``--prove``), checked against the samples.
 
-    A proven bound below a value attained at a sampled or refined configuration (above it,
-    for σ) would be a refuted proof: it stops the run instead of certifying anything. The
-    tolerance covers the two models' rounding (the proof's CRBA and the mirror agree to
-    ~1e-15 relative; rotation entries snapped within 1e-10, rctcert.prove.model).
+    A proven bound below a value attained at a sampled or refined state (above it, for σ;
+    :func:`_attained`) would be a refuted proof: it stops the run instead of certifying
+    anything. The tolerance covers the two models' rounding (the proof's CRBA and the
+    mirror agree to ~1e-15 relative; rotation entries snapped within 1e-10,
+    rctcert.prove.model).
     """
     from rctcert.prove.constants import prove_constants  # the interval engine loads only here
 
@@ -227,7 +249,9 @@ def _prove(problem: Problem, computed: Mapping[str, float], resources: Resources
                              workers=resources.workers, scheduler=resources.scheduler,
                              progress=report)
     for name, p in proofs.constants.items():
-        seen = computed[name]
+        if name not in seen_values:
+            continue  # no value the constant really takes is known (_attained)
+        seen = seen_values[name]
         sup = p.kind == "sup"
         if refuted(p.bound, seen, sup=sup):
             raise RuntimeError(

@@ -229,3 +229,28 @@ def test_a_sample_beyond_a_proven_bound_refutes_it() -> None:
     assert refuted(0.5, 0.4, sup=False) and not refuted(0.4, 0.5, sup=False)
     assert not refuted(float("inf"), 1e300, sup=True)
     assert not refuted(float("-inf"), 1e-3, sup=False)
+
+
+def test_refutation_compares_with_values_the_constants_take(specs_dir) -> None:
+    """A sound per-configuration value (‖w‖'s split, a triangle bound) is not a value the
+    constant takes: a proof of another sound form may lie below it. The check then uses
+    the value at a real vertex (``attained``), or nothing (‖w‖)."""
+    from rctcert.bounds.engine import BoundEngine
+    from rctcert.check import _attained
+    from rctcert.dynamics.symbolic import Basis
+    from rctcert.problem import resolve
+    from rctcert.samples import sample_region
+    from rctcert.spec import load_spec
+    from rctcert.status import Method
+
+    p = resolve(load_spec(specs_dir / "ur5.toml"))
+    r = p.robot
+    engine = BoundEngine(p, Basis(r.model, r.payload_joint, r.payload_placement))
+    qs = sample_region(p.q_min, p.q_max, 16, seed=1)
+    bounds = engine.run(qs, workers=1)
+    computed = {k: b.value for k, b in bounds.items()}
+    seen = _attained(bounds, computed)
+    assert bounds["w_max"].method == Method.SOUND and "w_max" not in seen
+    assert bounds["dC_max"].method == Method.SOUND
+    assert seen["dC_max"] == bounds["dC_max"].attained <= bounds["dC_max"].value
+    assert seen["M_max"] == computed["M_max"] and seen["sigma"] == computed["sigma"]
