@@ -34,10 +34,11 @@ from rctcert.problem import Problem, resolve
 from rctcert.prove.bnb import Proof, prove
 from rctcert.prove.constants import prove_constants
 from rctcert.prove.ctargets import velocity_specs
+from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, plan
 from rctcert.prove.targets import Models
-from rctcert.prove.velocity import VelocityFamily, build_family
+from rctcert.prove.velocity import VelocityFamily
 from rctcert.prove.wtargets import W_KEY
 from rctcert.spec import load_spec
 

@@ -27,13 +27,13 @@ import numpy as np
 from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MAX, Mapper
 from rctcert.prove.constants import _meta, derive
+from rctcert.prove.families import build_family
 from rctcert.prove.family import CellFamily
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ProofSet, Search, plan
 from rctcert.prove.recheck import MAX_PROBLEMS
 from rctcert.prove.recheck import recheck as recheck_proof
 from rctcert.prove.targets import Models
-from rctcert.prove.velocity import build_family
 
 LEAF_RTOL = 1e-9
 """Relative agreement required between a recorded and a recomputed per-leaf bound."""

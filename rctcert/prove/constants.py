@@ -35,10 +35,10 @@ from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, prove
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_terms
 from rctcert.prove.eig import lambda_min_point
+from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
 from rctcert.prove.targets import Models, scale_down, scale_up
-from rctcert.prove.velocity import build_family
 from rctcert.prove.wtargets import W_KEY
 
 ProgressFn = Callable[[str, float, float, int], None]

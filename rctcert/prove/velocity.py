@@ -39,7 +39,7 @@ from rctcert.prove import coriolis as co
 from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounds
 from rctcert.prove.derivs import Pieces, TermEnclosure
-from rctcert.prove.family import Family, MatrixSpec
+from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import MassModel
 from rctcert.prove.vcorners import CORNER_RADIUS, TOP_VERTICES, corner_bound
 
@@ -235,21 +235,4 @@ class VelocityFamily:
         return -np.inf, self.value(q)
 
 
-def build_family(specs: Sequence[Any]) -> Any:
-    """The family that evaluates a search's members.
-
-    Matrix functions (a :class:`Family`), one velocity spec, or one
-    :class:`~rctcert.prove.wbound.WSpec` (its :class:`~rctcert.prove.wbound.WFamily`).
-    """
-    from rctcert.prove.wbound import WFamily, WSpec  # wbound builds on this module
-
-    if len(specs) == 1 and isinstance(specs[0], VelocitySpec):
-        return VelocityFamily(specs[0])
-    if len(specs) == 1 and isinstance(specs[0], WSpec):
-        return WFamily(specs[0])
-    if all(isinstance(s, MatrixSpec) for s in specs):
-        return Family.of([s for s in specs if isinstance(s, MatrixSpec)])
-    raise ValueError("a search is over matrix functions, one velocity spec or one w spec")
-
-
-__all__ = ["VelocityFamily", "VelocitySpec", "build_family"]
+__all__ = ["VelocityFamily", "VelocitySpec"]
