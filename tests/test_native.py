@@ -40,3 +40,21 @@ def test_every_native_source_is_package_data(repo_root: Path) -> None:
     for path in NATIVE.iterdir():
         if path.suffix in (".c", ".in"):
             assert f"native/*{path.suffix if path.suffix == '.c' else '.c.in'}" in text, path
+
+
+def test_a_source_above_the_size_limit_runs_in_the_virtual_machine(monkeypatch) -> None:
+    """Above MAX_SOURCE nothing is compiled; the function gives the compiled values."""
+    import numpy as np
+
+    from rctcert.native import build
+
+    q = ca.SX.sym("q", 3)
+    fn = ca.Function("rct_test_size", [q], [ca.vertcat(ca.sin(q[0]) * q[1], q[2] ** 2 / 3)])
+    x = np.random.default_rng(0).normal(size=(7, 3))
+    compiled = BatchFunction(fn)
+    if not compiled.compiled:
+        pytest.skip("no C compiler here")
+    monkeypatch.setattr(build, "MAX_SOURCE", 10)
+    vm = BatchFunction(fn)
+    assert not vm.compiled
+    np.testing.assert_array_equal(vm(x)[0], compiled(x)[0])

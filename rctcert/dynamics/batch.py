@@ -7,8 +7,9 @@ called through ctypes on numpy buffers. The loop is single-threaded on purpose: 
 parallelises over forked processes, and GNU OpenMP is not safe across fork. The library
 is cached by the hash of its source, so a model is compiled once per machine.
 
-Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), the same function runs in
-CasADi's own virtual machine: identical results, slower.
+Where no C compiler is found (or ``RCTCERT_NO_COMPILE=1``), or the model's C is too large
+to be worth compiling (``rctcert.native.build.MAX_SOURCE``: above ~15 joints), the same
+function runs in CasADi's own virtual machine: identical results, slower.
 """
 
 from __future__ import annotations

@@ -40,6 +40,15 @@ which matters where the base instruction set has FMA, e.g. aarch64), so both giv
 same values."""
 
 
+MAX_SOURCE = 8_000_000
+"""Characters of C above which nothing is compiled (:func:`shared_library` returns None and
+the model runs in CasADi's virtual machine). A 20-joint chain's model is 25 MB of C: gcc
+took ~90 s at -O0 and its compiler process reached 5-10 GB of memory, while the virtual
+machine costs ~53 ms per configuration there, against ~580 ms of the engine's own work per
+configuration at 20 joints: ~9 % more time, no compile, no compiler memory. Up to about
+15 joints the model is compiled (12 joints: 3.3 MB, 29 s)."""
+
+
 def flags_for(source: str) -> tuple[str, ...]:
     """The compiler flags for ``source``: :data:`LARGE_FLAGS` above :data:`LARGE_SOURCE`."""
     return LARGE_FLAGS if len(source) > LARGE_SOURCE else FLAGS
@@ -72,12 +81,13 @@ def shared_library(source: str, name: str) -> ctypes.CDLL | None:
     flags, and written atomically, so concurrent runs never load half a file.
 
     Returns:
-        The loaded library, or None when no compiler is found or compilation fails (the
-        callers then fall back to Python/numpy paths with identical semantics).
+        The loaded library, or None when no compiler is found, the source is above
+        :data:`MAX_SOURCE` or compilation fails (the callers then fall back to
+        Python/numpy paths with identical semantics).
 
     """
     cc = compiler()
-    if cc is None:
+    if cc is None or len(source) > MAX_SOURCE:
         return None
     flags = flags_for(source)
     digest = hashlib.sha256((source + " ".join(flags)).encode()).hexdigest()[:24]
