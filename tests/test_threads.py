@@ -14,20 +14,24 @@ from rctcert.spec import load_spec
 from rctcert.threads import one_blas_thread
 
 
-def _blas_threads() -> set[int]:
-    return {int(i["num_threads"]) for i in threadpool_info() if i["user_api"] == "blas"}
+def _blas_threads() -> dict[str, int]:
+    return {str(i["filepath"]): int(i["num_threads"]) for i in threadpool_info()
+            if i["user_api"] == "blas"}
 
 
 def test_one_blas_thread_limits_and_restores(monkeypatch) -> None:
+    """Every loaded BLAS at one thread inside, each back to its own setting after (some
+    BLAS builds another library loads are single-threaded whatever is asked)."""
     monkeypatch.delenv("RCTCERT_BLAS_THREADS", raising=False)
     with threadpool_limits(limits=2, user_api="blas"):
-        assert _blas_threads() == {2}
+        before = _blas_threads()
+        assert 2 in before.values()  # numpy's OpenBLAS takes the limit
         with one_blas_thread():
-            assert _blas_threads() == {1}
-        assert _blas_threads() == {2}
+            assert set(_blas_threads().values()) == {1}
+        assert _blas_threads() == before
         monkeypatch.setenv("RCTCERT_BLAS_THREADS", "0")  # leave the BLAS alone
         with one_blas_thread():
-            assert _blas_threads() == {2}
+            assert _blas_threads() == before
 
 
 def test_engine_values_do_not_depend_on_blas_threads(specs_dir) -> None:

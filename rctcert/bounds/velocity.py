@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rctcert.bounds.pruning import vertex_max
+from rctcert.bounds.pruning import combine, norms, vertex_max
 from rctcert.bounds.vertices import box_vertices, sign_patterns
-from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms, vertex_sym_abs_max
+from rctcert.native.kernels import sym_eig_extremes
 from rctcert.ties import worst_index
 
 VELOCITY_BUDGET = 4096
@@ -191,7 +191,7 @@ class VelocityBox:
         """
         if x.ndim == 5:
             return vertex_max(x, vertices, weights, reduce, symmetric)
-        vals = self._combine(self._norms(x, vertices, symmetric), weights, reduce)
+        vals = combine(self._norms(x, vertices, symmetric), weights, reduce)
         return vals.max(axis=1), worst_index(vals, axis=1)
 
     @staticmethod
@@ -204,23 +204,14 @@ class VelocityBox:
                 y = x[lo:lo + step] @ vertices.T  # (b, L, m, P)
                 out[lo:lo + step] = np.sqrt(np.einsum("nlmp,nlmp->nlp", y, y))
             return out
-        kernel = vertex_sym_abs_max if symmetric else vertex_spectral_norms
-        return kernel(x, vertices)  # (N, L, P)
-
-    @staticmethod
-    def _combine(vals: np.ndarray, weights: np.ndarray, reduce: str) -> np.ndarray:
-        if reduce == "sum":
-            return np.einsum("l,nlp->np", weights, vals)
-        if reduce == "max":
-            return (vals * weights[:, None]).max(axis=1)
-        raise ValueError(f"reduce must be 'sum' or 'max', not {reduce!r}")
+        return norms(x, vertices, symmetric)  # (N, L, P)
 
     def _at(self, xp: np.ndarray, u: np.ndarray, weights: np.ndarray, reduce: str,
             symmetric: bool) -> np.ndarray:
         """F at one velocity per configuration (``u`` in the permuted, scaled coordinates)."""
         if xp.ndim == 4:  # vectors
             y = np.einsum("nlmk,nk->nlm", xp, u)
-            return self._combine(np.sqrt(np.einsum("nlm,nlm->nl", y, y))[..., None],
+            return combine(np.sqrt(np.einsum("nlm,nlm->nl", y, y))[..., None],
                                  weights, reduce)[:, 0]
         a = np.einsum("nlijk,nk->nlij", xp, u)
         if symmetric:
@@ -228,7 +219,7 @@ class VelocityBox:
             norms = np.maximum(np.abs(lo), np.abs(hi))
         else:
             norms = np.sqrt(np.maximum(sym_eig_extremes(np.swapaxes(a, -1, -2) @ a)[1], 0.0))
-        return self._combine(norms[..., None], weights, reduce)[:, 0]
+        return combine(norms[..., None], weights, reduce)[:, 0]
 
 
 def _order(score: np.ndarray) -> np.ndarray:

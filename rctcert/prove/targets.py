@@ -167,14 +167,7 @@ class Models:
         CRBA with that body's scale 1, the others 0.
         """
         model = self.problem.robot.model
-        out = []
-        for j in range(1, model.njoints):
-            inertia = model.inertias[j]
-            if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
-                scales = np.zeros(model.nv)
-                scales[j - 1] = 1.0
-                out.append((str(model.names[j]), crba(model, self.q, scales=scales)))
-        return out
+        return [(name, crba(model, self.q, scales=s)) for name, s in body_scales(model)]
 
     def payload_unit(self) -> ca.SX:
         """``M_p(q)`` of a 1 kg point mass at the payload frame's origin (no offset), alone."""
@@ -191,6 +184,21 @@ class Models:
         model = self.problem.robot.model
         m = pin.crba(model, model.createData(), self.problem.q_centre)
         return np.triu(m) + np.triu(m, 1).T
+
+
+def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray]]:
+    """``(joint name, scales)`` per body with inertia: its scale 1, the others 0.
+
+    The bodies of the engine's :class:`rctcert.dynamics.symbolic.Basis`, in joint order.
+    """
+    out = []
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
+            scales = np.zeros(model.nv)
+            scales[j - 1] = 1.0
+            out.append((str(model.names[j]), scales))
+    return out
 
 
 def digest(specs: Sequence[MatrixSpec | VelocitySpec | WSpec]) -> str:

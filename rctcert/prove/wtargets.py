@@ -30,7 +30,7 @@ from rctcert.bounds.vertices import box_vertices
 from rctcert.prove.ctargets import dc_provable
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import gravity
-from rctcert.prove.targets import Models, with_payload
+from rctcert.prove.targets import Models, body_scales, with_payload
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec, vector_norm_upper
 
@@ -62,14 +62,7 @@ def _payload_gravity(models: Models) -> ca.SX:
 def _body_gravity(models: Models) -> list[tuple[str, ca.SX]]:
     """``g_k(q)`` per body with inertia (the bodies of :meth:`Models.bodies`)."""
     model = models.problem.robot.model
-    out = []
-    for j in range(1, model.njoints):
-        inertia = model.inertias[j]
-        if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
-            scales = np.zeros(model.nv)
-            scales[j - 1] = 1.0
-            out.append((str(model.names[j]), gravity(model, models.q, scales=scales)))
-    return out
+    return [(name, gravity(model, models.q, scales=s)) for name, s in body_scales(model)]
 
 
 def accel_terms(models: Models) -> list[Term]:
