@@ -16,7 +16,8 @@ times, in the same process and interleaved so that machine noise hits both alike
   body, ``crba`` and ``computeCoriolisMatrix`` at every velocity vertex, and one numpy
   ``eigvalsh``/``norm(·, 2)`` call per matrix the engine takes a norm of.
 
-It prints medians over the repeats and the ratios engine/loop and engine/naive.
+It prints medians over the repeats and the ratios engine/loop and engine/naive. All three
+run with one BLAS thread, as ``rctcert`` itself does (:mod:`rctcert.threads`).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from rctcert.dynamics.symbolic import Basis
 from rctcert.problem import resolve
 from rctcert.samples import sample_region
 from rctcert.spec import load_spec
+from rctcert.threads import one_blas_thread
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 
@@ -114,4 +116,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as the command line runs (rctcert/threads.py), for all three
+        main()
