@@ -29,6 +29,9 @@ def _terms(kind: str, n: int, n_l: int, rng: np.random.Generator) -> np.ndarray:
     if kind == "rank one":  # X_l[..., j] = a bᵀ c_j: N = ‖X v‖_F at every vertex
         a, b = rng.normal(size=(6, n_l, n, 1, 1)), rng.normal(size=(6, n_l, 1, n, 1))
         return a * b * rng.normal(size=(6, n_l, 1, 1, n))
+    if kind == "extreme":  # rows whose squares would overflow or underflow unscaled
+        x = rng.normal(size=shape)
+        return x * 10.0 ** rng.choice([-200.0, 200.0], size=(6, 1, 1, 1, 1))
     if kind == "zero":
         x = rng.normal(size=shape)
         x[0] = 0.0
@@ -37,7 +40,7 @@ def _terms(kind: str, n: int, n_l: int, rng: np.random.Generator) -> np.ndarray:
     raise ValueError(kind)
 
 
-@pytest.mark.parametrize("kind", ["random", "rank one", "zero"])
+@pytest.mark.parametrize("kind", ["random", "rank one", "zero", "extreme"])
 @pytest.mark.parametrize("reduce", ["sum", "max"])
 @pytest.mark.parametrize("symmetric", [False, True])
 def test_pruned_maximum_is_the_enumerated_one(kind, reduce, symmetric) -> None:

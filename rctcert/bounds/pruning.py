@@ -7,7 +7,8 @@ sum or a max (:mod:`rctcert.bounds.velocity`). Every N costs an eigenproblem. A 
 upper bound exists for each vertex: ``N(A) <= ‖A‖_F`` (for the symmetric case
 ``|λ(sym A)| <= ‖sym A‖_F``), and ``‖X_l v‖_F² = vᵀ G_l v`` with the Gram matrix
 ``G_l[j, k] = <X_l[..., j], X_l[..., k]>_F``, so ``U(v) = reduce_l w_l sqrt(vᵀ G_l v)`` bounds
-f at every vertex for ``n²`` flops instead of ``n³``.
+f at every vertex for ``n²`` flops instead of ``n³`` (each configuration's terms scaled by a
+power of two first, exactly, so that no square overflows or underflows).
 
 :func:`vertex_max` takes the vertices by decreasing U, evaluates f with the same C kernels
 as a full enumeration, a block at a time per configuration, and stops when the next U is
@@ -68,6 +69,10 @@ def upper_bounds(x: np.ndarray, vertices: np.ndarray, weights: np.ndarray, reduc
     """The Frobenius bound of f at every vertex ``(N, P)``, and the scale of each row ``(N,)``."""
     xs = 0.5 * (x + np.swapaxes(x, 2, 3)) if symmetric else x
     n = x.shape[-1]
+    # Each row scaled by a power of two (exact) so that the squares neither overflow nor
+    # underflow, as the kernels do; the bounds are scaled back at the end.
+    ex = np.frexp(np.abs(xs).reshape(len(xs), -1).max(axis=1, initial=0.0))[1]
+    xs = np.ldexp(xs, -ex.reshape((-1,) + (1,) * (xs.ndim - 1)))
     flat = xs.reshape(*xs.shape[:2], n * n, n)
     gram = np.swapaxes(flat, -1, -2) @ flat  # (N, L, n, n), G[j, k] = <X[..., j], X[..., k]>
     quad = (gram @ vertices.T) * vertices.T  # (N, L, n, P)
@@ -75,7 +80,7 @@ def upper_bounds(x: np.ndarray, vertices: np.ndarray, weights: np.ndarray, reduc
     col = np.sqrt(np.maximum(np.diagonal(gram, axis1=-2, axis2=-1), 0.0))  # ‖X_l[..., j]‖_F
     scale = combine(np.einsum("nlj,j->nl", col, np.abs(vertices).max(axis=0))[..., None],
                     weights, reduce)[:, 0]
-    return combine(u, weights, reduce), scale
+    return np.ldexp(combine(u, weights, reduce), ex[:, None]), np.ldexp(scale, ex)
 
 
 def vertex_max(x: np.ndarray, vertices: np.ndarray, weights: np.ndarray, reduce: str,
