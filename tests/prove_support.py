@@ -47,3 +47,19 @@ def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
         m = pin.crba(robot.model, data, q)
         ms[i] = np.triu(m) + np.triu(m, 1).T
     return np.linalg.eigvalsh(ms)
+
+
+def rewrite_proof(cert_path: Path, npz: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` (without its ``sha256``) as the proof artefact, re-hashed
+    consistently in the artefact and the certificate, so that ``verify --proof`` has to
+    re-check the leaves themselves to find what was changed."""
+    import json
+
+    from rctcert.prove.proofset import content_sha256
+
+    arrays = {k: v for k, v in arrays.items() if k != "sha256"}
+    sha = content_sha256(arrays)
+    np.savez_compressed(npz, **arrays, sha256=np.array(sha))
+    cert = json.loads(cert_path.read_text())
+    cert["proof"]["sha256"] = sha
+    cert_path.write_text(json.dumps(cert))

@@ -17,13 +17,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from prove_support import rewrite_proof
 from typer.testing import CliRunner
 
 from rctcert import certify
 from rctcert.certificate.verify import verify
 from rctcert.cli import app
 from rctcert.options import CheckOptions, Resources
-from rctcert.prove.proofset import ProofSet, content_sha256
+from rctcert.prove.proofset import ProofSet
 from rctcert.report import render_html
 from rctcert.spec import load_spec
 
@@ -101,12 +102,7 @@ def test_verify_proof_fails_on_a_tampered_leaf(tmp_path: Path) -> None:
     assert not rep.ok
     assert any(m.where == "proof.sha256" for m in rep.mismatches), rep.render()
     # Re-hashed consistently (artefact and certificate): the leaves themselves are re-checked.
-    arrays.pop("sha256")
-    sha = content_sha256(arrays)
-    np.savez_compressed(npz, **arrays, sha256=np.array(sha))
-    cert = json.loads(path.read_text())
-    cert["proof"]["sha256"] = sha
-    path.write_text(json.dumps(cert))
+    rewrite_proof(path, npz, arrays)
     rep = verify(path, proof=True)
     wheres = [m.where for m in rep.mismatches]
     assert "digest" in wheres and "proof.artifact" in wheres, rep.render()

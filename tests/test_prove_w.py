@@ -22,7 +22,7 @@ import closed_form as cf
 import numpy as np
 import pinocchio as pin
 import pytest
-from prove_support import loaded
+from prove_support import loaded, rewrite_proof
 from test_prove_model import random_model
 
 from rctcert.bounds.engine import BoundEngine
@@ -315,12 +315,10 @@ def test_cell_bounds_hold_at_random_points_of_their_cells(name: str, radius: flo
 def test_verify_proof_fails_on_a_tampered_w_leaf(tmp_path) -> None:
     """End to end: `check --prove` writes the w leaves; verify --proof passes, then fails
     on one w leaf's bound halved (artefact re-hashed, so only the re-evaluation sees it)."""
-    import json
 
     from rctcert import certify
     from rctcert.certificate.verify import verify
     from rctcert.options import CheckOptions, Resources
-    from rctcert.prove.proofset import content_sha256
 
     spec = load_spec(SPECS / "planar_2link.toml", {"sampling.samples": 64})
     run = certify(spec, options=CheckOptions(sdp=False, riccati=False, scenarios=0,
@@ -332,15 +330,10 @@ def test_verify_proof_fails_on_a_tampered_w_leaf(tmp_path) -> None:
     npz = path.parent / "proof.npz"
     with np.load(npz, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
-    arrays.pop("sha256")
     key = f"{W_KEY}.leaf_bound"
     arrays[key] = arrays[key].copy()
     arrays[key][int(np.argmax(arrays[key]))] *= 0.5
-    sha = content_sha256(arrays)
-    np.savez_compressed(npz, **arrays, sha256=np.array(sha))
-    cert = json.loads(path.read_text())
-    cert["proof"]["sha256"] = sha
-    path.write_text(json.dumps(cert))
+    rewrite_proof(path, npz, arrays)
     rep = verify(path, proof=True)
     assert not rep.ok
     assert any(W_KEY in str(m) for m in rep.mismatches), rep.render()
