@@ -43,10 +43,11 @@ same values."""
 MAX_SOURCE = 8_000_000
 """Characters of C above which nothing is compiled (:func:`shared_library` returns None and
 the model runs in CasADi's virtual machine). A 20-joint chain's model is 25 MB of C: gcc
-took ~90 s at -O0 and its compiler process reached 5-10 GB of memory, while the virtual
+took ~90 s at -O0 and its compiler process was seen at 4.8 GB of memory, while the virtual
 machine costs ~53 ms per configuration there, against ~580 ms of the engine's own work per
-configuration at 20 joints: ~9 % more time, no compile, no compiler memory. Up to about
-15 joints the model is compiled (12 joints: 3.3 MB, 29 s)."""
+configuration at 20 joints: ~9 % more time, no compile, no compiler memory (the 20-joint
+check took 856 s this way, 1 018 s compiled). Up to 15 joints the model is compiled
+(12 joints: 3.3 MB, 29 s; 14: 5.8 MB; 16: 9.6 MB)."""
 
 
 def flags_for(source: str) -> tuple[str, ...]:
