@@ -43,7 +43,6 @@ from rctcert.bounds.budget import check_vertex_budget
 from rctcert.bounds.constants import CONSTANTS, Bound, ConstantDef, Witness
 from rctcert.bounds.methods import method_of
 from rctcert.bounds.parameters import VECTOR_FACTOR, delta_c
-from rctcert.bounds.pruning import vertex_max
 from rctcert.bounds.residual import ResidualBound
 from rctcert.bounds.velocity import VELOCITY_BUDGET, VelocityBox
 from rctcert.bounds.vertices import (
@@ -232,20 +231,13 @@ class BoundEngine:
 
         # Velocity-vertex constants: C_c, Ṁ_c (every vertex, or the grouped bound).
         v = self.velocity_vertices
+        # VelocityBox.sup enumerates every vertex within the budget (attained = value).
         if want("Cc_max", "Mcdot_max"):
-            if self.velocity.exact(1):
-                one = np.ones(1)  # every vertex (pruning.vertex_max: the same numbers)
-                for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
-                    top, best = vertex_max(x[:, None], v, one, "sum", sym)
-                    vals[key], wit[key] = top, {"qdot": best}
-                vals["_Cc_max_attained"] = vals["Cc_max"]
-                vals["_Mcdot_max_attained"] = vals["Mcdot_max"]
-            else:
-                one = np.ones(1)
-                for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
-                    res = self.velocity.sup(x[:, None], one, symmetric=sym)
-                    vals[key], wit[key] = res.value, {"qdot": res.index}
-                    vals[f"_{key}_attained"] = res.attained
+            one = np.ones(1)
+            for key, x, sym in (("Cc_max", gamma_c, False), ("Mcdot_max", dmc, True)):
+                res = self.velocity.sup(x[:, None], one, symmetric=sym)
+                vals[key], wit[key] = res.value, {"qdot": res.index}
+                vals[f"_{key}_attained"] = res.attained
 
         # ΔC over velocity vertices and the parameter box.
         if want("dC_max", "w_max"):
