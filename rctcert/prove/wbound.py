@@ -86,7 +86,8 @@ def vector_norm_upper(x: np.ndarray) -> float:
     return float(norm_upper(x, x, axis=1)[0])
 
 
-def _sum_up(values: Sequence[float]) -> float:
+def sum_up(values: Sequence[float]) -> float:
+    """A float ≥ the sum of ``values`` (each partial sum rounded up)."""
     acc = np.array(0.0)
     for v in values:
         acc = iv.up(acc + float(v))
@@ -547,4 +548,4 @@ def _normalised(s: np.ndarray) -> np.ndarray:
     return np.where(total > 0, s / np.where(total > 0, total, 1.0), 0.0)
 
 
-__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "vector_norm_upper"]
+__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "sum_up", "vector_norm_upper"]

@@ -27,12 +27,13 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.bounds.vertices import box_vertices
+from rctcert.prove import intervals as iv
 from rctcert.prove.ctargets import dc_provable
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import gravity
 from rctcert.prove.targets import Models, body_scales, with_payload
 from rctcert.prove.velocity import VelocitySpec
-from rctcert.prove.wbound import WSpec, vector_norm_upper
+from rctcert.prove.wbound import WSpec, sum_up, vector_norm_upper
 
 W_KEY = "w_norm_max"
 """The search's key in a :class:`~rctcert.prove.proofset.ProofSet`."""
@@ -108,12 +109,9 @@ def gravity_terms(models: Models) -> list[Term]:
 def friction_bound(models: Models) -> float:
     """A float ≥ ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max (N·m), the engine's φ."""
     p = models.problem
-    parts = [vector_norm_upper(p.viscous * p.qdot_max), vector_norm_upper(p.coulomb),
-             float(p.spec.uncertainty.disturbance)]
-    acc = np.array(0.0)
-    for v in parts:
-        acc = np.nextafter(acc + v, np.inf)
-    return float(acc)
+    viscous = iv.up(np.abs(p.viscous) * p.qdot_max)  # the products rounded up too
+    return sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb),
+                   float(p.spec.uncertainty.disturbance)])
 
 
 def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None) -> WSpec:
