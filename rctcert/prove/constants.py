@@ -167,7 +167,7 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["Mcinv_max"] = _inv(out["sigma_c"], "Mcinv_max")
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
-    out.update(_derive_velocity(problem, models, done, _const, _point))
+    out.update(_derive_velocity(problem, models, done))
     if W_KEY in done:
         s = done[W_KEY]
         out["w_max"] = _const(
@@ -260,14 +260,9 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
                   "sigma_c's configuration.")
 
 
-def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search],
-                    const: Callable[..., ConstantProof], point: Callable[..., ConstantProof]
-                    ) -> dict[str, ConstantProof]:
-    """Cc_max, Mcdot_max and dC_max from their finished searches, or 0 where they vanish.
-
-    ``const`` and ``point`` are :mod:`rctcert.prove.constants`' makers of a constant
-    resting on searches and of one needing none.
-    """
+def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search]
+                     ) -> dict[str, ConstantProof]:
+    """Cc_max, Mcdot_max and dC_max from their finished searches, or 0 where they vanish."""
     c = problem.spec.controller
     out: dict[str, ConstantProof] = {}
     zero: dict[str, str] = {}
@@ -279,7 +274,7 @@ def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search
         zero["dC_max"] = ("Nominal C_c and no inertia or payload uncertainty: ΔC = 0 "
                           "exactly.")
     for name, why in zero.items():
-        out[name] = point(name, "sup", 0.0, 0.0, why)
+        out[name] = _point(name, "sup", 0.0, 0.0, why)
     what: dict[str, tuple[str, Any]] = {
         "Cc_max": (CC_KEY, "sup over q-cells of max over the velocity vertices of ‖C_c‖ "
                    "(Christoffel matrix of the nominal M)"),
@@ -293,7 +288,7 @@ def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search
     for name, (key, text) in what.items():
         if key in done:
             s = done[key]
-            out[name] = const(name, "sup", s.result.bound, s.result.attained, s.result.at,
-                              problem, [s], f"B&B of {text}; per cell ‖mid‖ + ‖rad‖ of "
-                              "interval enclosures of ∂M (mean-value form ∩ hull).")
+            out[name] = _const(name, "sup", s.result.bound, s.result.attained, s.result.at,
+                               problem, [s], f"B&B of {text}; per cell ‖mid‖ + ‖rad‖ of "
+                               "interval enclosures of ∂M (mean-value form ∩ hull).")
     return out

@@ -169,15 +169,19 @@ class Models:
         model = self.problem.robot.model
         return [(name, crba(model, self.q, scales=s)) for name, s in body_scales(model)]
 
-    def payload_unit(self) -> ca.SX:
-        """``M_p(q)`` of a 1 kg point mass at the payload frame's origin (no offset), alone."""
+    def payload_model(self) -> pin.Model:
+        """The robot with a 1 kg point mass at the payload frame's origin as its only mass."""
         model = pin.Model(self.problem.robot.model)
         for j in range(1, model.njoints):
             model.inertias[j] = pin.Inertia.Zero()
         j = self.problem.robot.payload_joint
         lever = self.problem.robot.payload_placement.act(np.zeros(3))
         model.inertias[j] = pin.Inertia(1.0, lever, np.zeros((3, 3)))
-        return crba(model, self.q)
+        return model
+
+    def payload_unit(self) -> ca.SX:
+        """``M_p(q)`` of a 1 kg point mass at the payload frame's origin (no offset), alone."""
+        return crba(self.payload_model(), self.q)
 
     def constant(self) -> np.ndarray:
         """The constant controller's M_c: pinocchio's CRBA at the region's centre (kg·m²)."""

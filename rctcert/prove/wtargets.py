@@ -24,7 +24,6 @@ from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 
 from rctcert.bounds.vertices import box_vertices
 from rctcert.prove import intervals as iv
@@ -51,13 +50,7 @@ def w_provable(models: Models) -> bool:
 
 def _payload_gravity(models: Models) -> ca.SX:
     """``g_p(q)`` of a 1 kg point mass at the payload frame's origin, alone."""
-    model = pin.Model(models.problem.robot.model)
-    for j in range(1, model.njoints):
-        model.inertias[j] = pin.Inertia.Zero()
-    j = models.problem.robot.payload_joint
-    model.inertias[j] = pin.Inertia(1.0, models.problem.robot.payload_placement.act(
-        np.zeros(3)), np.zeros((3, 3)))
-    return gravity(model, models.q)
+    return gravity(models.payload_model(), models.q)
 
 
 def _body_gravity(models: Models) -> list[tuple[str, ca.SX]]:
