@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_dof import SPEC, chain_urdf  # noqa: E402  (a sibling script, not a package)
+from bench_dof import write_chain_spec  # noqa: E402  (a sibling script, not a package)
 
 import rctcert.dynamics.batch as batch  # noqa: E402
 from rctcert.native.build import FLAGS, LARGE_FLAGS, compiler, flags_for  # noqa: E402
@@ -38,10 +38,7 @@ def sources(folder: Path, n: int) -> dict[str, str]:
     from rctcert.problem import resolve
     from rctcert.spec import load_spec
 
-    (folder / f"chain{n}.urdf").write_text(chain_urdf(n), encoding="utf-8")
-    spec = folder / f"spec{n}.toml"
-    spec.write_text(f'robot = "{folder / f"chain{n}.urdf"}"\n' + SPEC.format(n=n, samples=16),
-                    encoding="utf-8")
+    spec = write_chain_spec(folder, n, 16)
     got: dict[str, str] = {}
     real = batch.shared_library
 

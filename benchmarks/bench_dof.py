@@ -84,6 +84,15 @@ seed = 0
 """
 
 
+def write_chain_spec(folder: Path, n: int, samples: int) -> Path:
+    """``chain{n}.urdf`` and ``spec{n}.toml`` naming it (``robot``) in ``folder``: the spec."""
+    (folder / f"chain{n}.urdf").write_text(chain_urdf(n), encoding="utf-8")
+    spec = folder / f"spec{n}.toml"
+    spec.write_text(f'robot = "chain{n}.urdf"\n' + SPEC.format(n=n, samples=samples),
+                    encoding="utf-8")
+    return spec
+
+
 def run(folder: Path, n: int, samples: int, timeout: float) -> dict[str, object] | None:
     """One ``rctcert check`` of the n-joint chain; None when it exceeded ``timeout``."""
     urdf = folder / f"chain{n}.urdf"

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_dof import SPEC, chain_urdf  # noqa: E402  (a sibling script, not a package)
+from bench_dof import write_chain_spec  # noqa: E402  (a sibling script, not a package)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -73,11 +73,7 @@ def main() -> None:
         folder = Path(tmp)
         cases: list[tuple[str, Path]] = []
         for n in args.dofs:
-            (folder / f"chain{n}.urdf").write_text(chain_urdf(n), encoding="utf-8")
-            spec = folder / f"spec{n}.toml"
-            spec.write_text(f'robot = "{folder / f"chain{n}.urdf"}"\n'
-                            + SPEC.format(n=n, samples=args.samples), encoding="utf-8")
-            cases.append((f"chain{n}", spec))
+            cases.append((f"chain{n}", write_chain_spec(folder, n, args.samples)))
         cases += [(r, REPO / "specs" / f"{r}.toml") for r in args.robots]
         for name, spec in cases:
             runs: dict[str, list[tuple[float, float, dict[str, object]]]] = {"1": [], "0": []}

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_dof import SPEC, chain_urdf  # noqa: E402  (a sibling script, not a package)
+from bench_dof import write_chain_spec  # noqa: E402  (a sibling script, not a package)
 
 from rctcert.bounds.engine import BoundEngine  # noqa: E402
 from rctcert.dynamics.symbolic import Basis  # noqa: E402
@@ -48,10 +48,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.dofs:
             folder = Path(tmp)
-            (folder / f"chain{n}.urdf").write_text(chain_urdf(n), encoding="utf-8")
-            spec = folder / f"spec{n}.toml"
-            spec.write_text(f'robot = "chain{n}.urdf"\n' + SPEC.format(n=n, samples=64),
-                            encoding="utf-8")
+            spec = write_chain_spec(folder, n, 64)
             p = resolve(load_spec(spec))
             basis = Basis(p.robot.model, p.robot.payload_joint, p.robot.payload_placement)
             qs = np.random.default_rng(args.seed).uniform(p.q_min, p.q_max,
