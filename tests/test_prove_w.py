@@ -337,3 +337,20 @@ def test_verify_proof_fails_on_a_tampered_w_leaf(tmp_path) -> None:
     rep = verify(path, proof=True)
     assert not rep.ok
     assert any(W_KEY in str(m) for m in rep.mismatches), rep.render()
+
+
+@pytest.mark.parametrize("spec_name", ["ur5.toml", "panda.toml", "planar_2link.toml"])
+def test_friction_bound_is_above_its_exact_value(spec_name) -> None:
+    """φ = ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d from the floats, in ball arithmetic (arb, 200
+    bits): the float bound is certainly at least it (products and sums rounded up)."""
+    flint = pytest.importorskip("flint")
+    from rctcert.prove.targets import Models
+    from rctcert.prove.wtargets import friction_bound
+
+    p = resolve(load_spec(SPECS / spec_name))
+    flint.ctx.prec = 200
+    exact = (sum((flint.arb(float(v)) * flint.arb(float(q))) ** 2
+                 for v, q in zip(p.viscous, p.qdot_max, strict=True)).sqrt()
+             + sum(flint.arb(float(c)) ** 2 for c in p.coulomb).sqrt()
+             + flint.arb(float(p.spec.uncertainty.disturbance)))
+    assert flint.arb(friction_bound(Models(p))) >= exact
