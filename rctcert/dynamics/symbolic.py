@@ -116,6 +116,40 @@ def _angular_jacobian(n: int, cols: list[tuple[int, ca.SX]]) -> ca.SX:
     return jac
 
 
+def _body_forms(model: pin.Model, bodies: list[int], rot: list[ca.SX], pos: list[ca.SX],
+                ang_cols: list[list[tuple[int, ca.SX]]], q: ca.SX, x: ca.SX, y: ca.SX
+                ) -> ca.SX:
+    """``xᵀ M_k(q) y`` of every inertial body k, as a column, without forming M_k.
+
+    ``xᵀ M_k y = m_k (J_v x)·(J_v y) + (Rᵀ J_ω x)ᵀ I_k (Rᵀ J_ω y)``: the body's kinetic
+    co-energy at the velocities x and y. ``J_v x`` is one forward-mode derivative of all
+    the centres of mass at once (:func:`casadi.jtimes`), so the graph grows with the chain's
+    length where M_k's n² entries grow with its square. The refinement's NLPs are written on
+    these forms (:mod:`rctcert.refine.model`): their exact Hessians cost a fraction of the
+    matrices' (issue 13).
+    """
+    coms = ca.vertcat(*[pos[i] + ca.mtimes(rot[i], ca.DM(np.asarray(model.inertias[i].lever,
+                                                                      dtype=float)))
+                        for i in bodies])
+    vx, vy = ca.jtimes(coms, q, x), ca.jtimes(coms, q, y)
+    out = []
+    for k, i in enumerate(bodies):
+        inertia = model.inertias[i]
+        wx = _body_rate(rot[i], ang_cols[i], x)
+        wy = _body_rate(rot[i], ang_cols[i], y)
+        out.append(float(inertia.mass) * ca.dot(vx[3 * k:3 * k + 3], vy[3 * k:3 * k + 3])
+                   + ca.bilin(ca.DM(np.asarray(inertia.inertia, dtype=float)), wx, wy))
+    return ca.vertcat(*out) if out else ca.SX(0, 1)
+
+
+def _body_rate(rot: ca.SX, cols: list[tuple[int, ca.SX]], x: ca.SX) -> ca.SX:
+    """The body-frame angular velocity ``Rᵀ J_ω x`` at joint velocity x."""
+    world = ca.SX.zeros(3, 1)
+    for idx, axis in cols:
+        world = world + axis * x[idx]
+    return ca.mtimes(rot.T, world)
+
+
 def _flatten(mat: ca.SX) -> ca.SX:
     """Row-major flattening, so that numpy's reshape(n, n) reads it back."""
     return ca.reshape(mat.T, mat.numel(), 1)
@@ -187,6 +221,10 @@ class Basis:
         self.bodies_function: ca.Function = bodies_fn
         """q -> (M_k flat, ∂M_k/∂q flat, g_k), all bodies stacked; callable on SX/MX too."""
         self._bodies = BatchFunction(bodies_fn)
+        x, y = ca.SX.sym("x", n), ca.SX.sym("y", n)
+        self.forms_function: ca.Function = ca.Function(
+            "rct_body_forms", [q, x, y], [_body_forms(model, bodies, rot, pos, ang_cols, q, x, y)])
+        """(q, x, y) -> xᵀ M_k(q) y of every body, stacked (:func:`_body_forms`); on SX."""
 
         # A unit point mass at offset c (payload frame coordinates) from the payload frame.
         c = ca.SX.sym("c", 3)
@@ -201,6 +239,10 @@ class Basis:
         self.payload_function: ca.Function = payload_fn
         """(q, c) -> (M_p flat, ∂M_p/∂q flat, g_p) of a unit point mass; callable on SX/MX."""
         self._payload = BatchFunction(payload_fn)
+        self.payload_form_function: ca.Function = ca.Function(
+            "rct_payload_form", [q, c, x, y],
+            [ca.dot(ca.jtimes(point, q, x), ca.jtimes(point, q, y))])
+        """(q, c, x, y) -> xᵀ M_p(q, c) y of the unit point mass; on SX."""
 
     @property
     def compiled(self) -> bool:

@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from rctcert.refine.model import _Model
+from rctcert.refine.model import Form, _Model
 
 
 # ------------------------------------------------------------------------------------------
@@ -25,6 +25,7 @@ class _Builder:
         self.size = model.n
         self.g: list[ca.SX] = []
         self.warm: list[tuple[str, list[ca.SX], list[int]]] = []  # (kind, exprs, offsets)
+        self.forms = False  # whether a term's objective is a form rather than its matrix
 
     def _new(self, name: str) -> tuple[ca.SX, int]:
         x = ca.SX.sym(f"{name}{len(self.vars)}", self.n)
@@ -37,22 +38,26 @@ class _Builder:
         self.g.append(ca.dot(x, x))
         return x, offset
 
-    def eig(self, a: ca.SX, which: str) -> ca.SX:
+    def eig(self, a: ca.SX, which: str, form: Form | None = None) -> ca.SX:
         """xᵀAx over ‖x‖ = 1.
 
         Warm start: the eigenvector of λmax (``which="max"``), of λmin (``"min"``), or the
-        one the solve's sense asks for (``"auto"``).
+        one the solve's sense asks for (``"auto"``). ``form``, when given, is A's bilinear
+        form ``(x, y) -> xᵀAy`` written without the matrix (:mod:`rctcert.refine.model`):
+        the objective then uses it, and A only serves the warm start.
         """
         x, off = self._unit("x")
         self.warm.append(("eig_" + which, [a], [off]))
-        return ca.dot(x, ca.mtimes(a, x))
+        self.forms |= form is not None
+        return form(x, x) if form is not None else ca.dot(x, ca.mtimes(a, x))
 
-    def norm(self, a: ca.SX) -> ca.SX:
-        """xᵀAy over ‖x‖ = ‖y‖ = 1 (warm: the top singular pair)."""
+    def norm(self, a: ca.SX, form: Form | None = None) -> ca.SX:
+        """xᵀAy over ‖x‖ = ‖y‖ = 1 (warm: the top singular pair; ``form`` as in :meth:`eig`)."""
         x, ox = self._unit("x")
         y, oy = self._unit("y")
         self.warm.append(("svd", [a], [ox, oy]))
-        return ca.dot(x, ca.mtimes(a, y))
+        self.forms |= form is not None
+        return form(x, y) if form is not None else ca.dot(x, ca.mtimes(a, y))
 
     def vnorm(self, u: ca.SX) -> ca.SX:
         """xᵀu over ‖x‖ = 1 (warm: u/‖u‖)."""
@@ -60,12 +65,14 @@ class _Builder:
         self.warm.append(("vec", [u], [off]))
         return ca.dot(x, u)
 
-    def geig(self, a: ca.SX, b: ca.SX) -> ca.SX:
-        """xᵀAx over xᵀBx = 1 (warm: the top generalised eigenvector)."""
+    def geig(self, a: ca.SX, b: ca.SX, form_a: Form | None = None,
+             form_b: Form | None = None) -> ca.SX:
+        """xᵀAx over xᵀBx = 1 (warm: the top generalised eigenvector; forms as in :meth:`eig`)."""
         x, off = self._new("x")
-        self.g.append(ca.dot(x, ca.mtimes(b, x)))
+        self.g.append(form_b(x, x) if form_b is not None else ca.dot(x, ca.mtimes(b, x)))
         self.warm.append(("geig", [a, b], [off]))
-        return ca.dot(x, ca.mtimes(a, x))
+        self.forms |= form_a is not None or form_b is not None
+        return form_a(x, x) if form_a is not None else ca.dot(x, ca.mtimes(a, x))
 
 
 @dataclass
@@ -113,8 +120,9 @@ def _finish(model: _Model, bld: _Builder, objective: ca.SX, params: list[ca.SX],
     # IPOPT's absolute tolerances are relative ones whatever the constant's unit.
     scale = ca.SX.sym("scale")
     p = ca.vertcat(*params, scale)
-    nlp = {"x": ca.vertcat(*bld.vars), "f": sense * scale * objective, "g": ca.vertcat(*bld.g),
-           "p": p}
+    # Common subexpressions merged: the forms' calls each inline the kinematics.
+    nlp = {"x": ca.vertcat(*bld.vars), "f": ca.cse(sense * scale * objective),
+           "g": ca.cse(ca.vertcat(*bld.g)), "p": p}
     opts = dict(IPOPT_OPTIONS)
     opts["ipopt.max_iter"] = max_iter
     solver = ca.nlpsol("rct_refine", "ipopt", nlp, opts)
@@ -123,8 +131,11 @@ def _finish(model: _Model, bld: _Builder, objective: ca.SX, params: list[ca.SX],
     warm = [(k, offs) for k, _, offs in bld.warm]
     # A joint the NLP does not depend on (e.g. the first joint of an arm whose base axis is
     # vertical: M, C and g are invariant under it) is a flat direction that only slows IPOPT;
-    # it is held at the start (IPOPT removes fixed variables).
-    f_and_g = ca.vertcat(objective, *bld.g)
+    # it is held at the start (IPOPT removes fixed variables). Where terms are written as
+    # forms, their matrices say it: a form is the same function of q, but the kinematics it
+    # goes through depend structurally on joints the matrix's entries have shed.
+    f_and_g = (ca.vertcat(*(ca.vec(e) for e in exprs)) if bld.forms
+               else ca.vertcat(objective, *bld.g))
     free_q = np.array([ca.depends_on(f_and_g, model.q[i]) for i in range(model.n)], dtype=bool)
     return _NLP(solver, warm_fn, warm, bld.size, len(bld.g), free_q)
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -36,21 +36,35 @@ class _Affine:
     exact: bool
     matrix: bool
     weights: ca.SX | None  # NLP parameter, exact only
+    form: AffineForm | None = None
+    """``(c, x, y) -> xᵀ(c_0·base + Σ c_k T_k)y`` over the kept terms, written without the
+    matrices (matrix norms only): the objective then uses it, and the matrices only serve
+    the warm start."""
 
     def expression(self, bld: _Builder) -> ca.SX:
-        norm = bld.norm if self.matrix else bld.vnorm
         if self.zero:
             return ca.SX(0)
+        count = len(self.terms)
         if self.exact:
             assert self.weights is not None
             total = self.base if self.base is not None else ca.SX.zeros(*self.terms[0].shape)
             for k, t in enumerate(self.terms):
                 total = total + self.weights[k] * t
-            return norm(total)
-        out = norm(self.base) if self.base is not None else ca.SX(0)
-        for r, t in zip(self.radii, self.terms, strict=True):
-            out = out + float(r) * norm(t)
+            coef = [1.0] + [self.weights[k] for k in range(count)]
+            return self._norm(bld, total, coef)
+        out = (self._norm(bld, self.base, [1.0] + [0.0] * count) if self.base is not None
+               else ca.SX(0))
+        for k, (r, t) in enumerate(zip(self.radii, self.terms, strict=True)):
+            unit = [0.0] * (count + 1)
+            unit[k + 1] = 1.0
+            out = out + float(r) * self._norm(bld, t, unit)
         return out
+
+    def _norm(self, bld: _Builder, a: ca.SX, coef: Sequence[ca.SX | float]) -> ca.SX:
+        if not self.matrix:
+            return bld.vnorm(a)
+        form = self.form
+        return bld.norm(a, None if form is None else (lambda x, y: form(coef, x, y)))
 
     @property
     def zero(self) -> bool:
@@ -63,15 +77,29 @@ class _Affine:
         return ca.Function("rct_affine", inputs, outs)
 
 
+AffineForm = Callable[[Sequence[ca.SX | float], ca.SX, ca.SX], ca.SX]
+"""``(c, x, y) -> xᵀ(c_0·base + Σ_k c_k T_k)y``."""
+
+
 def _affine(base: ca.SX | None, terms: list[ca.SX], radii: np.ndarray, *, exact: bool,
-            matrix: bool, tag: str) -> _Affine:
+            matrix: bool, tag: str, form: AffineForm | None = None) -> _Affine:
+    """The kept terms; ``form`` takes the coefficients of ``[base, *terms]`` (all of them)."""
     keep = [k for k, (t, r) in enumerate(zip(terms, radii, strict=True))
             if r > 0 and not _is_zero(t)]
     if base is not None and _is_zero(base):
         base = None
     weights = ca.SX.sym(f"w_{tag}", len(keep)) if exact and keep else None
+    kept_form = None
+    if form is not None:
+        full = form
+
+        def kept_form(coef: Sequence[ca.SX | float], x: ca.SX, y: ca.SX) -> ca.SX:
+            every: list[ca.SX | float] = [coef[0]] + [0.0] * len(terms)
+            for c, k in zip(coef[1:], keep, strict=True):
+                every[k + 1] = c
+            return full(every, x, y)
     return _Affine(base, [terms[k] for k in keep], np.asarray(radii, float)[keep], exact,
-                   matrix, weights)
+                   matrix, weights, kept_form)
 
 
 def _best_pattern(base: np.ndarray, terms: np.ndarray, radii: np.ndarray, matrix: bool
@@ -137,8 +165,12 @@ class _EigFamily:
         coef = ca.SX.sym("coef", 4)  # sgn, a, b, d
         bld = _Builder(model)
         a = coef[1] * model.m_up + coef[2] * model.m_lo + coef[3] * model.mc
-        self.nlp = _finish(model, bld, coef[0] * bld.eig(a, "auto"), [coef, model.c], None,
-                           max_iter)
+
+        def form(x: ca.SX, y: ca.SX) -> ca.SX:
+            return (coef[1] * model.m_up_form(x, y) + coef[2] * model.m_lo_form(x, y)
+                    + coef[3] * model.mc_form(x, y))
+        self.nlp = _finish(model, bld, coef[0] * bld.eig(a, "auto", form), [coef, model.c],
+                           None, max_iter)
 
 
 class _EigView(_Problem):
@@ -168,73 +200,59 @@ class _VelocityNorm(_Problem):
     """
 
     def __init__(self, name: str, model: _Model, matrix: Callable[[ca.SX], ca.SX | None],
-                 velocity: VelocityBox, max_iter: int):
+                 form: Callable[[ca.SX, ca.SX, ca.SX], ca.SX], velocity: VelocityBox,
+                 max_iter: int):
         self.name, self.kind, self.velocity = name, "sup", velocity
         v = ca.SX.sym("v", model.n)
         a = matrix(v)
         assert a is not None
         bld = _Builder(model)
-        self.nlp = _finish(model, bld, bld.norm(a), [v], "sup", max_iter)
+        self.nlp = _finish(model, bld, bld.norm(a, lambda x, y: form(x, y, v)), [v], "sup",
+                           max_iter)
 
     def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
         return self.velocity.vertex(int(wit["qdot"]))
 
 
 class _DeltaParts:
-    """The three parameter-box sups of ‖w‖ (and ``dC_max``) with their NLP parameters."""
+    """The parameter-box sup of ‖ΔC‖ (``dC_max``) with its NLP parameters."""
 
     def __init__(self, engine: BoundEngine, model: _Model):
-        n = model.n
         self.engine, self.model = engine, model
         radii = engine.radii
         m_mid = engine.m_mid
         # ΔC = C_nom − C_c + m_mid C_p  +  Σ δ_k C_k + δ_p C_p
         self.c_dc = ca.SX.sym("c_dc", 3)
-        self.v = ca.SX.sym("v", n)
-        sub = ca.Function("rct_sub", [model.q, model.c], [model.m_p, *model.d_p, model.g_p])
-        _, *dp_c = sub(model.q, self.c_dc)[:n + 1]
+        self.v = ca.SX.sym("v", model.n)
+        sub = ca.Function("rct_sub", [model.q, model.c], [model.m_p, *model.d_p])
+        _, *dp_c = sub(model.q, self.c_dc)
         c_p = _coriolis(dp_c, self.v)
-        base = None if model.coriolis_model == "nominal" else _coriolis(model.d0, self.v)
+        nominal_base = model.coriolis_model != "nominal"  # else C_nom − C_c = 0
+        base = _coriolis(model.d0, self.v) if nominal_base else None
         if m_mid != 0:
             base = m_mid * c_p if base is None else base + m_mid * c_p
         terms = [_coriolis(d, self.v) for d in model.d_k] + [c_p]
-        self.dc = _affine(base, terms, radii, exact=engine.params_exact, matrix=True, tag="dc")
+
+        def form(coef: Sequence[ca.SX | float], x: ca.SX, y: ca.SX) -> ca.SX:
+            """The Christoffel form of ``coef · [base, bodies, payload]``'s inertias."""
+            def mass(a: ca.SX, b: ca.SX) -> ca.SX:
+                bodies = model.body_forms(a, b)
+                out: ca.SX = ca.SX(0)
+                if nominal_base and not _zero(coef[0]):
+                    out = out + coef[0] * sum(bodies[1:], bodies[0])
+                for c, f in zip(coef[1:-1], bodies, strict=True):
+                    if not _zero(c):
+                        out = out + c * f
+                pay = coef[-1] + coef[0] * m_mid
+                if _zero(pay):
+                    return out
+                return out + pay * model.payload_form(a, b, self.c_dc)
+            return model.coriolis_form(mass, x, y, self.v)
+
+        self.dc = _affine(base, terms, radii, exact=engine.params_exact, matrix=True, tag="dc",
+                          form=form)
         self.dc_eval = self.dc.evaluator([model.q, self.c_dc, self.v])
-        # ΔM q̈_d = (M0 − M_c + m_mid M_p) a + Σ δ_k M_k a + δ_p M_p a  (linear in a)
-        self.c_ma = ca.SX.sym("c_ma", 3)
-        self.a = ca.SX.sym("a", n)
-        mp_a = sub(model.q, self.c_ma)[0]
-        base_m = None if model.inertia == "nominal" else model.m0 - model.mc
-        if m_mid != 0:
-            base_m = m_mid * mp_a if base_m is None else base_m + m_mid * mp_a
-        mats = list(model.m_k) + [mp_a]
-        self.ma = _affine(None if base_m is None else ca.mtimes(base_m, self.a),
-                          [ca.mtimes(m, self.a) for m in mats], radii,
-                          exact=engine.accel_exact, matrix=False, tag="ma")
-        zero_m = ca.SX.zeros(n, n)
-        self.ma_eval = ca.Function("rct_ma", [model.q, self.c_ma],
-                                   [base_m if base_m is not None else zero_m, *mats])
-        # Δg = g0 − g_c + m_mid g_p + Σ δ_k g_k + δ_p g_p
-        self.c_g = ca.SX.sym("c_g", 3)
-        gp = sub(model.q, self.c_g)[n + 1]
-        base_g = None if model.gravity == "nominal" else model.g0
-        if m_mid != 0:
-            base_g = m_mid * gp if base_g is None else base_g + m_mid * gp
-        self.dg = _affine(base_g, list(model.g_k) + [gp], radii, exact=engine.gravity_exact,
-                          matrix=False, tag="dg")
-        zero_g = ca.SX.zeros(n, 1)
-        self.dg_eval = ca.Function("rct_dg", [model.q, self.c_g],
-                                   [base_g if base_g is not None else zero_g,
-                                    *model.g_k, gp])
-        self.keep_ma = self._kept(mats, radii)
-        self.keep_g = self._kept(list(model.g_k) + [gp], radii)
 
-    @staticmethod
-    def _kept(terms: list[ca.SX], radii: np.ndarray) -> list[int]:
-        return [k for k, (t, r) in enumerate(zip(terms, radii, strict=True))
-                if r > 0 and not _is_zero(t)]
-
-    # -- parameters of each part at a start ----------------------------------------------
     def dc_params(self, q0: np.ndarray, wit: Mapping[str, int]) -> list[np.ndarray]:
         e = self.engine
         c = e.payload_positions[int(wit.get("payload_position", 0))]
@@ -247,48 +265,10 @@ class _DeltaParts:
             out.append(choice[1:])
         return out
 
-    def ma_params(self, q0: np.ndarray) -> list[np.ndarray]:
-        e = self.engine
-        acc = e.accel_vertices
-        best: tuple[float, list[np.ndarray]] = (-1.0, [])
-        for c in (e.payload_positions if e.has_payload else e.payload_positions[:1]):
-            base_m, *mats = (np.array(m) for m in self.ma_eval(q0, c))
-            base = acc @ base_m.T  # (A, n)
-            terms = np.einsum("kij,aj->aki", np.stack([mats[k] for k in self.keep_ma]), acc) \
-                if self.keep_ma else np.zeros((len(acc), 0, len(q0)))
-            if self.ma.exact:
-                choice, val = _best_pattern(base, terms, self.ma.radii, False)
-                params = [c, acc[int(choice[0])]]
-                params += [choice[1:]] if self.ma.weights is not None else []
-            elif not len(acc):  # above the budget: the grouped bound's attained vertex
-                y = np.stack([base_m] + [mats[k] for k in self.keep_ma])[None]
-                res = e.accel_box.sup(y, np.concatenate([[1.0], self.ma.radii]))
-                val, params = float(res.value[0]), [c, e.accel_box.vertex(res.index[0])]
-            else:
-                vals = (np.linalg.norm(base, axis=-1)
-                        + np.linalg.norm(terms, axis=-1) @ self.ma.radii)
-                i = int(np.argmax(vals))
-                val, params = float(vals[i]), [c, acc[i]]
-            if val > best[0]:
-                best = (val, params)
-        return best[1]
 
-    def dg_params(self, q0: np.ndarray) -> list[np.ndarray]:
-        e = self.engine
-        best: tuple[float, list[np.ndarray]] = (-1.0, [])
-        for c in (e.payload_positions if e.has_payload else e.payload_positions[:1]):
-            base, *terms = (np.array(g).reshape(-1) for g in self.dg_eval(q0, c))
-            kept = np.stack([terms[k] for k in self.keep_g]) if self.keep_g else np.zeros((0,
-                                                                                          len(q0)))
-            if self.dg.exact:
-                choice, val = _best_pattern(base[None], kept[None], self.dg.radii, False)
-                params = [c] + ([choice[1:]] if self.dg.weights is not None else [])
-            else:
-                val = float(np.linalg.norm(base) + np.linalg.norm(kept, axis=-1) @ self.dg.radii)
-                params = [c]
-            if val > best[0]:
-                best = (val, params)
-        return best[1]
+def _zero(c: ca.SX | float) -> bool:
+    """Whether a coefficient is the number zero (a symbol never is)."""
+    return isinstance(c, float | int) and c == 0
 
 
 class _DeltaC(_Problem):
@@ -304,27 +284,6 @@ class _DeltaC(_Problem):
 
     def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
         return np.concatenate(self.parts.dc_params(q0, wit))
-
-
-class _W(_Problem):
-    """``w_max``: (sup‖ΔM q̈_d‖ + ‖q̇_d‖ sup‖ΔC‖ + sup‖Δg‖ + friction) / λmin(M_lo)."""
-
-    def __init__(self, parts: _DeltaParts, engine: BoundEngine, model: _Model, max_iter: int):
-        self.name, self.kind, self.parts = "w_max", "sup", parts
-        bld = _Builder(model)
-        numerator = (parts.ma.expression(bld) + engine.qd_dot_norm * parts.dc.expression(bld)
-                     + parts.dg.expression(bld) + engine.friction_norm)
-        objective = numerator / bld.eig(model.m_lo, "min")
-        params = [parts.c_dc, parts.v]
-        params += [parts.dc.weights] if parts.dc.weights is not None else []
-        params += [parts.c_ma, parts.a] + ([parts.ma.weights] if parts.ma.weights is not None
-                                           else [])
-        params += [parts.c_g] + ([parts.dg.weights] if parts.dg.weights is not None else [])
-        self.nlp = _finish(model, bld, objective, params, "sup", max_iter)
-
-    def params(self, q0: np.ndarray, wit: Mapping[str, int]) -> np.ndarray:
-        return np.concatenate(self.parts.dc_params(q0, wit) + self.parts.ma_params(q0)
-                              + self.parts.dg_params(q0))
 
 
 # ------------------------------------------------------------------------------------------
@@ -371,20 +330,19 @@ def _problem(engine: BoundEngine, cache: _Cache, name: str) -> _Problem | str:
             cache.eig = _EigFamily(m, it)
         prob = _EigView(name, cache.eig, pos)
     elif name == "kappa_life":
-        prob = _Rayleigh(name, "sup", m,
-                         lambda b: b.eig(m.m_up, "max") / b.eig(m.mc, "min"), True, pos, it)
+        prob = _Rayleigh(name, "sup", m, lambda b: b.eig(m.m_up, "max", m.m_up_form)
+                         / b.eig(m.mc, "min", m.mc_form), True, pos, it)
     elif name == "kappa_relax":
-        prob = _Rayleigh(name, "sup", m, lambda b: b.geig(m.m_up, m.mc), True, pos, it)
+        prob = _Rayleigh(name, "sup", m, lambda b: b.geig(m.m_up, m.mc, m.m_up_form, m.mc_form),
+                         True, pos, it)
     elif name == "Cc_max":
-        prob = _VelocityNorm(name, m, m.c_c, engine.velocity, it)
+        prob = _VelocityNorm(name, m, m.c_c, m.c_c_form, engine.velocity, it)
     elif name == "Mcdot_max":
-        prob = _VelocityNorm(name, m, m.mc_dot, engine.velocity, it)
-    elif name in ("dC_max", "w_max"):
+        prob = _VelocityNorm(name, m, m.mc_dot, m.mc_dot_form, engine.velocity, it)
+    elif name == "dC_max":
         if cache.parts is None:
             cache.parts = _DeltaParts(engine, m)
-        if name == "w_max":
-            prob = _W(cache.parts, engine, m, it)
-        elif cache.parts.dc.zero:
+        if cache.parts.dc.zero:
             prob = f"{NOT_REFINED}: ΔC is identically zero (no uncertainty in C)"
         else:
             prob = _DeltaC(cache.parts, m, it)

@@ -51,7 +51,7 @@ def field(key: str, v: Any) -> dict[str, Any]:
 def checks(cert: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Every check of ``cert`` (the known ones always), as the template shows it."""
     stored = cert.get("checks") or {}
-    out = []
+    out: list[dict[str, Any]] = []
     for key in [*CHECKS, *(k for k in stored if k not in CHECKS)]:
         c = stored.get(key)
         if not isinstance(c, Mapping):
