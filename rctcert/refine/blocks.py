@@ -19,6 +19,7 @@ from rctcert.bounds.blocks import BlockEngine
 from rctcert.bounds.constants import CONSTANTS, W_KEYS, Bound
 from rctcert.bounds.residual import SPLIT_KEYS
 from rctcert.refine.driver import refine
+from rctcert.refine.nlp import MAX_ITER
 from rctcert.refine.result import DERIVED, NOT_REFINED, REFINED_BY, Refinement
 
 MAX_COMBINED = ("M_max", "Mc_max", "Cc_max", "dC_max", "Mcdot_max", "kappa_relax")
@@ -32,7 +33,7 @@ _BOX = ("the region is a box, so the blocks' configurations vary independently")
 
 
 def refine_blocks(engine: BlockEngine, bounds: dict[str, Bound], qs: np.ndarray, *,
-                  starts: int | dict[str, int] | None = None, max_iter: int = 100,
+                  starts: int | dict[str, int] | None = None, max_iter: int = MAX_ITER,
                   rounds: int = 2, workers: int | None = None) -> dict[str, Refinement]:
     """Refine every constant of a tree robot block by block, then combine the blocks.
 

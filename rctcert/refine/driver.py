@@ -13,7 +13,7 @@ import numpy as np
 from rctcert.bounds.constants import CONSTANT_BY_NAME, CONSTANTS, PRODUCT_BY_NAME, PRODUCTS, Bound
 from rctcert.bounds.engine import BoundEngine, default_workers, w_split, w_split_rows, w_terms
 from rctcert.refine.direct import BUDGET_BASIS, BUDGET_NOTE, STATUS, refine_w
-from rctcert.refine.nlp import _NLP, RESOLVE_GAIN, _warm_start
+from rctcert.refine.nlp import _NLP, MAX_ITER, RESOLVE_GAIN, _warm_start
 from rctcert.refine.problems import _WITNESS_OF, _cache, _Problem, _problem
 from rctcert.refine.products import refine_products, search_groups
 from rctcert.refine.result import DERIVED, REFINED_BY, Refinement
@@ -189,12 +189,15 @@ def _refine_one(engine: BoundEngine, prob: _Problem, bound: Bound, qs: np.ndarra
                       refined_at)
 
 
-def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts,
-              max_iter: int) -> Refinement:
+W_BATCHES = 50
+"""Most batches of ‖w‖'s pattern search (:func:`rctcert.refine.direct.refine_w`)."""
+
+
+def _refine_w(engine: BoundEngine, bound: Bound, qs: np.ndarray, pre: _Starts) -> Refinement:
     """``w_max`` by the pattern search of :mod:`rctcert.refine.direct` (same quantity)."""
     idx = pre.idx["w_max"]
     sampled = float(bound.value)
-    best, q, batches, seconds, capped = refine_w(engine, bound, qs, idx, max(1, max_iter // 2))
+    best, q, batches, seconds, capped = refine_w(engine, bound, qs, idx, W_BATCHES)
     check = engine.evaluate(q[None, :])
     refined = float(check.values["w_max"][0])  # the engine's value at q (= best)
     refined_at = _at(engine, bound, q, {})
@@ -293,7 +296,7 @@ def _refine_named(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarr
         t0 = time.perf_counter()
         bound = bounds[name]
         if name == "w_max":
-            out.append(_refine_w(engine, bound, qs, pre, max_iter))
+            out.append(_refine_w(engine, bound, qs, pre))
             continue
         prob = _problem(engine, cache, name)
         if isinstance(prob, str):
@@ -311,7 +314,7 @@ def _refine_in_worker(names: tuple[str, ...]) -> list[Refinement]:
 
 
 def refine(engine: BoundEngine, bounds: Mapping[str, Bound], qs: np.ndarray, *,
-           starts: int | Mapping[str, int] | None = None, max_iter: int = 100,
+           starts: int | Mapping[str, int] | None = None, max_iter: int = MAX_ITER,
            rounds: int = 2, names: Sequence[str] | None = None,
            workers: int | None = None) -> dict[str, Refinement]:
     """Refine every q-dependent sampled bound by local NLPs from the best samples.

@@ -97,6 +97,11 @@ RESOLVE_GAIN = 1e-3
 worse and the engine's value exceeds the NLP's by more than this fraction (on ur5 smaller
 gains re-solved for 0.003 % on ‖w‖)."""
 
+MAX_ITER = 300
+"""IPOPT's iteration limit per solve (the default of :func:`rctcert.refine.refine`). On the
+12-joint bench_dof chain κ_life's NLP needs 94–163 iterations from its 8 starts; at 100,
+five stopped short and the best refined value came out 7.7e-6 below the converged one."""
+
 IPOPT_OPTIONS: Mapping[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",

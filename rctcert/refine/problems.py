@@ -14,7 +14,7 @@ from rctcert.bounds.engine import BoundEngine
 from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import sign_patterns
 from rctcert.refine.model import _coriolis, _is_zero, _Model
-from rctcert.refine.nlp import _NLP, _Builder, _finish, _sense
+from rctcert.refine.nlp import _NLP, MAX_ITER, _Builder, _finish, _sense
 from rctcert.refine.result import NOT_REFINED
 
 
@@ -295,7 +295,7 @@ class _Cache:
     problems: dict[str, _Problem | str] = field(default_factory=dict)
     parts: _DeltaParts | None = None
     eig: _EigFamily | None = None
-    max_iter: int = 100
+    max_iter: int = MAX_ITER
 
 
 _CACHE: weakref.WeakKeyDictionary[BoundEngine, _Cache] = weakref.WeakKeyDictionary()
