@@ -83,6 +83,30 @@ def brute_margin(a: np.ndarray, m: np.ndarray, mu: float) -> float:
                         + mu * np.linalg.norm(x @ m.T, axis=1)))
 
 
+def batch_sdp(c: lmi.Cor2, reference: float) -> float:
+    """The batch SDP itself: ``min k s.t. ∃ ε_i: X_i(k, ε_i) ≼ 0`` at every state at once.
+
+    The reference for :func:`rctcert.checks.sdp.gain_common`, which takes the largest
+    per-state gain instead (the problem decouples); same congruent scaling as the package.
+    """
+    n, size = c.M.shape[-1], len(c.M)
+    b, g, _, w = c.whitened()
+    eps0 = c.eps_unit()
+    s = max(abs(reference), 1e-12)
+    z, e = cp.Variable(), cp.Variable(size)
+    eye = np.eye(n)
+    cons = []
+    for i in range(size):
+        off = c.mu * np.sqrt(s / eps0[i]) / s * w[i]
+        x = cp.bmat([[lmi.sym(b[i]) / s - z * eye + e[i] * (eps0[i] / s) * lmi.sym(g[i]), off],
+                     [off.T, -e[i] * eye]])
+        cons.append(0.5 * (x + x.T) << 0)
+    problem = cp.Problem(cp.Minimize(z), cons)
+    sdp._solve(problem)
+    assert problem.status == cp.OPTIMAL
+    return float(z.value) * s
+
+
 @pytest.mark.parametrize("n", [2, 3])
 def test_sdp_gain_matches_dense_search_on_random_cases(n: int) -> None:
     rng = np.random.default_rng(10 + n)
@@ -90,7 +114,7 @@ def test_sdp_gain_matches_dense_search_on_random_cases(n: int) -> None:
     golden = c.gain()
     each = sdp.gain_per_state(c, golden.upper)
     assert each.all_ok, each.solver_status
-    batch = sdp.gain_batch(c, float(golden.upper.max()))
+    batch = sdp.gain_common(c, each, float(golden.upper.max()))
     assert batch.all_ok
     ref = np.array([brute_gain(c.B[i], c.M[i], c.Mc[i], MU) for i in range(len(c.M))])
     np.testing.assert_allclose(each.certified, ref, rtol=SDP_RTOL)
@@ -99,6 +123,9 @@ def test_sdp_gain_matches_dense_search_on_random_cases(n: int) -> None:
     assert np.all(golden.lower <= ref * (1 + GRID_RTOL))
     assert np.all(each.certified >= ref * (1 - GRID_RTOL))
     assert batch.certified[0] == pytest.approx(ref.max(), rel=SDP_RTOL)
+    # ... which is the batch SDP's optimum: its constraints share only k.
+    assert batch.certified[0] == pytest.approx(batch_sdp(c, float(golden.upper.max())),
+                                               rel=SDP_RTOL)
 
 
 def test_sdp_margin_matches_dense_search() -> None:
@@ -139,6 +166,10 @@ def test_sdp_gain_matches_dense_search_on_planar_arm(planar_states) -> None:
     assert each.all_ok
     ref = np.array([brute_gain(c.B[i], c.M[i], c.Mc[i], c.mu) for i in range(len(st))])
     np.testing.assert_allclose(each.certified, ref, rtol=SDP_RTOL)
+    common = sdp.gain_common(c, each, float(each.value.max()))
+    assert common.all_ok
+    assert common.certified[0] == pytest.approx(batch_sdp(c, float(each.value.max())),
+                                                rel=SDP_RTOL)
     # ... and is far below the closed form it refines.
     assert ref.max() < result.thresholds["k_cor2"].value
 
@@ -188,7 +219,7 @@ def test_solver_failure_is_reported_never_a_pass(monkeypatch, failure: str) -> N
     c = random_case(np.random.default_rng(7), 3, 3)
     monkeypatch.setattr(sdp, "_solve", broken)
     each = sdp.gain_per_state(c, c.gain().upper)
-    batch = sdp.gain_batch(c, 1.0)
+    batch = sdp.gain_common(c, each, 1.0)
     assert not each.ok.any() and not batch.ok.any()
     assert all(s != cp.OPTIMAL for s in each.solver_status)
 

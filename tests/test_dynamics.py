@@ -230,3 +230,13 @@ def test_compiled_and_virtual_machine_agree(monkeypatch):
                  (compiled.payload(qs, offset), vm.payload(qs, offset))):
         for x, y in ((a.M, b.M), (a.dM, b.dM), (a.g, b.g)):
             assert rel(x, y) <= TOL["compiled_vs_vm"]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_masses_alone_are_the_bodies_inertias(name):
+    """``Basis.masses`` (M alone, in the virtual machine) is ``bodies().M``, bit for bit:
+    the same expressions, and the compiled model is built without contraction of
+    multiply-adds (rctcert.native.build), as the machine evaluates them."""
+    robot, basis, q_min, q_max = loaded(name)
+    qs = rng_for(name, 6).uniform(q_min, q_max, size=(N_MIRROR, robot.dof))
+    assert np.array_equal(basis.masses(qs), basis.bodies(qs).M)

@@ -44,28 +44,26 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
         selection: How the states were chosen (:func:`rctcert.checks.worst_states.select_states`).
 
     Returns:
-        The entry, and the batch SDP's smallest gain k_sdp (1/s; None when it failed).
+        The entry, and k_sdp: the smallest gain that holds at every state (1/s; None when
+        it failed).
 
     """
     c = st.cor2(mu)
     golden = c.gain()
     each = sdp.gain_per_state(c, golden.upper)
-    batch = sdp.gain_batch(c, float(golden.upper.max()))
+    batch = sdp.gain_common(c, each, float(golden.upper.max()))
     k_batch = float(batch.certified[0]) if batch.all_ok else None
     problems: list[str] = []
     if not each.all_ok:
         problems.append(f"per-state SDP: {int((~each.ok).sum())} of {len(st)} solutions "
                         "failed the solver or the re-check")
-    if not batch.all_ok:
-        problems.append("batch SDP: the solution failed the solver or the re-check")
+    elif not batch.all_ok:
+        problems.append("common gain: the largest per-state gain failed the re-check at "
+                        "some state")
     agree_each = sdp.agreement(each, golden)
     if each.all_ok and np.max(agree_each) > sdp.AGREE_RTOL:
         problems.append(f"per-state SDP gains differ from the solver-free bracket by up to "
                         f"{np.max(agree_each):.2g} (relative)")
-    if k_batch is not None and each.all_ok:
-        gap = abs(k_batch - float(each.certified.max())) / abs(k_batch)
-        if gap > sdp.AGREE_RTOL:
-            problems.append(f"batch SDP gain differs from the largest per-state gain by {gap:.2g}")
     worst = int(worst_index(np.where(np.isfinite(each.value), each.value, golden.upper)))
     entry: dict[str, Any] = {
         "status": CheckStatus.INCONCLUSIVE,
@@ -77,9 +75,11 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
         "samples": len(st),
         "definition": ("Corollary 2 at a state: sym(M L − k_v M_c + C_c) ≺ 0 for every L with "
                        "‖L − μI‖ ≤ μ; by Petersen's lemma iff [[A + (ε/4)M², μI], [μI, −εI]] ≺ 0 "
-                       "for some ε > 0, A = sym(C_c) + μM − k_v M_c (theory.md). k_min: one SDP "
-                       "over all the states; margin: the largest, over the states and over L, "
-                       "of λmax(sym(M L − k_v M_c + C_c)) (negative: holds)."),
+                       "for some ε > 0, A = sym(C_c) + μM − k_v M_c (theory.md). k_min: the "
+                       "smallest k_v that holds at every state, one ε per state (the largest "
+                       "per-state SDP gain: that problem decouples), re-checked at every "
+                       "state; margin: the largest, over the states and over L, of "
+                       "λmax(sym(M L − k_v M_c + C_c)) (negative: holds)."),
         "selection": selection,
         "per_state": {
             "k_min_max": _num(each.certified.max()) if each.all_ok else None,
@@ -127,7 +127,10 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
 
 def k_sdp_entry(k_sdp: float | None, entry: dict[str, Any], result: CheckInputs
                 ) -> dict[str, Any]:
-    """``thresholds.k_sdp``: the batch SDP's gain (1/s) beside the closed-form thresholds."""
+    """``thresholds.k_sdp``: the smallest gain that holds at every worst state (1/s).
+
+    Shown beside the closed-form thresholds.
+    """
     closed = result.thresholds["k_cor2"].value
     return {
         "value": k_sdp,

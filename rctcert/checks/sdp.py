@@ -5,11 +5,12 @@ The LMI of theory.md, at a state,
     X(k_v, ε, t) = [ A(k_v) − tI + (ε/4) M²   μ I ]
                    [ μ I                      −ε I ]  ≼ 0,   A = sym(C_c) + μM − k_v M_c,
 
-is solved three ways: per state for the smallest k_v (t = 0), per state for the margin at
-the configured k_v (the smallest t: the worst case over L of λmax(sym(ML − k_v M_c + C_c)),
-kg·m²/s), and once over the whole batch for one k_v that serves every state (one ε per
-state). The solver sees a congruent, scaled copy of X (``diag(M_c^-½, c I)/√s``: the gain in
-units of a reference value, ε in units of 2μ/λmax(M), both diagonal blocks of order one); the
+is solved two ways: per state for the smallest k_v (t = 0), and per state for the margin
+at the configured k_v (the smallest t: the worst case over L of
+λmax(sym(ML − k_v M_c + C_c)), kg·m²/s). The one k_v that serves every state (one ε per
+state) is the largest per-state gain (:func:`gain_common`: that problem decouples). The
+solver sees a congruent, scaled copy of X (``diag(M_c^-½, c I)/√s``: the gain in units of
+a reference value, ε in units of 2μ/λmax(M), both diagonal blocks of order one); the
 re-check uses X itself.
 
 **Nothing the solver says is trusted.** A returned (k, ε) is accepted only when
@@ -173,33 +174,27 @@ def gain_per_state(c: Cor2, reference: np.ndarray) -> SdpSolution:
     return recheck_gain(c, value, eps, status, s)
 
 
-def gain_batch(c: Cor2, reference: float) -> SdpSolution:
-    """One SDP: the smallest k_v for which Corollary 2 holds at every state (own ε each)."""
-    n, size = c.M.shape[-1], len(c.M)
-    b, g, _, w = c.whitened()
-    eps0 = c.eps_unit()
+def gain_common(c: Cor2, each: SdpSolution, reference: float) -> SdpSolution:
+    """The smallest k_v for which Corollary 2 holds at every state, from the per-state SDPs.
+
+    The batch SDP ``min k s.t. ∃ ε_i > 0: X_i(k, ε_i) ≼ 0 at every state i`` decouples: its
+    constraints share only k, and each state's feasible k form a half-line ``[k_i, ∞)``
+    (X_i falls with k, as ``−k M_c`` with M_c ≻ 0). So its optimum is ``max_i k_i``, each
+    state keeping its own ε_i, and no second solve is needed (at 20 joints the batch SDP
+    cost 34 s against 20 s for all 64 per-state ones; ``tests/test_checks_sdp.py`` solves it
+    as the reference). The common k is re-checked at every state, with that state's ε.
+
+    Args:
+        c: The states.
+        each: :func:`gain_per_state` at those states.
+        reference: A positive gain scale (the re-check's inflation floor).
+
+    """
+    size = len(each.value)
+    k = float(np.max(each.value)) if np.all(np.isfinite(each.value)) else np.nan
     s = max(abs(reference), 1e-12)
-    z = cp.Variable()
-    e = cp.Variable(size)
-    eye = np.eye(n)
-    cons = []
-    for i in range(size):
-        cc = np.sqrt(s / eps0[i])
-        off = c.mu * cc / s * w[i]
-        x = cp.bmat([[sym(b[i]) / s - z * eye + e[i] * (eps0[i] / s) * sym(g[i]), off],
-                     [off.T, -e[i] * eye]])
-        cons.append(0.5 * (x + x.T) << 0)
-    problem = cp.Problem(cp.Minimize(z), cons)
-    try:
-        _solve(problem)
-        st = str(problem.status)
-    except (cp.error.SolverError, ValueError, ArithmeticError) as err:
-        st = f"error: {err}"
-    if z.value is None or e.value is None:
-        k, eps = np.nan, np.full(size, np.nan)
-    else:
-        k, eps = float(z.value) * s, np.asarray(e.value, float) * eps0
-    return recheck_gain(c, np.full(size, k), eps, [st] * size, np.full(size, s), batch=True)
+    return recheck_gain(c, np.full(size, k), each.eps, list(each.solver_status),
+                        np.full(size, s), batch=True)
 
 
 def margin_per_state(c: Cor2, kv: float) -> SdpSolution:

@@ -34,6 +34,8 @@ chosen block by block instead of over every vertex
 CHAIN_VELOCITY_LIMIT = 1024
 """Velocity vertices (both signs) of a chain's box above which the worst velocity is
 chosen group by group of joints (a local search) instead of over every vertex."""
+SCREEN_CACHE_DOUBLES = 1 << 24
+"""Doubles (128 MiB) of per-configuration terms :meth:`StateModel._screening_terms` keeps."""
 GROUP_JOINTS = 8
 """Most joints of one group of that local search (2^8 vertices, both signs, per group)."""
 
@@ -108,6 +110,7 @@ class StateModel:
         limit = BLOCK_VELOCITY_LIMIT if self.tree else CHAIN_VELOCITY_LIMIT
         self.blocks: list[list[int]] | None = (
             groups if len(groups) >= 2 and whole > limit else None)
+        self._screen_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def evaluate(self, q: np.ndarray, qdot: np.ndarray, scales: np.ndarray,
                  payload_mass: np.ndarray, payload_offset: np.ndarray,
@@ -136,12 +139,28 @@ class StateModel:
                   payload_mass: np.ndarray, payload_offset: np.ndarray, *,
                   real_coriolis: bool
                   ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
-        """M, ∂M/∂q (if asked), M_c and C_c; the model is evaluated once per distinct q."""
+        """M, ∂M/∂q (if asked), M_c and C_c; the model is evaluated once per distinct q.
+
+        Screening (no real Coriolis matrix) at rest needs M alone (``Basis.masses``);
+        screening at velocities reuses each configuration's terms across calls
+        (:meth:`_screening_terms`).
+        """
         uq, inv = np.unique(q, axis=0, return_inverse=True)
         inv = inv.reshape(-1)
-        bt = self.basis.bodies(uq)
-        m = np.einsum("nk,nkij->nij", scales, bt.M[inv])
-        dm = np.einsum("nk,nkijl->nijl", scales, bt.dM[inv]) if real_coriolis else None
+        ctl = self.engine.controller
+        dm_k = gamma_c = None
+        if real_coriolis:
+            bt = self.basis.bodies(uq)
+            m_k, dm_k = bt.M, bt.dM
+            mc, _, gamma_c, _ = ctl.batch(bt.M.sum(axis=1), bt.dM.sum(axis=1),
+                                          bt.g.sum(axis=1))
+        elif not np.any(qdot):  # C_c = 0
+            m_k = self.basis.masses(uq)
+            mc = ctl.batch_mass(m_k.sum(axis=1))
+        else:
+            m_k, mc, gamma_c = self._screening_terms(uq)
+        m = np.einsum("nk,nkij->nij", scales, m_k[inv])
+        dm = np.einsum("nk,nkijl->nijl", scales, dm_k[inv]) if dm_k is not None else None
         offsets = np.broadcast_to(np.asarray(payload_offset, float), (len(q), 3))
         mass = np.broadcast_to(np.asarray(payload_mass, float), (len(q),))
         for off in np.unique(offsets, axis=0):
@@ -151,10 +170,32 @@ class StateModel:
                 m[rows] += mass[rows, None, None] * pt.M[inv[rows], 0]
                 if dm is not None:
                     dm[rows] += mass[rows, None, None, None] * pt.dM[inv[rows], 0]
-        mc, _, gamma_c, _ = self.engine.controller.batch(bt.M.sum(axis=1), bt.dM.sum(axis=1),
-                                                    bt.g.sum(axis=1))
-        cc = np.einsum("nijk,nk->nij", gamma_c[inv], qdot)
+        cc = (np.zeros_like(m) if gamma_c is None
+              else np.einsum("nijk,nk->nij", gamma_c[inv], qdot))
         return m, dm, np.array(mc)[inv], cc
+
+    def _screening_terms(self, uq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per distinct configuration: the bodies' M_k, M_c and C_c's Christoffel symbols.
+
+        Kept across calls (up to :data:`SCREEN_CACHE_DOUBLES`): the block-wise velocity
+        search screens the same candidate configurations at every group's vertices, and
+        on a long chain the model's evaluation is the cost (20 joints, in CasADi's
+        virtual machine: ~50 ms per configuration, evaluated ~180 times over).
+        """
+        keys = [row.tobytes() for row in uq]
+        missing = [i for i, k in enumerate(keys) if k not in self._screen_cache]
+        if missing:
+            bt = self.basis.bodies(uq[missing])
+            mc, _, gamma_c, _ = self.engine.controller.batch(
+                bt.M.sum(axis=1), bt.dM.sum(axis=1), bt.g.sum(axis=1))
+            size = bt.M[0].size + mc[0].size + gamma_c[0].size
+            if size * (len(self._screen_cache) + len(missing)) > SCREEN_CACHE_DOUBLES:
+                self._screen_cache.clear()
+            for j, i in enumerate(missing):
+                self._screen_cache[keys[i]] = (bt.M[j], np.array(mc[j]), gamma_c[j])
+        terms = [self._screen_cache[k] for k in keys]
+        return (np.stack([t[0] for t in terms]), np.stack([t[1] for t in terms]),
+                np.stack([t[2] for t in terms]))
 
     # -- the parameter and velocity vertices --------------------------------------------
     def velocity_vertices(self, idx: list[int] | None = None) -> np.ndarray:

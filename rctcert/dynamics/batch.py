@@ -31,18 +31,23 @@ class BatchFunction:
     Every input and output is a column vector; each output's sparsity is scattered back
     into a dense ``(N, rows)`` array.
 
+    Args:
+        fn: The function.
+        compile: False to run in the virtual machine from the start (a small function that
+            is cheaper to interpret than to compile).
+
     Attributes:
         compiled: True when generated C is used, False in CasADi's virtual machine.
 
     """
 
-    def __init__(self, fn: ca.Function):
+    def __init__(self, fn: ca.Function, *, compile: bool = True):
         self.fn = fn
         self._in_sizes = [fn.size1_in(i) * fn.size2_in(i) for i in range(fn.n_in())]
         self._out_sp = [fn.sparsity_out(i) for i in range(fn.n_out())]
         if any(sp.size2() != 1 for sp in self._out_sp):
             raise ValueError(f"{fn.name()}: BatchFunction needs column-vector outputs")
-        self._lib = self._build()
+        self._lib = self._build() if compile else None
         self.compiled = self._lib is not None
 
     def _source(self) -> str:

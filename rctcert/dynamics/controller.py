@@ -73,17 +73,25 @@ class Controller:
             g: Nominal g, ``(N, n)``.
 
         """
+        mc = self.batch_mass(m)
         if self.inertia == "nominal":
-            mc, dmc = m, dm
+            dmc = dm
         elif self.inertia == "diagonal":
-            eye = np.eye(m.shape[-1])
-            mc, dmc = m * eye, dm * eye[:, :, None]
+            dmc = dm * np.eye(m.shape[-1])[:, :, None]
         else:
-            assert self.constant_mass is not None
-            mc, dmc = np.broadcast_to(self.constant_mass, m.shape), np.zeros_like(dm)
+            dmc = np.zeros_like(dm)
         gamma_c = christoffel(dm) if self.coriolis == "nominal" else np.zeros_like(dm)
         gc = g if self.gravity == "nominal" else np.zeros_like(g)
         return mc, dmc, gamma_c, gc
+
+    def batch_mass(self, m: np.ndarray) -> np.ndarray:
+        """M_c from the nominal M, ``(N, n, n)`` (a read-only view when M_c is constant)."""
+        if self.inertia == "nominal":
+            return m
+        if self.inertia == "diagonal":
+            return m * np.eye(m.shape[-1])
+        assert self.constant_mass is not None
+        return np.broadcast_to(self.constant_mass, m.shape)
 
     # -- CasADi expressions (the NLP refinement) ------------------------------------------
     def symbolic(self, m: ca.SX, dm: Sequence[ca.SX]) -> tuple[ca.SX, list[ca.SX] | None]:

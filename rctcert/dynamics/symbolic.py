@@ -221,6 +221,12 @@ class Basis:
         self.bodies_function: ca.Function = bodies_fn
         """q -> (M_k flat, ∂M_k/∂q flat, g_k), all bodies stacked; callable on SX/MX too."""
         self._bodies = BatchFunction(bodies_fn)
+        # M alone, for the checks' screening at rest: ~1/n of the nodes of M with ∂M/∂q
+        # (12 joints: 9.9k against 125k), so CasADi's virtual machine evaluates it as fast
+        # as the compiled full model (0.12 ms per configuration at 12 joints, 0.5 ms at
+        # 20, where the full model runs in the machine at ~50 ms) with no compiler run.
+        self._masses = BatchFunction(
+            ca.Function("rct_masses", [q], [outputs[0]], {"cse": True}), compile=False)
         x, y = ca.SX.sym("x", n), ca.SX.sym("y", n)
         self.forms_function: ca.Function = ca.Function(
             "rct_body_forms", [q, x, y], [_body_forms(model, bodies, rot, pos, ang_cols, q, x, y)])
@@ -259,6 +265,15 @@ class Basis:
             dM=dm_all.reshape(size, nb, n, n, n),
             g=g_all.reshape(size, nb, n),
         )
+
+    def masses(self, qs: np.ndarray) -> np.ndarray:
+        """Every inertial body's M_k at configurations ``qs`` (N, n): ``(N, nb, n, n)``.
+
+        The ``M`` of :meth:`bodies` without ∂M/∂q and g (the same expressions).
+        """
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        (m_all,) = self._masses(qs)
+        return m_all.reshape(qs.shape[0], len(self.body_joints), self.n, self.n)
 
     def payload(self, qs: np.ndarray, offset: np.ndarray) -> BodyTerms:
         """Terms of a 1 kg point mass at ``offset`` (m, payload frame) for configurations ``qs``.
