@@ -160,3 +160,23 @@ def test_coriolis_form_is_christoffel() -> None:
         c = christoffel(dm) @ vs
         scale = np.linalg.norm(c, 2) * np.linalg.norm(xs) * np.linalg.norm(ys)
         assert close(float(fn(q, xs, ys, vs)), xs @ c @ ys, scale)
+
+
+@pytest.mark.parametrize("with_form", [False, True])
+def test_joints_the_matrices_do_not_depend_on_are_held(with_form: bool) -> None:
+    """A joint absent from every term's matrix is fixed at the start (``free_q``), also
+    when the objective is written as a form whose kinematics mention it."""
+    from rctcert.refine.nlp import _Builder, _finish
+
+    model = _Model(make_engine(planar_spec()))
+    a = ca.diag(ca.vertcat(2 + ca.cos(model.q[1]), 1.0))
+    bld = _Builder(model)
+    one = ca.exp(model.q[0]) * ca.exp(-model.q[0])  # 1, through q[0]
+
+    def form(x: ca.SX, y: ca.SX) -> ca.SX:  # the same function, written through q[0]
+        return ca.bilin(a, x, y) * one
+
+    objective = bld.eig(a, "max", form if with_form else None)
+    assert ca.depends_on(objective, model.q[0]) == with_form  # the test is not vacuous
+    nlp = _finish(model, bld, objective, [], "sup", 10)
+    assert nlp.free_q.tolist() == [False, True]

@@ -141,7 +141,8 @@ def _finish(model: _Model, bld: _Builder, objective: ca.SX, params: list[ca.SX],
     # goes through depend structurally on joints the matrix's entries have shed.
     f_and_g = (ca.vertcat(*(ca.vec(e) for e in exprs)) if bld.forms
                else ca.vertcat(objective, *bld.g))
-    free_q = np.array([ca.depends_on(f_and_g, model.q[i]) for i in range(model.n)], dtype=bool)
+    free_q = np.zeros(model.n, dtype=bool)  # one sparsity sweep, not one per joint
+    free_q[np.unique(np.asarray(ca.jacobian_sparsity(f_and_g, model.q).get_col(), int))] = True
     return _NLP(solver, warm_fn, warm, bld.size, len(bld.g), free_q)
 
 
