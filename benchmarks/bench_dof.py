@@ -1,7 +1,7 @@
 """``rctcert check`` on generated serial chains of 2…20 joints: wall time and max RSS per DoF.
 
     python benchmarks/bench_dof.py [--dofs 2 4 6 8 10 12] [--samples 1024] [--repeats 1]
-                                   [--timeout 900]
+                                   [--timeout 900] [--plot sweep.svg]
 
 The chain is issue 13's: revolute joints with alternating axes (z, y, z, y, …), links of
 0.25 m whose masses decrease from 2 kg (×0.85 per link, rod-like inertias), limits ±π rad
@@ -129,6 +129,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1024)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--timeout", type=float, default=900.0)
+    parser.add_argument("--plot", type=Path, help="write wall time and max RSS per DoF as SVG")
     parser.add_argument("--measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
@@ -136,6 +137,7 @@ def main() -> None:
         return
     print(f"{'DoF':>4} {'wall s':>8} {'max RSS MB':>11}  gate; methods of "
           + ", ".join(VELOCITY_CONSTANTS))
+    rows: list[tuple[int, float, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.dofs:
             runs = [run(Path(tmp), n, args.samples, args.timeout) for _ in range(args.repeats)]
@@ -150,6 +152,30 @@ def main() -> None:
             methods = ", ".join(str(v) for v in last["methods"].values())  # type: ignore[attr-defined]
             print(f"{n:>4} {wall:8.1f} {rss:11.0f}  {last['gate']}; {methods}; "
                   f"stopped at budget: {last['capped']}", flush=True)
+            rows.append((n, wall, rss))
+    if args.plot and rows:
+        plot(rows, args.samples, args.plot)
+
+
+TARGETS = ((12, 60.0, 1.0), (20, 300.0, 2.0))
+"""Issue 13's targets: (DoF, wall s, max RSS GB)."""
+
+
+def plot(rows: list[tuple[int, float, float]], samples: int, path: Path) -> None:
+    """Wall time and max RSS against DoF, the targets as reference lines (SVG)."""
+    import numpy as np
+
+    from rctcert.checks.plot import Panel, svg
+
+    dof = np.array([r[0] for r in rows], float)
+    panels = [
+        Panel("wall time (s)", [("wall s", dof, np.array([r[1] for r in rows]))],
+              hlines=[(f"target at {n} DoF", t) for n, t, _ in TARGETS], log=True),
+        Panel("max RSS (GB)", [("max RSS GB", dof, np.array([r[2] for r in rows]) / 1e3)],
+              hlines=[(f"target at {n} DoF", m) for n, _, m in TARGETS], log=True),
+    ]
+    path.write_text(svg(panels, f"rctcert check on bench_dof chains ({samples} samples)",
+                        x_label="joints"), encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -187,3 +187,23 @@ def test_split_accel_part_is_the_sum_of_both_sups(seed) -> None:
     low = rb(4)._param_accel(*args, joint=False)
     assert np.all(low >= ref * (1 - RTOL))
     assert np.all(rb(10**6)._param_accel(*args, joint=True) <= ref * (1 + RTOL))
+
+
+def test_parameter_patterns_are_built_only_when_read() -> None:
+    """21 parameter directions (a 20-joint chain with a payload): 2^21 × 21 patterns are
+    350 MB, and above the budgets nothing enumerates them, so nothing builds them."""
+    from rctcert.bounds.vertices import sign_patterns
+
+    n, k = 3, 21
+    radii = np.full(k, 0.2)
+    rb = ResidualBound(x=0.2, m_lo=0.0, m_hi=0.0, radii=radii, accel_max=np.ones(n),
+                       velocity_vertices=box_vertices(np.ones(n)), qd_dot_norm=1.0,
+                       friction=np.ones(n), disturbance=0.0, exact_vectors=4096,
+                       params_exact=False)
+    assert not rb.joint_exact and rb._patterns is None
+    small = ResidualBound(x=0.2, m_lo=0.0, m_hi=0.0, radii=radii[:3], accel_max=np.ones(n),
+                          velocity_vertices=box_vertices(np.ones(n)), qd_dot_norm=1.0,
+                          friction=np.ones(n), disturbance=0.0, exact_vectors=4096,
+                          params_exact=True)
+    assert small.joint_exact  # 8 patterns × 8 q̈_d vertices: the joint enumeration
+    np.testing.assert_array_equal(small.patterns, sign_patterns(3) * radii[:3])

@@ -133,18 +133,19 @@ class ResidualBound:
         self.x, self.m_lo, self.m_hi = x, m_lo, m_hi
         self.radii = np.asarray(radii, float)
         self.keep = np.flatnonzero(self.radii > 0)
-        self.patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
+        self._patterns: np.ndarray | None = None
+        n_patterns = 2 ** len(self.keep)
         # The q̈_d and friction boxes: their vertices within the vector budget, else the
         # grouped bound of rctcert.bounds.velocity (each sup is of a seminorm).
         self.accel_box = VelocityBox(np.asarray(accel_max, float), exact_vectors)
         self.friction_box = VelocityBox(np.asarray(friction, float), exact_vectors)
         half = self.accel_box.vertices
         self.joint_exact = (half is not None
-                            and 2 * len(half) * len(self.patterns) <= exact_vectors)
+                            and 2 * len(half) * n_patterns <= exact_vectors)
         self.accel = (np.unique(np.vstack([half, -half]), axis=0) if self.joint_exact
                       and half is not None else None)
         if self.accel is not None:
-            self.joint_exact = len(self.accel) * len(self.patterns) <= exact_vectors
+            self.joint_exact = len(self.accel) * n_patterns <= exact_vectors
         self.accel_half = half
         self.v = velocity_vertices
         self.velocity = velocity
@@ -158,6 +159,17 @@ class ResidualBound:
         self.ref_masses = (np.unique(np.linspace(m_lo, m_hi, 5)) if m_hi > m_lo
                            else np.array([m_mid]))
         self.m_mid = m_mid
+
+    @property
+    def patterns(self) -> np.ndarray:
+        """Signs times radii of every parameter vertex, ``(2^K, K)``, built on first use.
+
+        Only the exact enumerations read it; at 20 joints (K = 21) it is 350 MB that
+        nothing reads, held by every engine (the checks build one more).
+        """
+        if self._patterns is None:
+            self._patterns = sign_patterns(len(self.keep)) * self.radii[self.keep]
+        return self._patterns
 
     # -- the reference and η -------------------------------------------------------------
     def reference(self, m0: np.ndarray, mp: np.ndarray | None
