@@ -2,6 +2,7 @@
    its accuracy and the Python side. Compiled once per machine by rctcert.native.build. */
 #include <math.h>
 #include <float.h>
+#include <string.h>
 
 #define NMAX 21
 #define MAXIT 60
@@ -317,6 +318,205 @@ long rct_vertex_sym_abs_max(const double *dd, const double *v, double *out,
       if (extremes(s, n, 3, &lo, &hi)) { failed += 1; continue; }
       out[b * np + q] = ldexp(fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi), ex);
     }
+  }
+  return failed;
+}
+
+/* Largest squared norm over the sign patterns of an affine vector family.
+
+   For each entry b: out[b] = max over s in {+1,-1}^k of || x + sum_j s_j t_j ||^2 with
+   t_j = r_j * d[b, j] (one rounding, as numpy's patterns @ dirs forms it), and arg[b] the
+   index of the first maximising pattern in the order of rctcert.bounds.vertices
+   .sign_patterns (bit k-1-j of the index set when s_j = -1).
+
+   Each vertex's "direct" value is fl(sum_i v_i^2) with v_i = x_i + s_0 t_0i + s_1 t_1i + ...
+   summed in that order, then the squares in order of i. out[b] is exactly the largest
+   direct value (arg: the first pattern reaching it), whatever the walk below does, so it
+   depends on nothing but the entry.
+
+   The walk: the patterns in Gray-code order, one axpy (v += +-2 t_j, 2 t_j exact) per
+   step, its squared norm (in any order) into work[]; then every pattern whose walked value
+   lies within `margin` of the walked maximum is evaluated directly. With
+   V_i = |x_i| + sum_j |t_ji|, W = sum_i V_i^2 and u = DBL_EPSILON / 2: after m steps
+   |walked v_i - exact v_i| <= (k + m) u V_i (1 + o(1)), a direct v_i is within k u V_i,
+   and a sum of n' squares (n' = n, or WALK_REG when the walk pads with zeros) adds
+   n' u of W, so walked and direct values are within (2(k + m) + n') u W and
+   (2k + n') u W (1 + o(1)) of the exact squared norm. The true maximiser of the direct
+   values therefore trails the walked maximum by at most (4k + 2m + 2n') u W;
+   margin = 8 (2k + m + n' + 1) u W is twice that, so it is always re-evaluated.
+   Directions with t_j = 0 are dropped first (they only duplicate vertices, and a
+   duplicated maximum would be re-evaluated 2^(zeros) times).
+   Returns the number of entries with non-finite data or W (their out and arg are unset;
+   the Python side then computes the whole call in numpy). */
+#define KMAX 30
+#define WALK_REG 8   /* n <= WALK_REG: the walked vector lives in registers, zero-padded */
+
+#if defined(__GNUC__) || defined(__clang__)
+#define CTZ(s) __builtin_ctzl((unsigned long)(s))
+#else
+static int CTZ(long s) { int b = 0; while (!((s >> b) & 1)) ++b; return b; }
+#endif
+
+static double direct_sq(const double *x, const double *t, const int *act, int kk,
+                        long gray, int n) {
+  double acc = 0.0;
+  int i, j;
+  for (i = 0; i < n; ++i) {
+    double v = x[i];
+    for (j = 0; j < kk; ++j) {          /* ascending original direction */
+      const double tj = t[act[j] * n + i];
+      v += (gray >> (kk - 1 - j)) & 1 ? -tj : tj;
+    }
+    acc += v * v;
+  }
+  return acc;
+}
+
+/* The Gray walk for n <= WALK_REG: v in registers (four pairs of doubles where the
+   compiler has vector types, which are elementwise IEEE operations like the scalar ones),
+   the step's +-2 t_j from the table tt (row 2j: +2 t_j, row 2j+1: -2 t_j, each padded to
+   WALK_REG with zeros; adding a padded zero, and its square, is exact). Fills
+   work[gray] and returns the maximum. */
+#if defined(__GNUC__) || defined(__clang__)
+typedef double pair __attribute__((vector_size(16)));
+static pair load_pair(const double *p) { pair q; memcpy(&q, p, sizeof q); return q; }
+static double walk_registers(const double *v, const double *tt, int kk, long count,
+                             double *work) {
+  pair p0 = load_pair(v), p1 = load_pair(v + 2), p2 = load_pair(v + 4),
+       p3 = load_pair(v + 6), sq;
+  double top;
+  long s;
+  sq = (p0 * p0 + p1 * p1) + (p2 * p2 + p3 * p3);
+  top = sq[0] + sq[1];
+  work[0] = top;
+  for (s = 1; s < count; ++s) {
+    const int bit = CTZ(s);                               /* the flipped Gray bit */
+    const long g = s ^ (s >> 1);
+    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * WALK_REG;
+    double acc;
+    p0 += load_pair(tj); p1 += load_pair(tj + 2); p2 += load_pair(tj + 4);
+    p3 += load_pair(tj + 6);
+    sq = (p0 * p0 + p1 * p1) + (p2 * p2 + p3 * p3);
+    acc = sq[0] + sq[1];
+    work[g] = acc;
+    if (acc > top) top = acc;
+  }
+  return top;
+}
+#else
+static double walk_registers(const double *v, const double *tt, int kk, long count,
+                             double *work) {
+  double v0 = v[0], v1 = v[1], v2 = v[2], v3 = v[3], v4 = v[4], v5 = v[5], v6 = v[6],
+         v7 = v[7];
+  double top = ((v0 * v0 + v1 * v1) + (v2 * v2 + v3 * v3))
+             + ((v4 * v4 + v5 * v5) + (v6 * v6 + v7 * v7));
+  long s;
+  work[0] = top;
+  for (s = 1; s < count; ++s) {
+    const int bit = CTZ(s);                               /* the flipped Gray bit */
+    const long g = s ^ (s >> 1);
+    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * WALK_REG;
+    double acc;
+    v0 += tj[0]; v1 += tj[1]; v2 += tj[2]; v3 += tj[3];
+    v4 += tj[4]; v5 += tj[5]; v6 += tj[6]; v7 += tj[7];
+    acc = ((v0 * v0 + v1 * v1) + (v2 * v2 + v3 * v3))
+        + ((v4 * v4 + v5 * v5) + (v6 * v6 + v7 * v7));
+    work[g] = acc;
+    if (acc > top) top = acc;
+  }
+  return top;
+}
+#endif
+
+/* The Gray walk for any n <= NMAX (v in memory, two partial sums). Same contract. */
+static double walk_memory(double *v, const double *tt, int kk, long count, int n,
+                          double *work) {
+  double top = 0.0;
+  long s;
+  int i;
+  for (i = 0; i < n; ++i) top += v[i] * v[i];
+  work[0] = top;
+  for (s = 1; s < count; ++s) {
+    const int bit = CTZ(s);
+    const long g = s ^ (s >> 1);
+    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * n;
+    double a0 = 0.0, a1 = 0.0;
+    for (i = 0; i + 1 < n; i += 2) {
+      v[i] += tj[i];
+      v[i + 1] += tj[i + 1];
+      a0 += v[i] * v[i];
+      a1 += v[i + 1] * v[i + 1];
+    }
+    if (i < n) { v[i] += tj[i]; a0 += v[i] * v[i]; }
+    a0 += a1;
+    work[g] = a0;
+    if (a0 > top) top = a0;
+  }
+  return top;
+}
+
+long rct_vertex_sq_norm_max(const double *base, const double *dirs, const double *r,
+                            double *out, long long *arg, double *work, long nb, long k_,
+                            long n_) {
+  const int n = (int)n_, k = (int)k_;
+  const int width = n <= WALK_REG ? WALK_REG : n;   /* row length of the step table */
+  double t[KMAX * NMAX], tt[2 * KMAX * NMAX], v[NMAX];
+  int act[KMAX];
+  long b, failed = 0;
+  if (k > KMAX || n > NMAX) return nb;
+  for (b = 0; b < nb; ++b) {
+    const double *x = base + b * n, *d = dirs + b * k * n;
+    double w = 0.0, top, margin, best;
+    long count, gray;
+    long long best_full = 0, full;
+    int i, j, kk = 0, bad = 0;
+    for (i = 0; i < n; ++i) if (!(fabs(x[i]) <= DBL_MAX)) bad = 1;
+    for (j = 0; j < k; ++j) {
+      int nonzero = 0;
+      for (i = 0; i < n; ++i) {
+        const double tji = r[j] * d[j * n + i];
+        if (!(fabs(tji) <= DBL_MAX)) bad = 1;
+        t[j * n + i] = tji;
+        nonzero |= tji != 0.0;
+      }
+      if (nonzero) act[kk++] = j;
+    }
+    for (i = 0; i < n; ++i) {
+      double vi = fabs(x[i]);
+      for (j = 0; j < kk; ++j) vi += fabs(t[act[j] * n + i]);
+      w += vi * vi;
+    }
+    if (bad || !(w <= DBL_MAX)) { failed += 1; continue; }
+    /* The walk starts at pattern 0 (every sign +1), summed directly; Gray code
+       g(s) = s ^ (s >> 1), bit kk-1-j of g set when direction j has sign -1. */
+    for (j = 0; j < kk; ++j)
+      for (i = 0; i < width; ++i) {
+        const double tji = i < n ? 2.0 * t[act[j] * n + i] : 0.0;
+        tt[2 * j * width + i] = tji;
+        tt[(2 * j + 1) * width + i] = -tji;
+      }
+    for (i = 0; i < width; ++i) {
+      double vi = i < n ? x[i] : 0.0;
+      if (i < n) for (j = 0; j < kk; ++j) vi += t[act[j] * n + i];
+      v[i] = vi;
+    }
+    count = 1L << kk;
+    top = width == WALK_REG ? walk_registers(v, tt, kk, count, work)
+                            : walk_memory(v, tt, kk, count, n, work);
+    /* Re-evaluate, directly, every pattern the walk puts near the top. */
+    margin = 8.0 * (2.0 * kk + (double)count + width + 1.0) * (0.5 * DBL_EPSILON) * w;
+    best = -1.0;
+    for (gray = 0; gray < count; ++gray) {
+      double val;
+      if (work[gray] < top - margin) continue;
+      val = direct_sq(x, t, act, kk, gray, n);
+      full = 0;
+      for (j = 0; j < kk; ++j)
+        if ((gray >> (kk - 1 - j)) & 1) full |= 1LL << (k - 1 - act[j]);
+      if (val > best || (val == best && full < best_full)) { best = val; best_full = full; }
+    }
+    out[b] = best;
+    arg[b] = best_full;
   }
   return failed;
 }

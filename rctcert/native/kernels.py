@@ -26,6 +26,10 @@ singular values: the rounding of the Gram matrix itself, which numpy's Gram rout
 The smallest eigenvalue is accurate to ``eps·‖A‖`` absolutely, as LAPACK's is, so its
 relative accuracy degrades with the condition number.
 
+One kernel is not an eigenproblem: :func:`vertex_sq_norm_max`, the largest squared norm of
+an affine vector family over the 2^K vertices of a parameter box, walked in Gray-code order
+(its own docstring states its method and accuracy).
+
 Like the batch loops of :mod:`rctcert.dynamics.batch`, the C source is compiled once and
 cached by its hash under :func:`rctcert.native.build.cache_dir`, with the same flags, and
 is single-threaded (the engine
@@ -75,8 +79,11 @@ def _build() -> ctypes.CDLL | None:
     lib.rct_vertex_spectral_norms.argtypes = [arr, arr, arr, long, long, long]
     lib.rct_vertex_sym_abs_max.argtypes = [arr, arr, arr, long, long, long]
     lib.rct_sym_eig_extremes.argtypes = [arr, arr, arr, long, long]
+    lib.rct_vertex_sq_norm_max.argtypes = [
+        arr, arr, arr, arr, np.ctypeslib.ndpointer(np.longlong, flags="C_CONTIGUOUS"), arr,
+        long, long, long]
     for fn in (lib.rct_vertex_spectral_norms, lib.rct_vertex_sym_abs_max,
-               lib.rct_sym_eig_extremes):
+               lib.rct_sym_eig_extremes, lib.rct_vertex_sq_norm_max):
         fn.restype = long
     return lib
 
@@ -234,3 +241,95 @@ def sym_eig_extremes(a: np.ndarray, *, backend: Backend = "auto"
             eig = np.linalg.eigvalsh(flat[lo:lo + step])
             lmin[lo:lo + step], lmax[lo:lo + step] = eig[:, 0], eig[:, -1]
     return lmin.reshape(lead), lmax.reshape(lead)
+
+
+K_MAX = 30
+"""Most parameter directions :func:`vertex_sq_norm_max` walks in C (``KMAX`` in kernels.c);
+numpy takes over above it (2^30 vertices per entry are beyond any vertex budget anyway)."""
+
+
+def _sign_patterns(k: int) -> np.ndarray:
+    """``(2^k, k)`` ±1 rows in the order of :func:`rctcert.bounds.vertices.sign_patterns`.
+
+    The first sign varies slowest, +1 first: bit ``k-1-j`` of a row's index is set when its
+    sign j is -1. (Not imported from there: :mod:`rctcert.bounds` imports this module.)
+    """
+    bits = (np.arange(2**k)[:, None] >> np.arange(k - 1, -1, -1)) & 1
+    return 1.0 - 2.0 * bits
+
+
+def _sq_norm_max_numpy(base: np.ndarray, dirs: np.ndarray, radii: np.ndarray,
+                       out: np.ndarray, arg: np.ndarray) -> None:
+    """The enumeration as one matrix product per chunk: ``(σ·r) @ dirs + base``, squared."""
+    nb, k, n = dirs.shape
+    pats = _sign_patterns(k) * radii
+    step = _rows_per_chunk(2 * len(pats) * n)
+    for lo in range(0, nb, step):
+        d = dirs[lo:lo + step]
+        flat = np.moveaxis(d, 1, 0).reshape(k, len(d) * n)  # (K, b·n)
+        vecs = (pats @ flat + base[lo:lo + step].reshape(-1)).reshape(len(pats), len(d), n)
+        sq = np.einsum("sbi,sbi->sb", vecs, vecs)
+        arg[lo:lo + step] = np.argmax(sq, axis=0)
+        out[lo:lo + step] = sq.max(axis=0)
+
+
+def vertex_sq_norm_max(base: np.ndarray, dirs: np.ndarray, radii: np.ndarray, *,
+                       backend: Backend = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """``max_σ ‖base + Σ_k σ_k r_k dirs[..., k, :]‖²`` over all ``σ ∈ {±1}^K``, and where.
+
+    The exact vertex enumeration of a norm affine in a box of K parameters (half-widths
+    ``radii``), e.g. ``‖A(ΔM(θ) q̈_d + Δg(θ))‖`` at one q̈_d vertex
+    (:mod:`rctcert.bounds.residual`).
+
+    In C the 2^K vertices are walked in Gray-code order, one axpy of length n per vertex
+    instead of numpy's K, with no temporary beyond one vector; the walked values only
+    select candidates. Accuracy guaranteed: the C value is *exactly* (bit for bit) the
+    largest of the vertices' direct values ``fl(Σ_i v_i²)``, ``v_i = base_i + Σ_k ±fl(r_k
+    dirs_ki)`` summed in order k = 0, 1, ..., because every vertex whose walked value is
+    within twice the walk's rounding bound of the walked maximum (``8(2K + 2^K + n + 1) u
+    Σ_i V_i²``, ``V_i = |base_i| + Σ_k r_k |dirs_ki|``, u = 2⁻⁵³) is re-evaluated directly.
+    So it does not depend on the walk, the chunking or the worker, and each direct value is
+    within ``(2K + n + 2) u Σ_i V_i²`` of the exact squared norm of that vertex (at most
+    ``(K + 1)`` times that relative to the maximum, since the maximum is at least the mean
+    ``‖base‖² + Σ_k r_k²‖dirs_k‖²``): ~1e-14 relative for the engine's K ≤ 10, n ≤ 21.
+    numpy (``pats @ dirs`` in BLAS's summation order) carries the same kind of error, so
+    the two paths agree to ~1e-14 relative; they may name different patterns only where
+    vertices tie to that accuracy.
+
+    Args:
+        base: ``(..., n)``.
+        dirs: ``(..., K, n)``, the K parameter directions per entry.
+        radii: ``(K,)`` half-widths (≥ 0).
+        backend: ``"auto"``, ``"c"`` or ``"numpy"`` (see :func:`vertex_spectral_norms`).
+
+    Returns:
+        ``(value, pattern)``, each of shape ``base.shape[:-1]``: the largest squared norm
+        and the index of the first pattern attaining it among
+        :func:`rctcert.bounds.vertices.sign_patterns` ``(K)`` (the C path's first in that
+        order among equal direct values; numpy's ``argmax``).
+
+    """
+    base = np.ascontiguousarray(base, dtype=np.float64)
+    dirs = np.ascontiguousarray(dirs, dtype=np.float64)
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    if base.ndim < 1 or dirs.ndim < 2 or dirs.shape[:-2] + dirs.shape[-1:] != base.shape:
+        raise ValueError(f"dirs: expected shape (..., K, n) with base's (..., n) = "
+                         f"{base.shape}, got {dirs.shape}")
+    lead, n, k = base.shape[:-1], base.shape[-1], dirs.shape[-2]
+    if radii.shape != (k,):
+        raise ValueError(f"radii: expected shape ({k},), got {radii.shape}")
+    nb = int(np.prod(lead))
+    flat_b, flat_d = base.reshape(nb, n), dirs.reshape(nb, k, n)
+    out, arg = np.empty(nb), np.empty(nb, dtype=np.longlong)
+    lib = _select(backend, n)
+    if k > K_MAX:
+        if backend == "c":
+            raise RuntimeError(f"compiled kernels unavailable for K = {k} > {K_MAX}")
+        lib = None
+    if nb == 0:
+        return out.reshape(lead), arg.reshape(lead)
+    work = np.empty(2**k) if lib is not None else np.empty(0)
+    if lib is None or lib.rct_vertex_sq_norm_max(flat_b, flat_d, radii, out, arg, work,
+                                                 nb, k, n) != 0:
+        _sq_norm_max_numpy(flat_b, flat_d, radii, out, arg)
+    return out.reshape(lead), arg.reshape(lead)
