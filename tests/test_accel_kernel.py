@@ -2,14 +2,20 @@
 
 References: a brute-force evaluation of every vertex in the C kernel's own summation order
 (so the C value must match it bit for bit: the walk only selects candidates), and the numpy
-path (one matrix product, BLAS's order: agreement to :data:`RTOL`).
+path (one matrix product, BLAS's order: agreement to :data:`RTOL`). Then the engine on the
+shipped panda and ur5 specs, whose ‖A(ΔM q̈_d + Δg)‖, sup‖ΔM q̈_d‖ and sup‖Δg‖ take this
+route, with the kernel and with numpy.
 """
 
 from __future__ import annotations
 
+import functools
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from rctcert.bounds import residual, vertices
 from rctcert.bounds.vertices import sign_patterns
 from rctcert.native import kernels
 
@@ -176,3 +182,32 @@ def test_c_walk_does_not_materialise_the_vertices() -> None:
     finally:
         tracemalloc.stop()
     assert peak < 64 * 1024  # the vertices would be 2048 · 256 · 7 doubles: 29 MB
+
+
+@needs_c
+@pytest.mark.parametrize("spec", ["panda", "ur5"])
+def test_engine_with_and_without_the_kernel(spec: str, specs_dir: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every constant of the engine on a shipped spec, Gray walk vs numpy (they differ by
+    a few 1e-16 relative in some constants, so the comparison is not of equal values)."""
+    from rctcert.bounds.engine import BoundEngine
+    from rctcert.dynamics.symbolic import Basis
+    from rctcert.problem import resolve
+    from rctcert.samples import sample_region
+    from rctcert.spec import load_spec
+
+    problem = resolve(load_spec(specs_dir / f"{spec}.toml"))
+    robot = problem.robot
+    engine = BoundEngine(problem, Basis(robot.model, robot.payload_joint,
+                                        robot.payload_placement))
+    assert engine.residual.joint_exact  # the route under test
+    qs = sample_region(problem.q_min, problem.q_max, 24, seed=3)
+    with_c = engine.evaluate(qs).values
+    numpy_only = functools.partial(kernels.vertex_sq_norm_max, backend="numpy")
+    for module in (residual, vertices):  # ‖A(ΔM q̈_d + Δg)‖; sup‖ΔM q̈_d‖ and sup‖Δg‖
+        monkeypatch.setattr(module, "vertex_sq_norm_max", numpy_only)
+    with_numpy = engine.evaluate(qs).values
+    assert with_c.keys() == with_numpy.keys()
+    for key in with_c:
+        np.testing.assert_allclose(with_c[key], with_numpy[key], rtol=1e-12, atol=0,
+                                   err_msg=key)

@@ -63,14 +63,10 @@ import numpy as np
 from rctcert.bounds.velocity import VelocityBox
 from rctcert.bounds.vertices import sign_patterns, sup_norm_affine, vector_norm
 from rctcert.dynamics.symbolic import BodyTerms, christoffel
-from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms
+from rctcert.native.kernels import sym_eig_extremes, vertex_spectral_norms, vertex_sq_norm_max
 
 SPLIT_KEYS = ("M⁻¹(ΔM q̈_d + Δg)", "M⁻¹ΔC q̇_d", "M⁻¹f", "M⁻¹u")
 """The parts of bound (iii) (rad/s²): (iii) applied to each part of r, as the sups are taken."""
-
-_BLOCK = 1 << 21
-"""Floats per intermediate array of the joint (q̈_d, θ) enumeration (16 MiB)."""
-
 
 @dataclass(frozen=True)
 class Residual:
@@ -299,25 +295,16 @@ class ResidualBound:
             m_sup = self.accel_box.sup(y, np.concatenate([[1.0], r])).value
             g_sup = sup_norm_affine(ag, akg, r, matrix=False, exact_limit=self.exact_vectors)
             return m_sup + g_sup.value
-        pats = self.patterns  # (S, K) signs times radii
         assert self.accel is not None
-        # v(q̈_d, σ) = (A Δg_0 + A ΔM_0 q̈_d) + Σ_k σ_k r_k (A g_k + A M_k q̈_d)
-        base = ag[:, None] + np.swapaxes(am @ self.accel.T, 1, 2)  # (B, P, n)
-        dirs = akg[:, None] + np.moveaxis(ak @ self.accel.T, -1, 1)  # (B, P, K, n)
-        best = np.zeros(len(a))
-        step = max(1, _BLOCK // max(1, len(pats) * a.shape[-1] * self.accel.shape[0]))
-        n_k, n = dirs.shape[2], dirs.shape[3]
-        if n_k == 0:  # no uncertain parameter
-            return vector_norm(base).max(axis=1)
-        flat_dirs = np.moveaxis(dirs, 2, 0).reshape(n_k, -1)  # (K, B·P·n): one GEMM below
-        flat_base = base.reshape(-1)
-        per = base.shape[1] * n
-        for lo in range(0, len(a), step):
-            cols = slice(lo * per, min(len(a), lo + step) * per)
-            vecs = (pats @ flat_dirs[:, cols] + flat_base[cols]).reshape(
-                len(pats), -1, base.shape[1], n)  # (S, b, P, n)
-            best[lo:lo + step] = np.einsum("sbpi,sbpi->sbp", vecs, vecs).max(axis=(0, 2))
-        return np.sqrt(best)
+        # v(q̈_d, σ) = (A Δg_0 + A ΔM_0 q̈_d) + Σ_k σ_k r_k (A g_k + A M_k q̈_d), every σ
+        # and q̈_d vertex: one Gray-code walk over σ per (entry, q̈_d) in C.
+        n_b, n_k, n = ak.shape[:3]
+        base = self.accel @ np.swapaxes(am, 1, 2)  # (B, P, n), C order as the kernel reads
+        base += ag[:, None]
+        dirs = self.accel @ np.swapaxes(ak.reshape(n_b, n_k * n, n), 1, 2)  # (B, P, K·n)
+        dirs += akg.reshape(n_b, 1, n_k * n)
+        sq, _ = vertex_sq_norm_max(base, dirs.reshape(n_b, -1, n_k, n), r)
+        return np.sqrt(sq.max(axis=1))
 
     def _coriolis(self, a: np.ndarray, gamma_b: np.ndarray, gams: np.ndarray) -> np.ndarray:
         """Sup over (θ, q̇) of ‖A ΔC(θ, q̇)‖₂ per batch entry."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rctcert.native.kernels import vertex_sq_norm_max
 from rctcert.status import Method
 from rctcert.ties import worst_index
 
@@ -84,7 +85,9 @@ class BoxSup:
         value: Upper value per batch entry: the exact maximum (``Method.VERTEX``) or a
             sound upper bound (``Method.SOUND``).
         attained: A value reached at an actual vertex, ``<= value``; equal to it when exact.
-        pattern: Index of the maximising sign pattern (exact only; -1 otherwise).
+        pattern: Index of the maximising sign pattern (exact only; -1 otherwise). Ties:
+            for matrices the first within :data:`rctcert.ties.DIGITS`; for vectors the
+            first exact maximiser (:func:`rctcert.native.kernels.vertex_sq_norm_max`).
         method: ``"vertex"`` or ``"sound"``.
         which: With ``worst_over``, the index along that axis where ``value`` is largest.
 
@@ -170,7 +173,11 @@ def sup_norm_affine(
     terms = np.take(terms, keep, axis=axis) * radii[keep].reshape((-1,) + (1,) * (-axis - 1))
     k = len(keep)
     if 2**k * per_config <= exact_limit:
-        value, best = _vertex_max(base, terms, sign_patterns(k), matrix)
+        if matrix:
+            value, best = _vertex_max(base, terms, sign_patterns(k), matrix)
+        else:  # a Gray-code walk in C (numpy without a compiler), no vertex batch
+            sq, best = vertex_sq_norm_max(base, terms, np.ones(k))
+            value = np.sqrt(sq)
         if worst_over is None:
             return BoxSup(value, value, best, Method.VERTEX)
         top = worst_index(value, axis=worst_over)
