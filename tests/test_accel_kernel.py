@@ -121,6 +121,47 @@ def test_value_does_not_depend_on_the_batch() -> None:
         np.testing.assert_array_equal(part[1], whole[1][lo:hi])
 
 
+@needs_c
+@pytest.mark.parametrize("scale", [1e-160, 1e150])
+def test_tiny_and_huge_data(scale: float) -> None:
+    """Squares in the subnormal range (the margin's absolute term) and near overflow."""
+    rng = np.random.default_rng(8)
+    base, dirs, radii = _tied(rng, 40, 6, 7)
+    base, dirs = base * scale, dirs * scale
+    value, pattern = kernels.vertex_sq_norm_max(base, dirs, radii, backend="c")
+    every = _direct(base, dirs, radii)
+    np.testing.assert_array_equal(value, every.max(axis=-1))
+    np.testing.assert_array_equal(pattern, np.argmax(every, axis=-1))
+
+
+@needs_c
+def test_portable_build_gives_the_same_bits(tmp_path: Path) -> None:
+    """kernels.c without GNU extensions (scalar walk, bit loop) against the library."""
+    import ctypes
+    import subprocess
+
+    from rctcert.native.build import FLAGS, compiler, native_source
+
+    src, lib_path = tmp_path / "k.c", tmp_path / "k.so"
+    src.write_text(native_source("kernels.c"))
+    subprocess.run([str(compiler()), *FLAGS, "-DRCT_PORTABLE", str(src), "-o", str(lib_path),
+                    "-lm"], check=True)
+    fn = ctypes.CDLL(str(lib_path)).rct_vertex_sq_norm_max
+    arr = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+    fn.argtypes = [arr, arr, arr, arr, np.ctypeslib.ndpointer(np.longlong), arr,
+                   ctypes.c_long, ctypes.c_long, ctypes.c_long]
+    fn.restype = ctypes.c_long
+    rng = np.random.default_rng(6)
+    for k, n in ((0, 3), (5, 7), (8, 8), (6, 12)):
+        for data in (_random, _tied):
+            base, dirs, radii = data(rng, 30, k, n)
+            out, arg = np.empty(30), np.empty(30, np.longlong)
+            assert fn(base, dirs, radii, out, arg, np.empty(2**k), 30, k, n) == 0
+            want = kernels.vertex_sq_norm_max(base, dirs, radii, backend="c")
+            np.testing.assert_array_equal(out, want[0])
+            np.testing.assert_array_equal(arg, want[1])
+
+
 def test_shapes_edges_and_bad_input(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(2)
     base, dirs = rng.normal(size=(2, 3, 5)), rng.normal(size=(2, 3, 4, 5))

@@ -24,8 +24,10 @@ def compile_clean(source: str, tmp_path: Path, *flags: str) -> None:
     assert proc.returncode == 0, proc.stderr
 
 
-def test_kernels_compile_without_warnings(tmp_path: Path) -> None:
-    compile_clean(native_source("kernels.c"), tmp_path, "-Wextra", "-pedantic")
+@pytest.mark.parametrize("variant", [(), ("-DRCT_PORTABLE",)], ids=["default", "portable"])
+def test_kernels_compile_without_warnings(tmp_path: Path, variant: tuple[str, ...]) -> None:
+    """Also the plain-C branches a compiler without GNU extensions builds."""
+    compile_clean(native_source("kernels.c"), tmp_path, "-Wextra", "-pedantic", *variant)
 
 
 def test_batch_loop_compiles_without_warnings_around_generated_code(tmp_path: Path) -> None:

@@ -340,10 +340,12 @@ long rct_vertex_sym_abs_max(const double *dd, const double *v, double *out,
    V_i = |x_i| + sum_j |t_ji|, W = sum_i V_i^2 and u = DBL_EPSILON / 2: after m steps
    |walked v_i - exact v_i| <= (k + m) u V_i (1 + o(1)), a direct v_i is within k u V_i,
    and a sum of n' squares (n' = n, or WALK_REG when the walk pads with zeros) adds
-   n' u of W, so walked and direct values are within (2(k + m) + n') u W and
-   (2k + n') u W (1 + o(1)) of the exact squared norm. The true maximiser of the direct
-   values therefore trails the walked maximum by at most (4k + 2m + 2n') u W;
-   margin = 8 (2k + m + n' + 1) u W is twice that, so it is always re-evaluated.
+   n' u of W, so walked and direct values are within e_w = (2(k + m) + n') u W and
+   e_d = (2k + n) u W (1 + o(1)) of the exact squared norm. The true maximiser of the
+   direct values therefore trails the walked maximum by at most 2 (e_w + e_d) <=
+   (8k + 4m + 4n') u W; margin = 8 (2k + m + n' + 1) u W is twice that (plus 16 n' times
+   the smallest subnormal, for squares that underflow: additions of subnormals are
+   exact, each product is off by at most half of it), so it is always re-evaluated.
    Directions with t_j = 0 are dropped first (they only duplicate vertices, and a
    duplicated maximum would be re-evaluated 2^(zeros) times).
    Returns the number of entries with non-finite data or W (their out and arg are unset;
@@ -351,7 +353,8 @@ long rct_vertex_sym_abs_max(const double *dd, const double *v, double *out,
 #define KMAX 30
 #define WALK_REG 8   /* n <= WALK_REG: the walked vector lives in registers, zero-padded */
 
-#if defined(__GNUC__) || defined(__clang__)
+/* RCT_PORTABLE (tests only) builds the plain C of the #else branches below. */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(RCT_PORTABLE)
 #define CTZ(s) __builtin_ctzl((unsigned long)(s))
 #else
 static int CTZ(long s) { int b = 0; while (!((s >> b) & 1)) ++b; return b; }
@@ -377,7 +380,7 @@ static double direct_sq(const double *x, const double *t, const int *act, int kk
    the step's +-2 t_j from the table tt (row 2j: +2 t_j, row 2j+1: -2 t_j, each padded to
    WALK_REG with zeros; adding a padded zero, and its square, is exact). Fills
    work[gray] and returns the maximum. */
-#if defined(__GNUC__) || defined(__clang__)
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(RCT_PORTABLE)
 typedef double pair __attribute__((vector_size(16)));
 static pair load_pair(const double *p) { pair q; memcpy(&q, p, sizeof q); return q; }
 static double walk_registers(const double *v, const double *tt, int kk, long count,
@@ -504,7 +507,8 @@ long rct_vertex_sq_norm_max(const double *base, const double *dirs, const double
     top = width == WALK_REG ? walk_registers(v, tt, kk, count, work)
                             : walk_memory(v, tt, kk, count, n, work);
     /* Re-evaluate, directly, every pattern the walk puts near the top. */
-    margin = 8.0 * (2.0 * kk + (double)count + width + 1.0) * (0.5 * DBL_EPSILON) * w;
+    margin = 8.0 * (2.0 * kk + (double)count + width + 1.0) * (0.5 * DBL_EPSILON) * w
+           + 16.0 * width * (DBL_MIN * DBL_EPSILON);
     best = -1.0;
     for (gray = 0; gray < count; ++gray) {
       double val;
