@@ -282,19 +282,21 @@ def vertex_sq_norm_max(base: np.ndarray, dirs: np.ndarray, radii: np.ndarray, *,
     (:mod:`rctcert.bounds.residual`).
 
     In C the 2^K vertices are walked in Gray-code order, one axpy of length n per vertex
-    instead of numpy's K, with no temporary beyond one vector; the walked values only
-    select candidates. Accuracy guaranteed: the C value is *exactly* (bit for bit) the
-    largest of the vertices' direct values ``fl(Σ_i v_i²)``, ``v_i = base_i + Σ_k ±fl(r_k
-    dirs_ki)`` summed in order k = 0, 1, ..., because every vertex whose walked value is
-    within twice the walk's rounding bound of the walked maximum (``8(2K + 2^K + n + 1) u
+    instead of numpy's K, with no temporary beyond one vector and a row of 2^K walked
+    values; the walked values only select candidates. Accuracy guaranteed: the C value is
+    *exactly* (bit for bit) the largest of the vertices' direct values ``fl(Σ_i v_i²)``,
+    ``v_i = base_i + Σ_k ±fl(r_k dirs_ki)`` summed in order k = 0, 1, ..., because every
+    vertex whose walked value is within twice the walk's rounding bound of the walked
+    maximum (``8(2K + 2^K + n + 1) u
     Σ_i V_i²``, ``V_i = |base_i| + Σ_k r_k |dirs_ki|``, u = 2⁻⁵³) is re-evaluated directly.
     So it does not depend on the walk, the chunking or the worker, and each direct value is
     within ``(2K + n + 2) u Σ_i V_i²`` of the exact squared norm of that vertex (at most
     ``(K + 1)`` times that relative to the maximum, since the maximum is at least the mean
-    ``‖base‖² + Σ_k r_k²‖dirs_k‖²``): ~1e-14 relative for the engine's K ≤ 10, n ≤ 21.
-    numpy (``pats @ dirs`` in BLAS's summation order) carries the same kind of error, so
-    the two paths agree to ~1e-14 relative; they may name different patterns only where
-    vertices tie to that accuracy.
+    ``‖base‖² + Σ_k r_k²‖dirs_k‖²``): at most 5e-14 relative for K ≤ 10, n ≤ 21 (a few
+    1e-16 seen on the shipped specs). numpy (``pats @ dirs`` in BLAS's summation order)
+    carries the same kind of error, so the two paths agree to that accuracy; they may name
+    different patterns only where vertices tie to it. Non-finite data, ``n > N_MAX``,
+    ``K > K_MAX`` or no compiler: the whole call runs in numpy.
 
     Args:
         base: ``(..., n)``.
