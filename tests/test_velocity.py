@@ -207,3 +207,24 @@ def test_parameter_patterns_are_built_only_when_read() -> None:
                           params_exact=True)
     assert small.joint_exact  # 8 patterns × 8 q̈_d vertices: the joint enumeration
     np.testing.assert_array_equal(small.patterns, sign_patterns(3) * radii[:3])
+
+
+@pytest.mark.parametrize("k", [0, 1, 3])
+def test_split_joint_enumeration_is_every_vertex(k) -> None:
+    """The joint (q̈_d, θ) enumeration (the C Gray-code walk) against numpy over every
+    vertex of both boxes at once; k = 0 is a model with no uncertain parameter."""
+    from rctcert.bounds.vertices import sign_patterns
+
+    rb, radii, accel, (a, dm, mats, dg, grav) = _split_case(10 + k, k=k)
+    thetas = sign_patterns(k) * radii  # (S, k)
+    acc = box_vertices(accel)
+    acc = np.vstack([acc, -acc])  # every q̈_d vertex
+    dms = dm[:, None] + np.einsum("sk,bkij->bsij", thetas, mats)  # (B, S, n, n)
+    dgs = dg[:, None] + np.einsum("sk,bki->bsi", thetas, grav)  # (B, S, n)
+    vecs = np.einsum("bij,bsjl,pl->bspi", a, dms, acc) + np.einsum("bij,bsj->bsi", a,
+                                                                   dgs)[:, :, None]
+    ref = np.linalg.norm(vecs, axis=-1).max(axis=(1, 2))
+    bound = rb(10**6)
+    assert bound.joint_exact
+    np.testing.assert_allclose(bound._param_accel(a, dm, mats, dg, grav, joint=True), ref,
+                               rtol=1e-12)

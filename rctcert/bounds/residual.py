@@ -315,7 +315,7 @@ class ResidualBound:
         base += ag[:, None]
         dirs = self.accel @ np.swapaxes(ak.reshape(n_b, n_k * n, n), 1, 2)  # (B, P, K·n)
         dirs += akg.reshape(n_b, 1, n_k * n)
-        sq, _ = vertex_sq_norm_max(base, dirs.reshape(n_b, -1, n_k, n), r)
+        sq, _ = vertex_sq_norm_max(base, dirs.reshape(n_b, len(self.accel), n_k, n), r)
         return np.sqrt(sq.max(axis=1))
 
     def _coriolis(self, a: np.ndarray, gamma_b: np.ndarray, gams: np.ndarray) -> np.ndarray:
