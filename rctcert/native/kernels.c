@@ -360,6 +360,15 @@ long rct_vertex_sym_abs_max(const double *dd, const double *v, double *out,
 static int CTZ(long s) { int b = 0; while (!((s >> b) & 1)) ++b; return b; }
 #endif
 
+/* Step s (>= 1) of the Gray walk: sets *g to the pattern it reaches, g(s) = s ^ (s >> 1),
+   and returns the row of the step table to add (+2 t_j or -2 t_j for the direction j whose
+   bit flipped; rows of `width` doubles, row 2j: +2 t_j, row 2j+1: -2 t_j). */
+static const double *gray_step(long s, int kk, const double *tt, int width, long *g) {
+  const int bit = CTZ(s);                                 /* the flipped Gray bit */
+  *g = s ^ (s >> 1);
+  return tt + (2 * (kk - 1 - bit) + (int)((*g >> bit) & 1)) * width;
+}
+
 static double direct_sq(const double *x, const double *t, const int *act, int kk,
                         long gray, int n) {
   double acc = 0.0;
@@ -393,9 +402,8 @@ static double walk_registers(const double *v, const double *tt, int kk, long cou
   top = sq[0] + sq[1];
   work[0] = top;
   for (s = 1; s < count; ++s) {
-    const int bit = CTZ(s);                               /* the flipped Gray bit */
-    const long g = s ^ (s >> 1);
-    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * WALK_REG;
+    long g;
+    const double *tj = gray_step(s, kk, tt, WALK_REG, &g);
     double acc;
     p0 += load_pair(tj); p1 += load_pair(tj + 2); p2 += load_pair(tj + 4);
     p3 += load_pair(tj + 6);
@@ -416,9 +424,8 @@ static double walk_registers(const double *v, const double *tt, int kk, long cou
   long s;
   work[0] = top;
   for (s = 1; s < count; ++s) {
-    const int bit = CTZ(s);                               /* the flipped Gray bit */
-    const long g = s ^ (s >> 1);
-    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * WALK_REG;
+    long g;
+    const double *tj = gray_step(s, kk, tt, WALK_REG, &g);
     double acc;
     v0 += tj[0]; v1 += tj[1]; v2 += tj[2]; v3 += tj[3];
     v4 += tj[4]; v5 += tj[5]; v6 += tj[6]; v7 += tj[7];
@@ -440,9 +447,8 @@ static double walk_memory(double *v, const double *tt, int kk, long count, int n
   for (i = 0; i < n; ++i) top += v[i] * v[i];
   work[0] = top;
   for (s = 1; s < count; ++s) {
-    const int bit = CTZ(s);
-    const long g = s ^ (s >> 1);
-    const double *tj = tt + (2 * (kk - 1 - bit) + (int)((g >> bit) & 1)) * n;
+    long g;
+    const double *tj = gray_step(s, kk, tt, n, &g);
     double a0 = 0.0, a1 = 0.0;
     for (i = 0; i + 1 < n; i += 2) {
       v[i] += tj[i];
