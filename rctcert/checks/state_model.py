@@ -20,7 +20,7 @@ from rctcert.bounds.budget import use_blocks
 from rctcert.bounds.engine import BoundEngine
 from rctcert.bounds.vertices import box_vertices, sign_patterns
 from rctcert.checks.lmi import Cor2
-from rctcert.dynamics.symbolic import Basis, christoffel
+from rctcert.dynamics.symbolic import Basis, BodyTerms, christoffel
 from rctcert.problem import Problem
 from rctcert.ties import worst_index
 
@@ -147,16 +147,13 @@ class StateModel:
         """
         uq, inv = np.unique(q, axis=0, return_inverse=True)
         inv = inv.reshape(-1)
-        ctl = self.engine.controller
         dm_k = gamma_c = None
         if real_coriolis:
-            bt = self.basis.bodies(uq)
+            bt, mc, gamma_c = self._model_terms(uq)
             m_k, dm_k = bt.M, bt.dM
-            mc, _, gamma_c, _ = ctl.batch(bt.M.sum(axis=1), bt.dM.sum(axis=1),
-                                          bt.g.sum(axis=1))
         elif not np.any(qdot):  # C_c = 0
             m_k = self.basis.masses(uq)
-            mc = ctl.batch_mass(m_k.sum(axis=1))
+            mc = self.engine.controller.batch_mass(m_k.sum(axis=1))
         else:
             m_k, mc, gamma_c = self._screening_terms(uq)
         m = np.einsum("nk,nkij->nij", scales, m_k[inv])
@@ -174,6 +171,13 @@ class StateModel:
               else np.einsum("nijk,nk->nij", gamma_c[inv], qdot))
         return m, dm, np.array(mc)[inv], cc
 
+    def _model_terms(self, uq: np.ndarray) -> tuple[BodyTerms, np.ndarray, np.ndarray]:
+        """The bodies' terms at ``uq``, M_c and C_c's Christoffel symbols (the controller's)."""
+        bt = self.basis.bodies(uq)
+        mc, _, gamma_c, _ = self.engine.controller.batch(bt.M.sum(axis=1), bt.dM.sum(axis=1),
+                                                         bt.g.sum(axis=1))
+        return bt, mc, gamma_c
+
     def _screening_terms(self, uq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per distinct configuration: the bodies' M_k, M_c and C_c's Christoffel symbols.
 
@@ -185,9 +189,7 @@ class StateModel:
         keys = [row.tobytes() for row in uq]
         missing = [i for i, k in enumerate(keys) if k not in self._screen_cache]
         if missing:
-            bt = self.basis.bodies(uq[missing])
-            mc, _, gamma_c, _ = self.engine.controller.batch(
-                bt.M.sum(axis=1), bt.dM.sum(axis=1), bt.g.sum(axis=1))
+            bt, mc, gamma_c = self._model_terms(uq[missing])
             size = bt.M[0].size + mc[0].size + gamma_c[0].size
             if size * (len(self._screen_cache) + len(missing)) > SCREEN_CACHE_DOUBLES:
                 self._screen_cache.clear()

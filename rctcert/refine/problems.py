@@ -227,8 +227,8 @@ class _DeltaParts:
         sub = ca.Function("rct_sub", [model.q, model.c], [model.m_p, *model.d_p])
         _, *dp_c = sub(model.q, self.c_dc)
         c_p = _coriolis(dp_c, self.v)
-        nominal_base = model.coriolis_model != "nominal"  # else C_nom − C_c = 0
-        base = _coriolis(model.d0, self.v) if nominal_base else None
+        c_nom_in_base = model.coriolis_model != "nominal"  # else C_nom − C_c = 0
+        base = _coriolis(model.d0, self.v) if c_nom_in_base else None
         if m_mid != 0:
             base = m_mid * c_p if base is None else base + m_mid * c_p
         terms = [_coriolis(d, self.v) for d in model.d_k] + [c_p]
@@ -238,7 +238,7 @@ class _DeltaParts:
             def mass(a: ca.SX, b: ca.SX) -> ca.SX:
                 bodies = model.body_forms(a, b)
                 out: ca.SX = ca.SX(0)
-                if nominal_base and not _zero(coef[0]):
+                if c_nom_in_base and not _zero(coef[0]):
                     out = out + coef[0] * sum(bodies[1:], bodies[0])
                 for c, f in zip(coef[1:-1], bodies, strict=True):
                     if not _zero(c):
