@@ -57,6 +57,35 @@ def test_pruned_maximum_is_the_enumerated_one(kind, reduce, symmetric) -> None:
         np.testing.assert_array_equal(got[1], want[1])
 
 
+@pytest.mark.parametrize("kind", ["random", "rank one", "zero"])
+@pytest.mark.parametrize("reduce", ["sum", "max"])
+def test_many_terms_few_vertices_prune_and_agree(monkeypatch, kind, reduce) -> None:
+    """ΔC's triangle over the parameters: 32 vertices of 12 terms (384 norms) are pruned,
+    a vertex or two per kernel call, and give the enumeration's maximum and vertex."""
+    rng = np.random.default_rng(abs(hash((kind, reduce, "terms"))) % 2**32)
+    n, n_l = 6, 12
+    v = sign_patterns(n, symmetric=True) * rng.uniform(0.5, 2.0, size=n)
+    assert len(v) < pruning.PRUNE_FROM <= len(v) * n_l
+    x = _terms(kind, n, n_l, rng)
+    w = rng.uniform(0.1, 2.0, size=n_l)
+    calls = []
+    real = pruning.norms
+
+    def counted(x_, v_, sym):
+        calls.append(len(v_) * x_.shape[0])
+        return real(x_, v_, sym)
+
+    monkeypatch.setattr(pruning, "norms", counted)
+    got = vertex_max(x, v, w, reduce, False)
+    monkeypatch.setattr(pruning, "norms", real)
+    want = _full(x, v, w, reduce, False)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    assert max(calls) <= max(1, pruning.BLOCK // n_l)  # vertices per call: terms count
+    if kind == "rank one":  # Frobenius is tight there, so it skips (random terms: √n slack)
+        assert sum(calls) < 0.5 * len(v) * len(x)
+
+
 def test_cheap_bound_is_above_every_vertex() -> None:
     rng = np.random.default_rng(3)
     n = 8

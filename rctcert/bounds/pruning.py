@@ -24,9 +24,14 @@ enumerating every vertex (tested against the enumeration in tests/test_pruning.p
 bench_dof's 12-joint chain a median 5 % of ‖C_c‖'s 2048 vertices (8 % of ‖Ṁ_c‖'s) need
 their eigenproblem.
 
-It prunes from :data:`PRUNE_FROM` vertices, where the per-configuration loop costs less
-than it saves, and only with the compiled kernels (whose per-pair independence the
-equality rests on); below, and for the numpy path, every vertex is evaluated as before.
+It prunes from :data:`PRUNE_FROM` norms per configuration (vertices times terms), where
+the per-configuration loop costs less than it saves, and only with the compiled kernels
+(whose per-pair independence the equality rests on); below, and for the numpy path, every
+vertex is evaluated as before. Counting norms rather than vertices matters for ΔC's
+triangle inequality over the parameters: at 20 joints its grouped bound's first group has
+128 vertices but 22 terms, 2 816 eigenproblems of 20×20 per configuration, of which
+pruning keeps a median 8.5 vertices' worth (the engine at 20 joints: 0.24 → 0.11 s per
+configuration on one process, ``benchmarks/bench_dof.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +42,8 @@ from rctcert.native.kernels import N_MAX, available, vertex_spectral_norms, vert
 from rctcert.ties import worst_index
 
 PRUNE_FROM = 256
-"""Vertices from which :func:`vertex_max` prunes (9+ joints); below, every vertex."""
+"""Norms per configuration (vertices × terms) from which :func:`vertex_max` prunes: a single
+term from 9 joints, ΔC's parameter terms from 6 or 7; below, every vertex."""
 
 MARGIN = 1e-8
 """Relative slack on the cheap bound (rounding of the Gram form's sums, ~n²ε)."""
@@ -100,7 +106,7 @@ def vertex_max(x: np.ndarray, vertices: np.ndarray, weights: np.ndarray, reduce:
 
     """
     n = x.shape[-1]
-    if len(vertices) < PRUNE_FROM or n > N_MAX or not available():
+    if len(vertices) * x.shape[1] < PRUNE_FROM or n > N_MAX or not available():
         vals = combine(norms(x, vertices, symmetric), weights, reduce)
         return vals.max(axis=1), worst_index(vals, axis=1)
     bound, scale = upper_bounds(x, vertices, weights, reduce, symmetric)
@@ -108,8 +114,9 @@ def vertex_max(x: np.ndarray, vertices: np.ndarray, weights: np.ndarray, reduce:
     vals = np.full(bound.shape, -np.inf)
     for i in range(len(x)):
         best, slack = -np.inf, SLACK * scale[i]
-        for lo in range(0, len(vertices), BLOCK):
-            block = order[i, lo:lo + BLOCK]
+        step = max(1, BLOCK // x.shape[1])
+        for lo in range(0, len(vertices), step):
+            block = order[i, lo:lo + step]
             if bound[i, block[0]] * (1 + MARGIN) + slack < best:
                 break  # sorted: no later vertex can reach the best
             got = combine(norms(x[i:i + 1], vertices[block], symmetric), weights, reduce)[0]

@@ -9,12 +9,11 @@ sound upper bound instead. Every routine here says which of the two it did.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
-from rctcert.native.kernels import vertex_sq_norm_max
+from rctcert.native.kernels import sign_rows, vertex_sq_norm_max
 from rctcert.status import Method
 from rctcert.ties import worst_index
 
@@ -27,8 +26,8 @@ def sign_patterns(k: int, *, symmetric: bool = False) -> np.ndarray:
     """
     if k == 0:
         return np.ones((1, 0))
-    rows = np.array(list(itertools.product((1.0, -1.0), repeat=k)))
-    return rows[rows[:, 0] > 0] if symmetric else rows
+    rows = sign_rows(k)
+    return rows[: len(rows) // 2] if symmetric else rows  # the first sign is +1 there
 
 
 def box_vertices(half_widths: np.ndarray) -> np.ndarray:

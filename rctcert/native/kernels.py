@@ -248,11 +248,12 @@ K_MAX = 30
 numpy takes over above it (2^30 vertices per entry are beyond any vertex budget anyway)."""
 
 
-def _sign_patterns(k: int) -> np.ndarray:
-    """``(2^k, k)`` ±1 rows in the order of :func:`rctcert.bounds.vertices.sign_patterns`.
+def sign_rows(k: int) -> np.ndarray:
+    """``(2^k, k)`` ±1 rows, the first sign varying slowest, +1 first.
 
-    The first sign varies slowest, +1 first: bit ``k-1-j`` of a row's index is set when its
-    sign j is -1. (Not imported from there: :mod:`rctcert.bounds` imports this module.)
+    Bit ``k-1-j`` of a row's index is set when its sign j is -1: the order of
+    :func:`rctcert.bounds.vertices.sign_patterns` (built on this one) and of the kernels'
+    pattern indices.
     """
     bits = (np.arange(2**k)[:, None] >> np.arange(k - 1, -1, -1)) & 1
     return 1.0 - 2.0 * bits
@@ -262,7 +263,7 @@ def _sq_norm_max_numpy(base: np.ndarray, dirs: np.ndarray, radii: np.ndarray,
                        out: np.ndarray, arg: np.ndarray) -> None:
     """The enumeration as one matrix product per chunk: ``(σ·r) @ dirs + base``, squared."""
     nb, k, n = dirs.shape
-    pats = _sign_patterns(k) * radii
+    pats = sign_rows(k) * radii
     step = _rows_per_chunk(2 * len(pats) * n)
     for lo in range(0, nb, step):
         d = dirs[lo:lo + step]
