@@ -60,3 +60,22 @@ def test_a_source_above_the_size_limit_runs_in_the_virtual_machine(monkeypatch) 
     vm = BatchFunction(fn)
     assert not vm.compiled
     np.testing.assert_array_equal(vm(x)[0], compiled(x)[0])
+
+
+def test_the_virtual_machine_on_numpy_buffers_matches_casadis_own_call() -> None:
+    """The VM path writes into numpy memory (Function.buffer); structural zeros of a sparse
+    output come back as zeros, in the rows of the sparsity, equal to densifying the call."""
+    import numpy as np
+
+    q, v = ca.SX.sym("q", 3), ca.SX.sym("v", 2)
+    sparse = ca.SX(5, 1)
+    sparse[1], sparse[4] = ca.sin(q[0]) * v[1], q[2] ** 2 - v[0]
+    fn = ca.Function("rct_test_vm_buffer", [q, v], [sparse, ca.vertcat(q * v[0], v)])
+    assert not fn.sparsity_out(0).is_dense()
+    rng = np.random.default_rng(1)
+    x, y = rng.normal(size=(9, 3)), rng.normal(size=(9, 2))
+    got = BatchFunction(fn, compile=False)(x, y)
+    want = fn.map(9, "serial")(x.T, y.T)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, np.asarray(ca.densify(w)).T)
+    assert np.all(got[0][:, [0, 2, 3]] == 0.0)

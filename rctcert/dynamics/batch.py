@@ -47,6 +47,8 @@ class BatchFunction:
         self._out_sp = [fn.sparsity_out(i) for i in range(fn.n_out())]
         if any(sp.size2() != 1 for sp in self._out_sp):
             raise ValueError(f"{fn.name()}: BatchFunction needs column-vector outputs")
+        self._dense_inputs = all(fn.sparsity_in(i).is_dense() and fn.size2_in(i) == 1
+                                 for i in range(fn.n_in()))
         self._lib = self._build() if compile else None
         self.compiled = self._lib is not None
 
@@ -101,6 +103,24 @@ class BatchFunction:
                 raise FloatingPointError(f"{self.fn.name()}: generated code reported an error")
             return np.split(flat, np.cumsum(widths)[:-1], axis=1)
         mapped = self.fn.map(size, "serial")
-        res = mapped(*[x.T for x in rows])
-        res = res if isinstance(res, (list, tuple)) else [res]
-        return [np.asarray(ca.densify(val)).T for val in res]
+        if not self._dense_inputs:
+            res = mapped(*[x.T for x in rows])
+            res = res if isinstance(res, (list, tuple)) else [res]
+            return [np.asarray(ca.densify(val)).T for val in res]
+        # The virtual machine on numpy memory: a row-major (N, width) input is the
+        # column-major (width, N) matrix the map takes, and each output comes back as its
+        # nonzeros per configuration, scattered here (DM → numpy went through a Python list
+        # of every element: 15 ms per configuration at 20 joints, 15 % of the engine).
+        buf, run = mapped.buffer()
+        for i, x in enumerate(rows):
+            buf.set_arg(i, memoryview(x))
+        nnz = [np.empty((size, sp.nnz())) for sp in self._out_sp]
+        for i, v in enumerate(nnz):
+            buf.set_res(i, memoryview(v))
+        run()
+        out = []
+        for sp, v in zip(self._out_sp, nnz, strict=True):
+            dense = np.zeros((size, sp.size1()))
+            dense[:, sp.row()] = v
+            out.append(dense)
+        return out
