@@ -111,12 +111,13 @@ class BatchFunction:
         # column-major (width, N) matrix the map takes, and each output comes back as its
         # nonzeros per configuration, scattered here (DM → numpy went through a Python list
         # of every element: 15 ms per configuration at 20 joints, 15 % of the engine).
+        # FunctionBuffer's stub asks for a byte size the binding takes from the memoryview.
         buf, run = mapped.buffer()
         for i, x in enumerate(rows):
-            buf.set_arg(i, memoryview(x))
+            buf.set_arg(i, memoryview(x))  # type: ignore[call-arg, arg-type]
         nnz = [np.empty((size, sp.nnz())) for sp in self._out_sp]
         for i, v in enumerate(nnz):
-            buf.set_res(i, memoryview(v))
+            buf.set_res(i, memoryview(v))  # type: ignore[call-arg, arg-type]
         run()
         out = []
         for sp, v in zip(self._out_sp, nnz, strict=True):
