@@ -36,20 +36,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rctcert.bounds.pruning import combine, norms, vertex_max
+from rctcert.bounds.pruning import combine, vertex_max
 from rctcert.bounds.vertices import box_vertices, sign_patterns
-from rctcert.native.kernels import sym_eig_extremes
-from rctcert.ties import worst_index
+from rctcert.native.kernels import sym_eig_extremes, vertex_norm_combine_max
 
 VELOCITY_BUDGET = 4096
 """Matrix norms per configuration and constant that the enumeration of the velocity
 vertices may cost (vertices up to sign times norms per vertex) before the grouped bound
 is used: every velocity box up to 13 joints for ‖C_c‖ and ‖Ṁ_c‖, fewer for ‖ΔC‖, which
 takes one norm per parameter term at each vertex."""
-
-
-_BLOCK = 1 << 21
-"""Floats per temporary of the vector norms at the vertices (16 MiB)."""
 
 
 @dataclass(frozen=True)
@@ -148,7 +143,11 @@ class VelocityBox:
         n_cfg, n_l = x.shape[:2]
         if self.exact(n_l):
             assert self.vertices is not None
-            value, best = self._vertex_max(x, self.vertices, weights, reduce, symmetric)
+            if x.ndim == 4:  # vectors: the box's half-widths into the columns
+                cols = x[..., self.active] * self.half[self.active]
+                value, best = vertex_norm_combine_max(cols, weights, reduce)
+            else:
+                value, best = vertex_max(x, self.vertices, weights, reduce, symmetric)
             return VelocitySup(value, value, best.astype(np.int64), True,
                                (len(self.active),))
         scaled = x * self.half
@@ -165,7 +164,10 @@ class VelocityBox:
             size = min(s, m - lo)
             pats = np.zeros((2 ** (size - 1), self.n))
             pats[:, lo:lo + size] = sign_patterns(size, symmetric=True)
-            top, best = self._vertex_max(xp, pats, weights, reduce, symmetric)
+            if x.ndim == 4:
+                top, best = vertex_norm_combine_max(xp[..., lo:lo + size], weights, reduce)
+            else:
+                top, best = vertex_max(xp, pats, weights, reduce, symmetric)
             value += top
             picks.append(pats[best])
             sizes.append(size)
@@ -181,30 +183,6 @@ class VelocityBox:
         signs = np.zeros((n_cfg, self.n))
         np.put_along_axis(signs, perm, u, axis=1)
         return VelocitySup(value, att, self.index_of(signs), False, tuple(sizes))
-
-    def _vertex_max(self, x: np.ndarray, vertices: np.ndarray, weights: np.ndarray,
-                    reduce: str, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Max of f over ``vertices`` and its worst index per configuration.
-
-        Matrices go through :func:`rctcert.bounds.pruning.vertex_max` (the numbers of the
-        full enumeration, fewer eigenproblems).
-        """
-        if x.ndim == 5:
-            return vertex_max(x, vertices, weights, reduce, symmetric)
-        vals = combine(self._norms(x, vertices, symmetric), weights, reduce)
-        return vals.max(axis=1), worst_index(vals, axis=1)
-
-    @staticmethod
-    def _norms(x: np.ndarray, vertices: np.ndarray, symmetric: bool) -> np.ndarray:
-        if x.ndim == 4:  # vectors, in blocks of configurations of at most _BLOCK floats
-            n_cfg, n_l, m = x.shape[:3]
-            out = np.empty((n_cfg, n_l, len(vertices)))
-            step = max(1, _BLOCK // max(1, n_l * m * len(vertices)))
-            for lo in range(0, n_cfg, step):
-                y = x[lo:lo + step] @ vertices.T  # (b, L, m, P)
-                out[lo:lo + step] = np.sqrt(np.einsum("nlmp,nlmp->nlp", y, y))
-            return out
-        return norms(x, vertices, symmetric)  # (N, L, P)
 
     def _at(self, xp: np.ndarray, u: np.ndarray, weights: np.ndarray, reduce: str,
             symmetric: bool) -> np.ndarray:

@@ -530,3 +530,109 @@ long rct_vertex_sq_norm_max(const double *base, const double *dirs, const double
   }
   return failed;
 }
+
+/* The combined norms of a seminorm sum at every sign pattern of s columns.
+
+   For each entry b, x[b] holds L terms of m rows and s columns (row-major (L, m, s)), and
+   for a sign pattern g of the columns (the first column's sign +1; bit s-2-c of g set when
+   column c+1 has sign -1, the order of sign_patterns(s, symmetric=True))
+
+       f(g) = reduce_l w_l ||y_l(g)||,   y_l(g) = sum_c sign_c(g) x[b, l, :, c],
+
+   reduce a sum (reduce = 0) or a max (1). The 2^(s-1) patterns are walked in Gray-code
+   order, one signed column (+-2 x[., ., c], exact) added to every y_l per pattern, each
+   y_l's norm then taken: L m additions instead of the L m s of a direct evaluation.
+   Walked values only select: every pattern whose walked value is within `margin` of the
+   walked top is re-evaluated directly (columns summed in order c = 0, 1, ...; squares in
+   row order; then the terms in order l = 0, 1, ...) and written to out[b, g]; every other
+   pattern gets -inf. With V_li = sum_c |x_lic| and T = sum_l w_l ||V_l||, a walked y_li
+   after t steps is within 1.01 (t + s) u V_li of the exact sum (u = 2^-53), a direct one
+   within 1.01 s u V_li, and a norm and the combination add (m/2 + L + 3) u T, so walked and
+   direct values differ by at most 1.03 (count + 2s + m + L + 4) u T. The margin is twice
+   that, plus 4e-12 of the top (the ties window of rctcert.ties, so that every pattern that
+   could tie with the maximum at DIGITS digits is direct too) and 1e-150 sum_l w_l against
+   underflow. Each entry is first scaled by a power of two (exact) so that max |x| is in
+   [1/2, 1); values are scaled back. work: 2 (s - 1) L m + L m doubles.
+   Returns the number of entries with non-finite data (their row is unset). */
+long rct_vertex_norm_combine(const double *x, const double *w, double *out, double *work,
+                             long nb, long nl, long m_, long s_, long reduce) {
+  const int m = (int)m_, s = (int)s_, kk = s - 1, lm = (int)(nl * m_);
+  const long count = 1L << kk;
+  double *y = work, *tt = work + lm;
+  long b, failed = 0;
+  int l, i, c;
+  for (b = 0; b < nb; ++b) {
+    const double *xb = x + b * lm * s;
+    double *ob = out + b * count;
+    double mx = 0.0, scale, big = 0.0, wsum = 0.0, top = -1.0, margin;
+    long step, g;
+    int ex, st, bad = 0;
+    for (i = 0; i < lm * s; ++i) {
+      const double a = fabs(xb[i]);
+      if (!(a <= DBL_MAX)) bad = 1; else if (a > mx) mx = a;
+    }
+    st = scale_exponent(mx, &ex);
+    if (bad || st < 0) { failed += 1; continue; }
+    if (st == 0) { for (g = 0; g < count; ++g) ob[g] = 0.0; continue; }  /* all zero */
+    scale = ldexp(1.0, -ex);
+    for (l = 0; l < nl; ++l) {                 /* T, on the scaled data */
+      double acc = 0.0;
+      for (i = 0; i < m; ++i) {
+        double v = 0.0;
+        for (c = 0; c < s; ++c) v += fabs(xb[(l * m + i) * s + c] * scale);
+        acc += v * v;
+      }
+      big += w[l] * sqrt(acc);
+      wsum += w[l];
+    }
+    for (c = 0; c < kk; ++c)                   /* the step table: +-2 column c + 1 */
+      for (i = 0; i < lm; ++i) {
+        const double t = 2.0 * (xb[i * s + c + 1] * scale);
+        tt[2 * c * lm + i] = t;
+        tt[(2 * c + 1) * lm + i] = -t;
+      }
+    for (i = 0; i < lm; ++i) {                 /* pattern 0: every sign +1, direct */
+      double v = 0.0;
+      for (c = 0; c < s; ++c) v += xb[i * s + c] * scale;
+      y[i] = v;
+    }
+    for (step = 0; step < count; ++step) {
+      double f = 0.0;
+      g = 0;
+      if (step > 0) {
+        const double *row = gray_step(step, kk, tt, lm, &g);
+        for (i = 0; i < lm; ++i) y[i] += row[i];
+      }
+      for (l = 0; l < nl; ++l) {
+        double acc = 0.0, t;
+        for (i = 0; i < m; ++i) acc += y[l * m + i] * y[l * m + i];
+        t = w[l] * sqrt(acc);
+        if (reduce) { if (t > f) f = t; } else f += t;
+      }
+      ob[g] = f;
+      if (f > top) top = f;
+    }
+    margin = 2.0 * 1.03 * ((double)count + 2.0 * s + m + nl + 4.0) * (0.5 * DBL_EPSILON) * big
+           + 4e-12 * top + 1e-150 * wsum;
+    for (g = 0; g < count; ++g) {
+      double f = 0.0;
+      if (ob[g] < top - margin) { ob[g] = -HUGE_VAL; continue; }
+      for (l = 0; l < nl; ++l) {
+        double acc = 0.0, t;
+        for (i = 0; i < m; ++i) {
+          const double *xi = xb + (l * m + i) * s;
+          double v = xi[0] * scale;
+          for (c = 1; c < s; ++c) {
+            const double a = xi[c] * scale;
+            v += (g >> (kk - c)) & 1 ? -a : a;
+          }
+          acc += v * v;
+        }
+        t = w[l] * sqrt(acc);
+        if (reduce) { if (t > f) f = t; } else f += t;
+      }
+      ob[g] = ldexp(f, ex);
+    }
+  }
+  return failed;
+}

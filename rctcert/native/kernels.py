@@ -49,6 +49,7 @@ from typing import Literal
 import numpy as np
 
 from rctcert.native.build import compiler, native_source, shared_library
+from rctcert.ties import worst_index
 
 N_MAX = 21
 """Largest matrix size the C kernels handle (numpy takes over above it): the most moving
@@ -82,8 +83,10 @@ def _build() -> ctypes.CDLL | None:
     lib.rct_vertex_sq_norm_max.argtypes = [
         arr, arr, arr, arr, np.ctypeslib.ndpointer(np.longlong, flags="C_CONTIGUOUS"), arr,
         long, long, long]
+    lib.rct_vertex_norm_combine.argtypes = [arr, arr, arr, arr, long, long, long, long, long]
     for fn in (lib.rct_vertex_spectral_norms, lib.rct_vertex_sym_abs_max,
-               lib.rct_sym_eig_extremes, lib.rct_vertex_sq_norm_max):
+               lib.rct_sym_eig_extremes, lib.rct_vertex_sq_norm_max,
+               lib.rct_vertex_norm_combine):
         fn.restype = long
     return lib
 
@@ -336,3 +339,77 @@ def vertex_sq_norm_max(base: np.ndarray, dirs: np.ndarray, radii: np.ndarray, *,
                                                  nb, k, n) != 0:
         _sq_norm_max_numpy(flat_b, flat_d, radii, out, arg)
     return out.reshape(lead), arg.reshape(lead)
+
+
+S_MAX = 26
+"""Most columns :func:`vertex_norm_combine_max` walks in C (2^25 patterns per entry)."""
+
+
+def _norm_combine_numpy(cols: np.ndarray, weights: np.ndarray, reduce: str) -> np.ndarray:
+    """``f`` at every pattern, ``(b, P)``: one matrix product per term, as numpy sums it."""
+    pats = sign_rows(cols.shape[-1])[: 2 ** max(cols.shape[-1] - 1, 0)]
+    y = cols @ pats.T  # (b, L, m, P)
+    norms = np.sqrt(np.einsum("blmp,blmp->blp", y, y)) * weights[:, None]
+    return norms.sum(axis=1) if reduce == "sum" else norms.max(axis=1)
+
+
+def vertex_norm_combine_max(cols: np.ndarray, weights: np.ndarray, reduce: str, *,
+                            backend: Backend = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """``max_g reduce_l w_l ‖Σ_c σ_c(g) cols[..., l, :, c]‖`` over the sign patterns, and where.
+
+    The exact vertex enumeration of a sum (or max) of vector seminorms over a box whose
+    half-widths are already in the columns: ``cols[..., c] = d_c X[..., c]``
+    (:class:`rctcert.bounds.velocity.VelocityBox` for torques linear in q̈_d, say). The
+    patterns are those of :func:`rctcert.bounds.vertices.sign_patterns` ``(s,
+    symmetric=True)``: the first column's sign +1, the function being even.
+
+    In C the patterns are walked in Gray-code order (one signed column added per term and
+    pattern, instead of a matrix product over every column), and each pattern the walk
+    puts within twice its proven rounding bound of the top, or within the ties window of
+    :data:`rctcert.ties.DIGITS` digits, is re-evaluated directly (``kernels.c``). So the
+    value is the largest direct value, independent of the walk and of the chunking, and
+    the index is :func:`rctcert.ties.worst_index` over the direct values. numpy (a matrix
+    product per term, in BLAS's summation order) agrees with it to rounding (a few ulps of
+    the terms' scale); the two may name different patterns only where patterns tie to
+    that. Non-finite data, ``s > S_MAX`` or no compiler: numpy.
+
+    Args:
+        cols: ``(..., L, m, s)``: L terms of m rows, s columns.
+        weights: ``(L,)``, non-negative and finite.
+        reduce: ``"sum"`` or ``"max"`` over the terms.
+        backend: ``"auto"``, ``"c"`` or ``"numpy"`` (see :func:`vertex_spectral_norms`).
+
+    Returns:
+        ``(value, index)``, each of shape ``cols.shape[:-3]``.
+
+    """
+    cols = np.ascontiguousarray(cols, dtype=np.float64)
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    if cols.ndim < 3 or weights.shape != (cols.shape[-3],):
+        raise ValueError(f"cols: expected (..., L, m, s) with L = len(weights) = "
+                         f"{weights.shape}, got {cols.shape}")
+    if reduce not in ("sum", "max"):
+        raise ValueError(f"reduce must be 'sum' or 'max', not {reduce!r}")
+    if not np.all(np.isfinite(weights) & (weights >= 0)):
+        raise ValueError("weights must be finite and non-negative")
+    lead, (n_l, m, n_s) = cols.shape[:-3], cols.shape[-3:]
+    nb = int(np.prod(lead))
+    flat = cols.reshape(nb, n_l, m, n_s)
+    value, index = np.zeros(nb), np.zeros(nb, dtype=np.int64)
+    if n_s == 0 or nb == 0:
+        return value.reshape(lead), index.reshape(lead)
+    lib = _select(backend, 1) if n_s <= S_MAX else None  # no size limit on L, m here
+    if lib is None and backend == "c":
+        raise RuntimeError(f"compiled kernels unavailable for s = {n_s} > {S_MAX}")
+    count = 2 ** (n_s - 1)
+    work = np.empty((2 * (n_s - 1) + 1) * n_l * m) if lib is not None else np.empty(0)
+    step = max(1, _CHUNK_ELEMENTS // max(1, count * (1 if lib is not None else n_l * m)))
+    for lo in range(0, nb, step):
+        x = np.ascontiguousarray(flat[lo:lo + step])
+        vals = np.empty((len(x), count))
+        if lib is None or lib.rct_vertex_norm_combine(
+                x, weights, vals, work, len(x), n_l, m, n_s, int(reduce == "max")) != 0:
+            vals = _norm_combine_numpy(x, weights, reduce)
+        value[lo:lo + step] = vals.max(axis=1)
+        index[lo:lo + step] = worst_index(vals, axis=1)
+    return value.reshape(lead), index.reshape(lead)
