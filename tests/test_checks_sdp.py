@@ -249,3 +249,20 @@ def test_worst_case_over_L_is_the_x_formula() -> None:
         q_star = MU * np.outer(mx, x) / np.linalg.norm(mx)
         assert np.linalg.norm(q_star, 2) == pytest.approx(MU)
         assert lam(MU * np.eye(2) + q_star) == pytest.approx(bracket.upper[i], rel=1e-9)
+
+
+def test_per_state_sdps_in_workers_are_those_of_one_process(monkeypatch) -> None:
+    """Spread over two forked workers (each its own _StateProblem), the per-state gains, ε
+    and statuses are those of one process bit for bit, gain and margin alike."""
+    monkeypatch.setattr(sdp, "PARALLEL_FROM", 1)
+    rng = np.random.default_rng(21)
+    c = random_case(rng, 3, 5)
+    ref = c.gain().upper
+    one = sdp.gain_per_state(c, ref, workers=1)
+    two = sdp.gain_per_state(c, ref, workers=2)
+    for a, b in ((one, two), (sdp.margin_per_state(c, float(ref.max()), workers=1),
+                              sdp.margin_per_state(c, float(ref.max()), workers=2))):
+        np.testing.assert_array_equal(a.value, b.value)
+        np.testing.assert_array_equal(a.eps, b.eps)
+        assert list(a.solver_status) == list(b.solver_status)
+    assert one.all_ok

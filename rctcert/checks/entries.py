@@ -33,7 +33,8 @@ THEOREMS = ("k_life", "k_relax", "k_original")
 # -- Corollary 2 by SDP -----------------------------------------------------------------
 
 def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, ...],
-                     selection: dict[str, Any]) -> tuple[dict[str, Any], float | None]:
+                     selection: dict[str, Any], workers: int | None = None
+                     ) -> tuple[dict[str, Any], float | None]:
     """Corollary 2 by SDP at the worst states: the ``corollary2_sdp`` entry and k_sdp.
 
     Args:
@@ -42,6 +43,8 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
         kv: The gain checked (1/s); None computes k_min only.
         names: Joint names (for the worst state's entry).
         selection: How the states were chosen (:func:`rctcert.checks.worst_states.select_states`).
+        workers: Processes for the per-state SDPs (:func:`rctcert.checks.sdp.gain_per_state`;
+            the result does not depend on it).
 
     Returns:
         The entry, and k_sdp: the smallest gain that holds at every state (1/s; None when
@@ -50,7 +53,7 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
     """
     c = st.cor2(mu)
     golden = c.gain()
-    each = sdp.gain_per_state(c, golden.upper)
+    each = sdp.gain_per_state(c, golden.upper, workers)
     batch = sdp.gain_common(c, each, float(golden.upper.max()))
     k_batch = float(batch.certified[0]) if batch.all_ok else None
     problems: list[str] = []
@@ -100,7 +103,7 @@ def corollary2_entry(st: States, mu: float, kv: float | None, names: tuple[str, 
     if kv is None:
         entry["reason"] = "no gain given: k_min computed, margin needs k_v"
         return entry, k_batch
-    marg = sdp.margin_per_state(c, kv)
+    marg = sdp.margin_per_state(c, kv, workers)
     gm = c.margin(kv)
     scale = np.abs(np.linalg.eigvalsh(c.A(kv))).max(axis=-1)  # the margin's natural size
     entry["margin_per_state"] = {"solver": marg.summary(),

@@ -99,7 +99,8 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         states: How many worst states the SDP and the frozen Riccati use.
         config: Scenario settings.
         workers: Worker processes the scenario runs (and the empirical bisection's runs
-            at each gain) are spread over; default the usable cores
+            at each gain, and from 10 joints the per-state SDPs) are spread over; default
+            the usable cores
             (:func:`rctcert.checks.workers.usable_workers`). The results do not depend on it.
 
     """
@@ -134,7 +135,7 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         report.timings["states"] = time.perf_counter() - t0
         if sdp:
             t0 = time.perf_counter()
-            entry, k_sdp = corollary2_entry(st, mu, kv, names, selection)
+            entry, k_sdp = corollary2_entry(st, mu, kv, names, selection, workers)
             report.timings["corollary2_sdp"] = time.perf_counter() - t0
             report.checks["corollary2_sdp"] = entry
             report.thresholds["k_sdp"] = k_sdp_entry(k_sdp, entry, result)

@@ -25,15 +25,20 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import cvxpy as cp
 import numpy as np
 
 from rctcert.checks.lmi import Bracket, Cor2, sym
+from rctcert.checks.workers import map_runs, usable_workers
 from rctcert.rounding import eigenvalue_allowance
 
 SOLVER = "CLARABEL"
+PARALLEL_FROM = 10
+"""Joints from which the per-state SDPs are spread over worker processes: at 20 joints
+one costs 0.33 s (64 states: 21 s in one process); at 6, ~10 ms, less than a fork."""
 RECHECK_INFLATE = 1e-6
 """η: the re-check certifies k + η|k| (t + η·max(|t|, ‖A‖) for a margin). Clarabel's default
 relative gap is 1e-8, so a correct solution passes with two orders to spare, and a value
@@ -139,38 +144,53 @@ class _StateProblem:
         return float(z), float(e), str(self.problem.status)
 
 
-def _solve_each(c: Cor2, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _solve_each(c: Cor2, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: np.ndarray,
+                workers: int | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Per state, ``min z`` of ``X ≼ 0`` with X congruent to theory.md's block.
 
     ``p0`` is the ε-free top-left block (in units of ``s``), ``p1`` multiplies ε and ``p2``
     is the off-diagonal block before scaling; the second block row is scaled by
     ``c = √(s/ε₀)`` so that ε (in units of ε₀ = :meth:`Cor2.eps_unit`) meets ``−eI``.
     Returns z·s and ε per state, and the solver statuses.
+
+    From :data:`PARALLEL_FROM` joints the states are cut into one contiguous chunk per
+    worker (:func:`rctcert.checks.workers.map_runs`), each solved by its own
+    :class:`_StateProblem`: every state is its own SDP (no warm start), so the solutions are
+    those of one process, bit for bit.
     """
     eps0 = c.eps_unit()
-    sp = _StateProblem(c.M.shape[-1])
-    value, eps = np.full(len(s), np.nan), np.full(len(s), np.nan)
-    status: list[str] = []
-    for i in range(len(s)):
-        cc = np.sqrt(s[i] / eps0[i])
-        z, e, st = sp.solve(p0[i] / s[i], eps0[i] / s[i] * p1[i], c.mu * cc / s[i] * p2[i])
-        value[i], eps[i] = z * s[i], e * eps0[i]
-        status.append(st)
-    return value, eps, status
+    n = c.M.shape[-1]
+    data = [(p0[i] / s[i], eps0[i] / s[i] * p1[i], c.mu * np.sqrt(s[i] / eps0[i]) / s[i] * p2[i])
+            for i in range(len(s))]
+    size = usable_workers(len(data), workers) if n >= PARALLEL_FROM else 1
+    bounds = np.linspace(0, len(data), size + 1).round().astype(int)
+    chunks = [data[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    solved = [r for part in map_runs(partial(_solve_chunk, n), chunks, size) for r in part]
+    value = np.array([z for z, _, _ in solved], float) * s if solved else np.zeros(0)
+    eps = np.array([e for _, e, _ in solved], float) * eps0 if solved else np.zeros(0)
+    return value, eps, [st for _, _, st in solved]
 
 
-def gain_per_state(c: Cor2, reference: np.ndarray) -> SdpSolution:
+def _solve_chunk(n: int, data: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+                 ) -> list[tuple[float, float, str]]:
+    """``_StateProblem(n).solve`` on each state's scaled data, in order."""
+    sp = _StateProblem(n)
+    return [sp.solve(*d) for d in data]
+
+
+def gain_per_state(c: Cor2, reference: np.ndarray, workers: int | None = None
+                   ) -> SdpSolution:
     """Smallest k_v of Corollary 2 at each state (one SDP each), re-checked.
 
     Args:
         c: The states.
         reference: A positive gain scale per state (e.g. the golden-section value).
+        workers: Processes for the SDPs (see :func:`_solve_each`; never changes them).
 
     """
     b, g, _, w = c.whitened()
     s = np.maximum(np.abs(reference), 1e-12)
-    value, eps, status = _solve_each(c, b, g, w, s)
+    value, eps, status = _solve_each(c, b, g, w, s, workers)
     return recheck_gain(c, value, eps, status, s)
 
 
@@ -197,12 +217,12 @@ def gain_common(c: Cor2, each: SdpSolution, reference: float) -> SdpSolution:
                         np.full(size, s), batch=True)
 
 
-def margin_per_state(c: Cor2, kv: float) -> SdpSolution:
+def margin_per_state(c: Cor2, kv: float, workers: int | None = None) -> SdpSolution:
     """Worst case over L of λmax(sym(ML − k_v M_c + C_c)) at each state (kg·m²/s), re-checked."""
     a = c.A(kv)
     s = np.maximum(np.abs(np.linalg.eigvalsh(sym(a))).max(axis=-1), 1e-12)
     eye = np.broadcast_to(np.eye(c.M.shape[-1]), a.shape)
-    value, eps, status = _solve_each(c, a, 0.25 * c.M @ c.M, eye, s)
+    value, eps, status = _solve_each(c, a, 0.25 * c.M @ c.M, eye, s, workers)
     return recheck_margin(c, kv, value, eps, status, s)
 
 
