@@ -79,3 +79,26 @@ def test_the_virtual_machine_on_numpy_buffers_matches_casadis_own_call() -> None
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, np.asarray(ca.densify(w)).T)
     assert np.all(got[0][:, [0, 2, 3]] == 0.0)
+
+
+def test_a_function_too_large_for_the_limit_is_not_even_generated(monkeypatch) -> None:
+    """Above MAX_SOURCE / MIN_CHARS_PER_INSTRUCTION instructions no C is generated (that
+    alone cost seconds at 20 joints); the function runs in the virtual machine."""
+    import numpy as np
+
+    from rctcert.dynamics import batch
+    from rctcert.native import build
+
+    q = ca.SX.sym("q", 3)
+    fn = ca.Function("rct_test_no_codegen", [q], [ca.vertcat(ca.sin(q[0]) * q[1], q[2])])
+    limit = fn.n_instructions() * batch.MIN_CHARS_PER_INSTRUCTION - 1
+    monkeypatch.setattr(build, "MAX_SOURCE", limit)
+
+    def no_source(self) -> str:
+        raise AssertionError("C generated for a function known to be too large")
+
+    monkeypatch.setattr(BatchFunction, "_source", no_source)
+    vm = BatchFunction(fn)
+    assert not vm.compiled
+    x = np.random.default_rng(2).normal(size=(4, 3))
+    np.testing.assert_array_equal(vm(x)[0][:, 1], x[:, 2])

@@ -19,7 +19,15 @@ import ctypes
 import casadi as ca
 import numpy as np
 
+from rctcert.native import build as native_build
 from rctcert.native.build import native_source, shared_library
+
+MIN_CHARS_PER_INSTRUCTION = 20
+"""Characters of C CasADi writes per SX instruction, at least (measured 22–28 on chains of
+6–20 joints). A function with more than ``MAX_SOURCE / MIN_CHARS_PER_INSTRUCTION``
+instructions runs in the virtual machine without its C being generated first: generating
+a 20-joint model's 900k instructions took 3 s, only to find 25 MB, above the limit. This
+decides speed only; both routes give the same values."""
 
 _BATCH_LOOP = native_source("batch_loop.c.in")
 """The batch loop appended to CasADi's generated code (``rctcert/native/batch_loop.c.in``)."""
@@ -75,6 +83,8 @@ class BatchFunction:
         }
 
     def _build(self) -> ctypes.CDLL | None:
+        if self.fn.n_instructions() * MIN_CHARS_PER_INSTRUCTION > native_build.MAX_SOURCE:
+            return None
         lib = shared_library(self._source(), self.fn.name())
         if lib is None:
             return None
