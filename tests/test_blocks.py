@@ -252,3 +252,27 @@ def test_block_wise_velocity_choice_finds_the_exhaustive_worst(tree) -> None:
     np.testing.assert_allclose(by_block, exhaustive, rtol=1e-9)
     assert scored <= 1 + st.BLOCK_SWEEPS * (4 + 4)  # a 2-joint block: 4 vertices
     assert "block by block" in picks["blocks"]["velocity"]
+
+
+def test_block_wise_velocity_choice_in_chunks_and_workers_is_the_whole_batch(tree,
+                                                                            monkeypatch) -> None:
+    """In chunks of STATE_CHUNK configurations, in one process or spread over two workers,
+    the block-wise choice gives the whole batch's vertices and scores bit for bit (each
+    configuration's ascent is its own)."""
+    from rctcert.checks import worst_states as st
+    from rctcert.checks.state_model import StateModel
+
+    problem, _, blocks, qs = tree
+    model = StateModel(problem)
+    model.blocks = blocks.blocks
+    cands, _ = st.candidate_configurations(model, blocks.run(qs), qs, 16)
+    up = model.upper_vertex(cands)
+    whole = st._ascent(model, cands, *up)
+    monkeypatch.setattr(st, "PARALLEL_FROM", 1)
+    monkeypatch.setattr(st, "STATE_CHUNK", 5)
+    assert len(cands) > 2 * st.STATE_CHUNK
+    for workers in (1, 2):
+        got = st._velocity_by_block(model, cands, *up, workers)
+        np.testing.assert_array_equal(got[0], whole[0])
+        np.testing.assert_array_equal(got[1], whole[1])
+        assert got[2] <= whole[2]

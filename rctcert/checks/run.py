@@ -99,8 +99,8 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         states: How many worst states the SDP and the frozen Riccati use.
         config: Scenario settings.
         workers: Worker processes the scenario runs (and the empirical bisection's runs
-            at each gain, and from 10 joints the per-state SDPs) are spread over; default
-            the usable cores
+            at each gain; from 10 joints the per-state SDPs and the choice of the worst
+            velocities) are spread over; default the usable cores
             (:func:`rctcert.checks.workers.usable_workers`). The results do not depend on it.
 
     """
@@ -130,7 +130,7 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         t0 = time.perf_counter()
         model = StateModel(problem, result.basis)  # the check's own, when it carries one
         st, selection = select_states(model, result.bounds, result.samples, count=states,
-                                      extra=dict(result.refined))
+                                      extra=dict(result.refined), workers=workers)
         report.states = st
         report.timings["states"] = time.perf_counter() - t0
         if sdp:

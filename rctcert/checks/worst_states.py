@@ -37,6 +37,7 @@ from rctcert.checks.state_model import (
     StateModel,
     States,
 )
+from rctcert.checks.workers import map_runs, usable_workers
 from rctcert.ties import worst_first, worst_index
 
 DEFAULT_STATES = 64
@@ -48,6 +49,12 @@ SAMPLE_BATCH = 256
 """Samples screened together at rest (:func:`candidate_configurations`)."""
 SCREEN_BATCH = 8192
 """States screened together in the block-wise choice (memory grows with it)."""
+PARALLEL_FROM = 10
+"""Joints from which the block-wise choice runs in chunks over the workers (20 joints: 20 s
+in one process for 64 states; at 6, a fraction of a second, less than the forks)."""
+STATE_CHUNK = 16
+"""Configurations per chunk of the block-wise choice (a screening call takes fewer than
+that at 20 joints: 3 configurations × 128 vertices of a block)."""
 
 
 def screen_batch(model: StateModel) -> int:
@@ -103,11 +110,12 @@ def candidate_configurations(model: StateModel, result_bounds: Any, samples: np.
 
 def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
                   count: int = DEFAULT_STATES, param_budget: int = PARAM_BUDGET,
-                  extra: Mapping[str, np.ndarray] | None = None
+                  extra: Mapping[str, np.ndarray] | None = None, workers: int | None = None
                   ) -> tuple[States, dict[str, Any]]:
     """The ``count`` worst states (see the module docstring) and how they were chosen.
 
     The witnesses (``witness:*`` and the ``extra`` configurations) are always kept.
+    ``workers``: processes for the block-by-block velocity search (never changes it).
     """
     qs, origin = candidate_configurations(model, result_bounds, samples, count, extra)
     nq = len(qs)
@@ -116,7 +124,7 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
     # Step 2: every velocity vertex at the all-upper mass vertex (block by block for a tree).
     up_s, up_m, up_o = model.upper_vertex(qs)
     if model.blocks is not None:
-        worst_v, first, velocity = _velocity_by_block(model, qs, up_s, up_m, up_o)
+        worst_v, first, velocity = _velocity_by_block(model, qs, up_s, up_m, up_o, workers)
     else:
         vel = model.velocity_vertices()
         velocity = len(vel)
@@ -178,14 +186,38 @@ def select_states(model: StateModel, result_bounds: Any, samples: np.ndarray, *,
 
 
 def _velocity_by_block(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m: np.ndarray,
-                       up_o: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+                       up_o: np.ndarray, workers: int | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, int]:
     """The worst velocity vertex per configuration, block by block (coordinate ascent).
 
     A sweep after the first scores only the configurations whose velocity changed in the
     previous one (the others are already worst block by block). The states are screened
     in batches of at most :data:`SCREEN_BATCH`. Returns the vertices (nq, n), their scores
     and the vertices scored per configuration (at most).
+
+    Each configuration's ascent is its own, so from :data:`PARALLEL_FROM` joints the
+    configurations are cut into fixed chunks of :data:`STATE_CHUNK`, spread over the
+    workers (:func:`rctcert.checks.workers.map_runs`): the chunks, not the workers, decide
+    which configurations are screened together, so the result does not depend on them.
     """
+    assert model.blocks is not None
+    if model.problem.robot.dof < PARALLEL_FROM:
+        return _ascent(model, qs, up_s, up_m, up_o)
+    edges = list(range(0, len(qs), STATE_CHUNK)) + [len(qs)]
+    chunks = list(zip(edges[:-1], edges[1:], strict=True))
+
+    def one(span: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, int]:
+        a, b = span
+        return _ascent(model, qs[a:b], up_s[a:b], up_m[a:b], up_o[a:b])
+
+    parts = map_runs(one, chunks, usable_workers(len(chunks), workers))
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            max(p[2] for p in parts))
+
+
+def _ascent(model: StateModel, qs: np.ndarray, up_s: np.ndarray, up_m: np.ndarray,
+            up_o: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`_velocity_by_block` on one set of configurations, in this process."""
     assert model.blocks is not None
     nq = len(qs)
     current = np.tile(model.problem.qdot_max, (nq, 1)).astype(float)
