@@ -167,18 +167,31 @@ def test_trig_wide_and_huge_intervals_are_full() -> None:
     assert np.all(lo == -1.0) and np.all(hi == 1.0)
 
 
-def test_libm_sin_cos_within_one_ulp() -> None:
-    """The assumption behind TRIG_ULPS: numpy's sin/cos err by at most 1 ulp here."""
+def c_libm_sin_cos() -> tuple:
+    """The compiled interval VM's sin and cos (the C libm's), or skip without a compiler."""
+    from rctcert.native import interval_vm
+
+    if not interval_vm.available():
+        pytest.skip("no C compiler: the interval VM is not built")
+    return (lambda x: interval_vm.sincos(x)[0], lambda x: interval_vm.sincos(x)[1])
+
+
+@pytest.mark.parametrize("source", ["numpy", "c"])
+def test_libm_sin_cos_within_one_ulp(source: str) -> None:
+    """The assumption behind TRIG_ULPS: the sin/cos whose end values the interval
+    arithmetic widens err by at most 1 ulp here: numpy's (rctcert.prove.intervals) and the
+    C libm's (the compiled VM, rctcert/native/intervals.c)."""
     x = np.concatenate([
         rng.uniform(-20, 20, 20_000),
         np.array([k * math.pi / 2 + d for k in range(-64, 65) for d in (-1e-9, 0, 1e-12)]),
         rng.uniform(-2.0**20, 2.0**20, 2_000),
     ])
-    for f_np, f_arb in ((np.sin, flint.arb.sin), (np.cos, flint.arb.cos)):
-        y = f_np(x)
+    f_sin, f_cos = (np.sin, np.cos) if source == "numpy" else c_libm_sin_cos()
+    for name, f, f_arb in (("sin", f_sin, flint.arb.sin), ("cos", f_cos, flint.arb.cos)):
+        y = f(x)
         for xi, yi in zip(x, y, strict=True):
             err = abs(flint.arb(float(yi)) - f_arb(flint.arb(float(xi))))
-            assert float(err.upper()) <= math.ulp(float(yi)), (f_np.__name__, xi)
+            assert float(err.upper()) <= math.ulp(float(yi)), (source, name, xi)
 
 
 def test_sqrt_inv_fmin_fmax() -> None:

@@ -75,11 +75,13 @@ def compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
-def shared_library(source: str, name: str) -> ctypes.CDLL | None:
+def shared_library(source: str, name: str,
+                   flags: tuple[str, ...] | None = None) -> ctypes.CDLL | None:
     """Compile C ``source`` into a shared library once per machine and load it.
 
     The library is cached in :func:`cache_dir` under ``name`` and the hash of the source and
-    flags, and written atomically, so concurrent runs never load half a file.
+    flags, and written atomically, so concurrent runs never load half a file. ``flags``
+    replaces :func:`flags_for`'s choice (e.g. a small hand-written loop that wants -O3).
 
     Returns:
         The loaded library, or None when no compiler is found, the source is above
@@ -90,7 +92,7 @@ def shared_library(source: str, name: str) -> ctypes.CDLL | None:
     cc = compiler()
     if cc is None or len(source) > MAX_SOURCE:
         return None
-    flags = flags_for(source)
+    flags = flags_for(source) if flags is None else flags
     digest = hashlib.sha256((source + " ".join(flags)).encode()).hexdigest()[:24]
     target = cache_dir() / f"{name}-{digest}.so"
     if not target.exists():

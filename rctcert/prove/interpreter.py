@@ -12,6 +12,13 @@ Two rewrites keep the enclosures tighter without losing soundness: ``x·x`` (one
 times itself) is evaluated as ``sqr``, and a product or sum with a slot that holds a
 float constant uses the cheaper, equally tight ``scale``/``shift``. Which slots hold
 constants is known statically, since the program has no branches.
+
+Two backends run the same program: a compiled virtual machine
+(:mod:`rctcert.native.interval_vm`, one C routine for every function, fed the program as
+flat arrays) and numpy, one call per operation and row. They agree bit for bit, except
+that sin/cos end values come from the C libm instead of numpy's (both widened by
+``TRIG_ULPS``; on glibc they are the same calls). ``backend="auto"`` takes C when it can be
+compiled.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from collections.abc import Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from rctcert.native import interval_vm
 from rctcert.prove import intervals as iv
 
 _UNARY: dict[int, Callable[[np.ndarray, np.ndarray], iv.Pair]] = {
@@ -36,6 +44,13 @@ _OP_NAMES = {getattr(ca, k): k for k in dir(ca) if k.startswith("OP_")}
 # Compiled instruction kinds.
 _CONST, _INPUT, _OUTPUT, _COPY, _UN, _BIN, _SCALE, _SHIFT = range(8)
 
+# Their codes in the compiled VM (rctcert/native/intervals.c's enum; _UN/_BIN per function).
+_VM_CONST, _VM_INPUT, _VM_OUTPUT, _VM_COPY, _VM_SCALE, _VM_SHIFT = range(6)
+_VM_OPS: dict[Callable, int] = {
+    iv.neg: 10, iv.sqr: 11, iv.twice: 12, iv.sin: 13, iv.cos: 14, iv.sqrt: 15, iv.inv: 16,
+    iv.fabs: 17, iv.add: 20, iv.sub: 21, iv.mul: 22, iv.div: 23, iv.fmin: 24, iv.fmax: 25,
+}
+
 
 def supported_operations() -> list[str]:
     """Names of the CasADi operations the interpreter evaluates."""
@@ -48,6 +63,9 @@ class IntervalFunction:
 
     Args:
         fn: A CasADi ``Function`` built from SX expressions (an ``SXFunction``).
+        backend: ``"c"`` (the compiled VM; raises if it cannot be built), ``"numpy"``, or
+            ``"auto"``: C when available (and ``RCTCERT_INTERVALS`` is not ``numpy``),
+            decided at each call, so an unpickled copy decides in its own process.
 
     Raises:
         ValueError: ``fn`` is not an SX function, or uses an operation the interpreter
@@ -55,7 +73,7 @@ class IntervalFunction:
 
     """
 
-    def __init__(self, fn: ca.Function):
+    def __init__(self, fn: ca.Function, backend: interval_vm.Backend = "auto"):
         if not fn.is_a("SXFunction"):
             raise ValueError(f"{fn.name()!r} is not an SX function; build it from ca.SX "
                              "symbols (or call fn.expand()) for interval evaluation")
@@ -66,6 +84,34 @@ class IntervalFunction:
         self._out_rows = [np.asarray(fn.sparsity_out(i).find(), dtype=int)
                           for i in range(fn.n_out())]  # column-major positions of nonzeros
         self._program = self._compile(fn)
+        self._code = self._encode(self._program, self._out_rows)
+        interval_vm.select(backend)  # rejects a bad name, or "c" without a compiler, now
+        self.backend = backend
+
+    @staticmethod
+    def _encode(program: list[tuple], out_rows: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+        """The program as the VM's arrays: kind, out, a, b (int32) and constants."""
+        n = len(program)
+        kind, out, a, b = (np.zeros(n, dtype=np.int32) for _ in range(4))
+        cst = np.zeros(n, dtype=np.float64)
+        for i, ins_ in enumerate(program):
+            k = ins_[0]
+            out[i] = ins_[1]
+            if k == _CONST:
+                kind[i], cst[i] = _VM_CONST, ins_[2]
+            elif k == _INPUT:
+                kind[i], a[i], b[i] = _VM_INPUT, ins_[2], ins_[3]
+            elif k == _OUTPUT:
+                kind[i], a[i], b[i] = _VM_OUTPUT, out_rows[ins_[1]][ins_[2]], ins_[3]
+            elif k == _COPY:
+                kind[i], a[i] = _VM_COPY, ins_[2]
+            elif k in (_SCALE, _SHIFT):
+                kind[i], cst[i], a[i] = (_VM_SCALE if k == _SCALE else _VM_SHIFT), *ins_[2:]
+            elif k == _UN:
+                kind[i], a[i] = _VM_OPS[ins_[2]], ins_[3]
+            else:
+                kind[i], a[i], b[i] = _VM_OPS[ins_[2]], ins_[3], ins_[4]
+        return kind, out, a, b, cst
 
     def _compile(self, fn: ca.Function) -> list[tuple]:
         program: list[tuple] = []
@@ -138,6 +184,13 @@ class IntervalFunction:
         n = 0 if size is None else size
         wlo, whi = np.zeros((self.n_work, n)), np.zeros((self.n_work, n))
         outs = [(np.zeros((n, r * c)), np.zeros((n, r * c))) for r, c in self.out_shapes]
+        if n > 0 and interval_vm.select(self.backend):
+            trig = np.array([iv.TRIG_ULPS, iv.TRIG_MAX_ABS, iv.TRIG_MAX_WIDTH, iv.PI_LO,
+                             iv.PI_HI], dtype=np.float64)
+            interval_vm.run(self._code, wlo, whi,
+                            [(np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T))
+                             for lo, hi in ins], outs, trig)
+            return outs
         for ins_ in self._program:
             kind, out = ins_[0], ins_[1]
             if kind == _BIN:

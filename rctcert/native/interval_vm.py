@@ -1,0 +1,134 @@
+"""The compiled interval virtual machine (``rctcert/native/intervals.c``).
+
+:class:`rctcert.prove.interpreter.IntervalFunction` encodes its program as five flat arrays
+(kind, out, a, b, constant; the codes are ``_VM_*`` in the interpreter) and
+:func:`run` executes it in one C call: instructions outer, boxes inner, on the same
+``(n_work, N)`` work rows as the numpy path. Every operation is the numpy path's, bit for
+bit (same formulas, IEEE double with ``-ffp-contract=off``, numpy's min/max on NaN and
+signed zeros), except the end values of sin and cos, which come from the C libm instead of
+numpy's (glibc here: the same bits, as numpy calls it too); soundness rests on the
+``TRIG_ULPS`` widening, and ``tests/test_prove_intervals.py`` measures this libm against
+arb as well.
+
+The source is one routine compiled once per machine (not code generated per function: the
+Hessian graphs have up to ~55k instructions), cached by :mod:`rctcert.native.build` and
+loaded lazily in each process (nothing compiled is pickled). Without a compiler,
+``RCTCERT_NO_COMPILE=1`` or ``RCTCERT_INTERVALS=numpy``, ``backend="auto"`` runs numpy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from typing import Literal
+
+import numpy as np
+
+from rctcert.native.build import compiler, native_source, shared_library
+
+Backend = Literal["auto", "c", "numpy"]
+
+FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared")
+"""-O3 vectorises the row loops (with runtime alias checks: an instruction may write the
+slot it reads). Neither it nor -fno-math-errno (sqrt inline) changes a value: no
+-ffast-math, no contraction."""
+
+ENV = "RCTCERT_INTERVALS"
+"""``numpy`` makes ``backend="auto"`` run the numpy path (for comparisons)."""
+
+_SOURCE = native_source("intervals.c")
+
+_LIB: ctypes.CDLL | None = None
+_LIB_FAILED = False
+
+
+def _build() -> ctypes.CDLL | None:
+    lib = shared_library(_SOURCE, "rct_intervals", FLAGS)
+    if lib is None:
+        return None
+    p, long = ctypes.c_void_p, ctypes.c_long
+    lib.rct_ivm_run.argtypes = [long, p, p, p, p, p, long, p, p, p, p, p, p, p, p, p]
+    lib.rct_ivm_run.restype = long
+    lib.rct_ivm_sincos.argtypes = [long, p, p, p]
+    lib.rct_ivm_sincos.restype = None
+    return lib
+
+
+def library() -> ctypes.CDLL | None:
+    """The compiled VM, built (or loaded from the cache) on first use; None without one."""
+    global _LIB, _LIB_FAILED
+    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
+        return None
+    if _LIB is None and not _LIB_FAILED:
+        _LIB = _build()
+        _LIB_FAILED = _LIB is None
+    return _LIB
+
+
+def available() -> bool:
+    """True when the VM is (or can be) compiled and loaded."""
+    return library() is not None
+
+
+def select(backend: Backend) -> bool:
+    """Whether ``backend`` runs in C.
+
+    "c" does (or raises RuntimeError without a compiler), "numpy" does not, "auto" does
+    when the VM is available, unless ``RCTCERT_INTERVALS=numpy``.
+    """
+    if backend not in ("auto", "c", "numpy"):
+        raise ValueError(f"backend must be 'auto', 'c' or 'numpy', not {backend!r}")
+    if backend == "numpy" or (backend == "auto" and os.environ.get(ENV) == "numpy"):
+        return False
+    if library() is None:
+        if backend == "c":
+            raise RuntimeError(f"compiled interval VM unavailable (compiler = {compiler()})")
+        return False
+    return True
+
+
+def _pointers(arrays: list[np.ndarray]) -> ctypes.Array:
+    return (ctypes.c_void_p * max(1, len(arrays)))(*[a.ctypes.data for a in arrays])
+
+
+def run(code: tuple[np.ndarray, ...], wlo: np.ndarray, whi: np.ndarray,
+        ins: list[tuple[np.ndarray, np.ndarray]], outs: list[tuple[np.ndarray, np.ndarray]],
+        trig: np.ndarray) -> None:
+    """Execute an encoded program in place.
+
+    Args:
+        code: ``(kind, out, a, b)`` int32 arrays and the float64 constants, one entry per
+            instruction.
+        wlo: C-contiguous ``(n_work, N)`` float64 work rows of the lower ends (overwritten).
+        whi: The same for the upper ends.
+        ins: Per input, C-contiguous ``(N, nnz)`` float64 lower and upper ends.
+        outs: Per output, C-contiguous ``(N, cols)`` float64 arrays, written by column.
+        trig: TRIG_ULPS, TRIG_MAX_ABS, TRIG_MAX_WIDTH, PI_LO, PI_HI (float64).
+
+    """
+    lib = library()
+    if lib is None:
+        raise RuntimeError("compiled interval VM unavailable")
+    kind, out, a, b, cst = code
+    n = wlo.shape[1]
+    in_nnz = np.array([lo.shape[1] for lo, _ in ins] or [0], dtype=np.int64)
+    out_cols = np.array([lo.shape[1] for lo, _ in outs] or [0], dtype=np.int64)
+    status = lib.rct_ivm_run(
+        len(kind), kind.ctypes.data, out.ctypes.data, a.ctypes.data, b.ctypes.data,
+        cst.ctypes.data, n, wlo.ctypes.data, whi.ctypes.data,
+        _pointers([lo for lo, _ in ins]), _pointers([hi for _, hi in ins]), in_nnz.ctypes.data,
+        _pointers([lo for lo, _ in outs]), _pointers([hi for _, hi in outs]),
+        out_cols.ctypes.data, trig.ctypes.data)
+    if status != 0:
+        raise RuntimeError(f"interval VM: unknown instruction kind at {-1 - status}")
+
+
+def sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C libm's sin and cos of ``x`` (what the VM widens), for accuracy tests."""
+    lib = library()
+    if lib is None:
+        raise RuntimeError("compiled interval VM unavailable")
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    s, c = np.empty_like(x), np.empty_like(x)
+    lib.rct_ivm_sincos(x.size, x.ctypes.data, s.ctypes.data, c.ctypes.data)
+    return s, c
