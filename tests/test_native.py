@@ -30,8 +30,10 @@ def test_kernels_compile_without_warnings(tmp_path: Path, variant: tuple[str, ..
     compile_clean(native_source("kernels.c"), tmp_path, "-Wextra", "-pedantic", *variant)
 
 
-def test_interval_vm_compiles_without_warnings(tmp_path: Path) -> None:
-    compile_clean(native_source("intervals.c"), tmp_path, "-Wextra", "-pedantic")
+@pytest.mark.parametrize("variant", [(), ("-DRCT_PORTABLE",)], ids=["default", "portable"])
+def test_interval_vm_compiles_without_warnings(tmp_path: Path, variant: tuple[str, ...]) -> None:
+    """Also without the AVX2 clone (target_clones, a GNU extension)."""
+    compile_clean(native_source("intervals.c"), tmp_path, "-Wextra", "-pedantic", *variant)
 
 
 def test_batch_loop_compiles_without_warnings_around_generated_code(tmp_path: Path) -> None:

@@ -10,6 +10,14 @@ from rctcert.prove import intervals as iv
 from rctcert.prove.interpreter import IntervalFunction, supported_operations
 
 rng = np.random.default_rng(12)
+
+
+@pytest.fixture(autouse=True, params=["numpy", "auto"])
+def backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test on both backends: numpy, and the compiled VM where it can be built."""
+    if request.param == "numpy":
+        monkeypatch.setenv("RCTCERT_INTERVALS", "numpy")
+    return str(request.param)
 N_BOXES = 2_000
 N_POINTS_PER_BOX = 50  # 10⁵ points in all
 

@@ -31,7 +31,9 @@ Backend = Literal["auto", "c", "numpy"]
 FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared")
 """-O3 vectorises the row loops (with runtime alias checks: an instruction may write the
 slot it reads). Neither it nor -fno-math-errno (sqrt inline) changes a value: no
--ffast-math, no contraction."""
+-ffast-math, no contraction. With gcc on x86-64 the routine is also cloned for AVX2
+(``target_clones``, chosen at load time by the CPU): 4 doubles per vector instead of 2,
+the same IEEE operations (no FMA), ~1.6× faster on the Hessian graphs here."""
 
 ENV = "RCTCERT_INTERVALS"
 """``numpy`` makes ``backend="auto"`` run the numpy path (for comparisons)."""

@@ -86,6 +86,11 @@ static void trig_row(long n, const double *alo, const double *ahi, double *olo, 
      unary  out <- f(a),     binary out <- a (op) b
    trig: TRIG_ULPS, TRIG_MAX_ABS, TRIG_MAX_WIDTH, PI_LO, PI_HI.
    Returns 0, or -1 - i for an unknown kind at instruction i (nothing after it is run). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(RCT_PORTABLE)
+/* A 4-wide AVX2 copy beside the baseline SSE2 one, picked at load time by the CPU (GNU
+   ifunc). The same IEEE operations either way (no FMA: -ffp-contract=off). */
+__attribute__((target_clones("avx2", "default")))
+#endif
 long rct_ivm_run(long n_instr, const int *kind, const int *out, const int *a, const int *b,
                  const double *cst, long n, double *wlo, double *whi,
                  double *const *in_lo, double *const *in_hi, const long *in_nnz,
