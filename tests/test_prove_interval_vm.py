@@ -313,6 +313,27 @@ def test_proof_graphs_on_random_cells(robot: str, repo_root: Path,
         assert_contains_samples(g.function, lo, hi, got, n_points=4)
 
 
+def test_baseline_build_without_the_avx2_clone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The plain (SSE2 / RCT_PORTABLE) routine, which the CPU here may not pick: the same bits."""
+    from rctcert.native.build import shared_library
+
+    lib = shared_library(interval_vm._SOURCE, "rct_intervals_portable",
+                         (*interval_vm.FLAGS, "-DRCT_PORTABLE"))
+    assert lib is not None
+    cases = [(random_expression(s, with_trig=True), awkward_boxes(500, 3)) for s in (1, 14)]
+    lo, hi = special_grid_boxes()
+    i, j = (g.ravel() for g in np.meshgrid(np.arange(lo.size), np.arange(lo.size)))
+    for name in UNARY:
+        cases.append((ca.Function(name, [X], [UNARY[name][0]]), (lo[:, None], hi[:, None])))
+    for name in BINARY:
+        cases.append((ca.Function(name, [ca.vertcat(X, Y)], [BINARY[name][0]]),
+                      (np.stack([lo[i], lo[j]], axis=1), np.stack([hi[i], hi[j]], axis=1))))
+    refs = [IntervalFunction(fn, backend="c")(box) for fn, box in cases]
+    monkeypatch.setattr(interval_vm, "_LIB", interval_vm.declare(lib))
+    for (fn, box), ref in zip(cases, refs, strict=True):
+        assert_same_bits(ref, IntervalFunction(fn, backend="c")(box))
+
+
 def test_backend_selection(monkeypatch: pytest.MonkeyPatch) -> None:
     fn = random_expression(0, with_trig=True)
     box = awkward_boxes(50, 3)

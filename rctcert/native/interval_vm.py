@@ -46,8 +46,11 @@ _LIB_FAILED = False
 
 def _build() -> ctypes.CDLL | None:
     lib = shared_library(_SOURCE, "rct_intervals", FLAGS)
-    if lib is None:
-        return None
+    return None if lib is None else declare(lib)
+
+
+def declare(lib: ctypes.CDLL) -> ctypes.CDLL:
+    """Set the argument and result types of a loaded build of intervals.c; returns it."""
     p, long = ctypes.c_void_p, ctypes.c_long
     lib.rct_ivm_run.argtypes = [long, p, p, p, p, p, long, p, p, p, p, p, p, p, p, p]
     lib.rct_ivm_run.restype = long
