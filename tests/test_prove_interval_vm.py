@@ -334,6 +334,41 @@ def test_baseline_build_without_the_avx2_clone(monkeypatch: pytest.MonkeyPatch) 
         assert_same_bits(ref, IntervalFunction(fn, backend="c")(box))
 
 
+@pytest.mark.parametrize("pad", [0, 3, 64])
+def test_work_row_padding_changes_no_bit(pad: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    fn = random_expression(13, with_trig=True)
+    box = awkward_boxes(256, 3)
+    ref = IntervalFunction(fn, backend="c")(box)
+    monkeypatch.setattr(interval_vm, "ROW_PAD", pad)
+    assert_same_bits(ref, IntervalFunction(fn, backend="c")(box))
+
+
+def test_threads_share_no_work_rows() -> None:
+    """Each thread has its own scratch rows: concurrent calls give the sequential bits."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    fns = [IntervalFunction(random_expression(s, with_trig=True), backend="c") for s in (2, 3)]
+    boxes = [awkward_boxes(256, 3) for _ in range(8)]
+    ref = [fns[k % 2](b) for k, b in enumerate(boxes)]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda kb: fns[kb[0] % 2](kb[1]), enumerate(boxes)))
+    for r, g in zip(ref, got, strict=True):
+        assert_same_bits(r, g)
+
+
+def test_unwritten_slots_read_as_zero() -> None:
+    """A program reading a slot before writing it (CasADi's never do) gets numpy's 0 there."""
+    from rctcert.prove import interpreter as ip
+
+    assert ip.IntervalFunction._reads_before_writes([(ip._UN, 1, iv.neg, 0)])
+    assert not ip.IntervalFunction._reads_before_writes(
+        [(ip._CONST, 0, 1.0), (ip._UN, 1, iv.neg, 0), (ip._OUTPUT, 0, 0, 1)])
+    wlo, whi = interval_vm.work_rows(3, 5)
+    wlo.fill(7.0)
+    wlo, whi = interval_vm.work_rows(3, 5, zero=True)
+    assert not wlo.any() and not whi.any()
+
+
 def test_backend_selection(monkeypatch: pytest.MonkeyPatch) -> None:
     fn = random_expression(0, with_trig=True)
     box = awkward_boxes(50, 3)

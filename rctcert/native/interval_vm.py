@@ -1,14 +1,14 @@
 """The compiled interval virtual machine (``rctcert/native/intervals.c``).
 
 :class:`rctcert.prove.interpreter.IntervalFunction` encodes its program as five flat arrays
-(kind, out, a, b, constant; the codes are ``_VM_*`` in the interpreter) and
-:func:`run` executes it in one C call: instructions outer, boxes inner, on the same
-``(n_work, N)`` work rows as the numpy path. Every operation is the numpy path's, bit for
-bit (same formulas, IEEE double with ``-ffp-contract=off``, numpy's min/max on NaN and
-signed zeros), except the end values of sin and cos, which come from the C libm instead of
-numpy's (glibc here: the same bits, as numpy calls it too); soundness rests on the
-``TRIG_ULPS`` widening, and ``tests/test_prove_intervals.py`` measures this libm against
-arb as well.
+(kind, out, a, b, constant; the codes are ``_VM_*`` in the interpreter) and :func:`run`
+executes it in one C call: instructions outer, boxes inner, on two ``(n_work, N)`` arrays of
+work rows like the numpy path's (reused per thread: :func:`work_rows`). Every operation is the
+numpy path's, bit for bit (same formulas, IEEE double with ``-ffp-contract=off``, numpy's
+min/max on NaN and signed zeros), except the end values of sin and cos, which come from the
+C libm instead of numpy's (glibc here: the same bits, as numpy calls it too); soundness
+rests on the ``TRIG_ULPS`` widening, and ``tests/test_prove_intervals.py`` measures this
+libm against arb as well.
 
 The source is one routine compiled once per machine (not code generated per function: the
 Hessian graphs have up to ~55k instructions), cached by :mod:`rctcert.native.build` and
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import threading
 from typing import Literal
 
 import numpy as np
@@ -35,6 +36,12 @@ slot it reads). Neither it nor -fno-math-errno (sqrt inline) changes a value: no
 (``target_clones``, chosen at load time by the CPU): 4 doubles per vector instead of 2,
 the same IEEE operations (no FMA), ~1.6× faster on the Hessian graphs here."""
 
+ROW_PAD = 0
+"""Doubles by which :func:`work_rows` lengthens each work row (the C routine takes any row
+length ≥ N). With fresh arrays per call, rows of exactly 256 doubles ran panda's M Hessian
+1.5-2.3x slower in some allocations here; with the reused buffer of :func:`work_rows`
+padding by 8 measured no difference, so the rows are as long as the numpy path's."""
+
 ENV = "RCTCERT_INTERVALS"
 """``numpy`` makes ``backend="auto"`` run the numpy path (for comparisons)."""
 
@@ -42,6 +49,29 @@ _SOURCE = native_source("intervals.c")
 
 _LIB: ctypes.CDLL | None = None
 _LIB_FAILED = False
+
+_SCRATCH = threading.local()
+"""Per thread, one buffer for the work rows of every call (calls do not nest)."""
+
+
+def work_rows(n_work: int, n: int, zero: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Two C-contiguous ``(n_work, n + ROW_PAD)`` arrays of work rows for one call.
+
+    They come from this thread's scratch buffer, grown to the largest call seen and then
+    kept. Reusing it matters here: two fresh zeroed arrays per call cost a page fault on
+    every first touch, up to two thirds of a Hessian call's time on this (virtual) machine.
+    The rows are not cleared (every slot of a CasADi program is written before it is read)
+    unless ``zero``; the numpy path's peak is the same two arrays.
+    """
+    m = n_work * (n + ROW_PAD)
+    buf = getattr(_SCRATCH, "buf", None)
+    if buf is None or buf.size < 2 * m:
+        buf = _SCRATCH.buf = np.empty(max(2 * m, 1))
+    wlo, whi = buf[:m].reshape(n_work, n + ROW_PAD), buf[m:2 * m].reshape(n_work, n + ROW_PAD)
+    if zero:
+        wlo.fill(0.0)
+        whi.fill(0.0)
+    return wlo, whi
 
 
 def _build() -> ctypes.CDLL | None:
@@ -52,7 +82,7 @@ def _build() -> ctypes.CDLL | None:
 def declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     """Set the argument and result types of a loaded build of intervals.c; returns it."""
     p, long = ctypes.c_void_p, ctypes.c_long
-    lib.rct_ivm_run.argtypes = [long, p, p, p, p, p, long, p, p, p, p, p, p, p, p, p]
+    lib.rct_ivm_run.argtypes = [long, p, p, p, p, p, long, long, p, p, p, p, p, p, p, p, p]
     lib.rct_ivm_run.restype = long
     lib.rct_ivm_sincos.argtypes = [long, p, p, p]
     lib.rct_ivm_sincos.restype = None
@@ -96,7 +126,7 @@ def _pointers(arrays: list[np.ndarray]) -> ctypes.Array:
     return (ctypes.c_void_p * max(1, len(arrays)))(*[a.ctypes.data for a in arrays])
 
 
-def run(code: tuple[np.ndarray, ...], wlo: np.ndarray, whi: np.ndarray,
+def run(code: tuple[np.ndarray, ...], n: int, wlo: np.ndarray, whi: np.ndarray,
         ins: list[tuple[np.ndarray, np.ndarray]], outs: list[tuple[np.ndarray, np.ndarray]],
         trig: np.ndarray) -> None:
     """Execute an encoded program in place.
@@ -104,7 +134,9 @@ def run(code: tuple[np.ndarray, ...], wlo: np.ndarray, whi: np.ndarray,
     Args:
         code: ``(kind, out, a, b)`` int32 arrays and the float64 constants, one entry per
             instruction.
-        wlo: C-contiguous ``(n_work, N)`` float64 work rows of the lower ends (overwritten).
+        n: The number of boxes N.
+        wlo: C-contiguous ``(n_work, N + ROW_PAD)`` float64 work rows of the lower ends
+            (overwritten; any row length ≥ N works, the first N entries are used).
         whi: The same for the upper ends.
         ins: Per input, C-contiguous ``(N, nnz)`` float64 lower and upper ends.
         outs: Per output, C-contiguous ``(N, cols)`` float64 arrays, written by column.
@@ -115,12 +147,14 @@ def run(code: tuple[np.ndarray, ...], wlo: np.ndarray, whi: np.ndarray,
     if lib is None:
         raise RuntimeError("compiled interval VM unavailable")
     kind, out, a, b, cst = code
-    n = wlo.shape[1]
+    if wlo.shape != whi.shape or wlo.shape[1] < n or not (wlo.flags.c_contiguous
+                                                         and whi.flags.c_contiguous):
+        raise ValueError("work rows must be two C-contiguous (n_work, ≥ N) arrays")
     in_nnz = np.array([lo.shape[1] for lo, _ in ins] or [0], dtype=np.int64)
     out_cols = np.array([lo.shape[1] for lo, _ in outs] or [0], dtype=np.int64)
     status = lib.rct_ivm_run(
         len(kind), kind.ctypes.data, out.ctypes.data, a.ctypes.data, b.ctypes.data,
-        cst.ctypes.data, n, wlo.ctypes.data, whi.ctypes.data,
+        cst.ctypes.data, n, wlo.shape[1], wlo.ctypes.data, whi.ctypes.data,
         _pointers([lo for lo, _ in ins]), _pointers([hi for _, hi in ins]), in_nnz.ctypes.data,
         _pointers([lo for lo, _ in outs]), _pointers([hi for _, hi in outs]),
         out_cols.ctypes.data, trig.ctypes.data)

@@ -4,8 +4,9 @@
    side and the instruction encoding. Compiled once per machine by rctcert.native.build
    (with -ffp-contract=off: no product is fused into a sum, as in numpy).
 
-   Work rows: slot s of the lower (upper) ends is wlo[s * n .. s * n + n - 1] (whi), as the
-   numpy path's (n_work, N) arrays. An instruction may write the slot it reads; every
+   Work rows: slot s of the lower (upper) ends is wlo[s * ld .. s * ld + n - 1] (whi), as
+   the numpy path's (n_work, N) arrays but with rows of ld >= n doubles (the caller pads
+   them: interval_vm.ROW_PAD). An instruction may write the slot it reads; every
    loop body reads its operands into locals before it writes. */
 #include <math.h>
 #include <float.h>
@@ -76,8 +77,8 @@ static void trig_row(long n, const double *alo, const double *ahi, double *olo, 
   }
 }
 
-/* Run n_instr instructions over n boxes. Instruction i is (kind[i], out[i], a[i], b[i],
-   cst[i]):
+/* Run n_instr instructions over n boxes, work rows ld doubles apart. Instruction i is
+   (kind[i], out[i], a[i], b[i], cst[i]):
      CONST  out <- [cst, cst]
      INPUT  out <- input a, nonzero b    (in_lo[a][k * in_nnz[a] + b])
      OUTPUT output out, column a <- slot b   (out_lo[out][k * out_cols[out] + a])
@@ -92,7 +93,7 @@ static void trig_row(long n, const double *alo, const double *ahi, double *olo, 
 __attribute__((target_clones("avx2", "default")))
 #endif
 long rct_ivm_run(long n_instr, const int *kind, const int *out, const int *a, const int *b,
-                 const double *cst, long n, double *wlo, double *whi,
+                 const double *cst, long n, long ld, double *wlo, double *whi,
                  double *const *in_lo, double *const *in_hi, const long *in_nnz,
                  double *const *out_lo, double *const *out_hi, const long *out_cols,
                  const double *trig) {
@@ -102,9 +103,9 @@ long rct_ivm_run(long n_instr, const int *kind, const int *out, const int *a, co
   tc.pi_lo = trig[3]; tc.pi_hi = trig[4];
   for (i = 0; i < n_instr; ++i) {
     const int kd = kind[i];
-    double *olo = wlo + (long)out[i] * n, *ohi = whi + (long)out[i] * n;
-    const double *alo = wlo + (long)a[i] * n, *ahi = whi + (long)a[i] * n;
-    const double *blo = wlo + (long)b[i] * n, *bhi = whi + (long)b[i] * n;
+    double *olo = wlo + (long)out[i] * ld, *ohi = whi + (long)out[i] * ld;
+    const double *alo = wlo + (long)a[i] * ld, *ahi = whi + (long)a[i] * ld;
+    const double *blo = wlo + (long)b[i] * ld, *bhi = whi + (long)b[i] * ld;
     const double c = cst[i];
     switch (kd) {
     case K_CONST:

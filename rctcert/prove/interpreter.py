@@ -85,8 +85,31 @@ class IntervalFunction:
                           for i in range(fn.n_out())]  # column-major positions of nonzeros
         self._program = self._compile(fn)
         self._code = self._encode(self._program, self._out_rows)
+        self._reads_unwritten = self._reads_before_writes(self._program)
         interval_vm.select(backend)  # rejects a bad name, or "c" without a compiler, now
         self.backend = backend
+
+    @staticmethod
+    def _reads_before_writes(program: list[tuple]) -> bool:
+        """Whether an instruction reads a slot no earlier one wrote (numpy reads 0 there)."""
+        written: set[int] = set()
+        for ins_ in program:
+            kind = ins_[0]
+            if kind == _OUTPUT:
+                reads = [ins_[3]]
+            elif kind in (_COPY,):
+                reads = [ins_[2]]
+            elif kind in (_UN, _SCALE, _SHIFT):
+                reads = [ins_[3]]
+            elif kind == _BIN:
+                reads = [ins_[3], ins_[4]]
+            else:
+                reads = []
+            if any(r not in written for r in reads):
+                return True
+            if kind != _OUTPUT:
+                written.add(ins_[1])
+        return False
 
     @staticmethod
     def _encode(program: list[tuple], out_rows: list[np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -182,15 +205,16 @@ class IntervalFunction:
                 raise ValueError("every input must have the same number of boxes")
             ins.append((lo.T, hi.T))
         n = 0 if size is None else size
-        wlo, whi = np.zeros((self.n_work, n)), np.zeros((self.n_work, n))
         outs = [(np.zeros((n, r * c)), np.zeros((n, r * c))) for r, c in self.out_shapes]
         if n > 0 and interval_vm.select(self.backend):
             trig = np.array([iv.TRIG_ULPS, iv.TRIG_MAX_ABS, iv.TRIG_MAX_WIDTH, iv.PI_LO,
                              iv.PI_HI], dtype=np.float64)
-            interval_vm.run(self._code, wlo, whi,
+            wlo, whi = interval_vm.work_rows(self.n_work, n, zero=self._reads_unwritten)
+            interval_vm.run(self._code, n, wlo, whi,
                             [(np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T))
                              for lo, hi in ins], outs, trig)
             return outs
+        wlo, whi = np.zeros((self.n_work, n)), np.zeros((self.n_work, n))
         for ins_ in self._program:
             kind, out = ins_[0], ins_[1]
             if kind == _BIN:
