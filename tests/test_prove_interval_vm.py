@@ -329,7 +329,7 @@ def test_baseline_build_without_the_avx2_clone(monkeypatch: pytest.MonkeyPatch) 
         cases.append((ca.Function(name, [ca.vertcat(X, Y)], [BINARY[name][0]]),
                       (np.stack([lo[i], lo[j]], axis=1), np.stack([hi[i], hi[j]], axis=1))))
     refs = [IntervalFunction(fn, backend="c")(box) for fn, box in cases]
-    monkeypatch.setattr(interval_vm, "_LIB", interval_vm.declare(lib))
+    monkeypatch.setattr(interval_vm.library, "lib", interval_vm.declare(lib))
     for (fn, box), ref in zip(cases, refs, strict=True):
         assert_same_bits(ref, IntervalFunction(fn, backend="c")(box))
 

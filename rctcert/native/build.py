@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from rctcert.files import cache_root
@@ -108,3 +109,31 @@ def shared_library(source: str, name: str,
             shutil.copy(out, tmp_target)
             os.replace(tmp_target, target)
     return ctypes.CDLL(str(target))
+
+
+class LazyLibrary:
+    """A shared library built (or loaded from the cache) on first use in this process.
+
+    Calling it returns the library, or None when ``RCTCERT_NO_COMPILE=1`` or the build
+    returned None; a failed build is remembered and not retried. Forked workers inherit
+    what the parent built. The kernels (:mod:`rctcert.native.kernels`) and the interval VM
+    (:mod:`rctcert.native.interval_vm`) each keep one.
+
+    Args:
+        build: Compiles and declares the library (e.g. through :func:`shared_library`).
+
+    """
+
+    def __init__(self, build: Callable[[], ctypes.CDLL | None]):
+        self._build = build
+        self.lib: ctypes.CDLL | None = None
+        self._failed = False
+
+    def __call__(self) -> ctypes.CDLL | None:
+        """The library, built now if this is the first call; None without one."""
+        if os.environ.get("RCTCERT_NO_COMPILE") == "1":
+            return None
+        if self.lib is None and not self._failed:
+            self.lib = self._build()
+            self._failed = self.lib is None
+        return self.lib

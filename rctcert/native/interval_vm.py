@@ -25,7 +25,7 @@ from typing import Literal
 
 import numpy as np
 
-from rctcert.native.build import compiler, native_source, shared_library
+from rctcert.native.build import LazyLibrary, compiler, native_source, shared_library
 
 Backend = Literal["auto", "c", "numpy"]
 
@@ -46,9 +46,6 @@ ENV = "RCTCERT_INTERVALS"
 """``numpy`` makes ``backend="auto"`` run the numpy path (for comparisons)."""
 
 _SOURCE = native_source("intervals.c")
-
-_LIB: ctypes.CDLL | None = None
-_LIB_FAILED = False
 
 _SCRATCH = threading.local()
 """Per thread, one buffer for the work rows of every call (calls do not nest)."""
@@ -89,15 +86,8 @@ def declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     return lib
 
 
-def library() -> ctypes.CDLL | None:
-    """The compiled VM, built (or loaded from the cache) on first use; None without one."""
-    global _LIB, _LIB_FAILED
-    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
-        return None
-    if _LIB is None and not _LIB_FAILED:
-        _LIB = _build()
-        _LIB_FAILED = _LIB is None
-    return _LIB
+library = LazyLibrary(_build)
+"""The compiled VM, built (or loaded from the cache) on first use; None without one."""
 
 
 def available() -> bool:

@@ -42,13 +42,12 @@ with the same scaling; the two paths agree to ~1e-15 relative.
 from __future__ import annotations
 
 import ctypes
-import os
 from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
 
-from rctcert.native.build import compiler, native_source, shared_library
+from rctcert.native.build import LazyLibrary, compiler, native_source, shared_library
 from rctcert.ties import worst_index
 
 N_MAX = 21
@@ -66,8 +65,6 @@ _CHUNK_ELEMENTS = 1 << 22
 _SOURCE = native_source("kernels.c")
 """The C kernels (``rctcert/native/kernels.c``)."""
 
-_LIB: ctypes.CDLL | None = None
-_LIB_FAILED = False
 
 
 def _build() -> ctypes.CDLL | None:
@@ -91,15 +88,8 @@ def _build() -> ctypes.CDLL | None:
     return lib
 
 
-def _library() -> ctypes.CDLL | None:
-    """The compiled kernels, built on first use; None without a compiler."""
-    global _LIB, _LIB_FAILED
-    if os.environ.get("RCTCERT_NO_COMPILE") == "1":
-        return None
-    if _LIB is None and not _LIB_FAILED:
-        _LIB = _build()
-        _LIB_FAILED = _LIB is None
-    return _LIB
+_library = LazyLibrary(_build)
+"""The compiled kernels, built on first use; None without a compiler."""
 
 
 def available() -> bool:
