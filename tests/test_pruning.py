@@ -40,6 +40,21 @@ def _terms(kind: str, n: int, n_l: int, rng: np.random.Generator) -> np.ndarray:
     raise ValueError(kind)
 
 
+def _counted_vertex_max(monkeypatch, x, v, w, reduce):
+    """``vertex_max`` (spectral norm), and the vertices × configurations of each norms call."""
+    calls = []
+    real = pruning.norms
+
+    def counted(x_, v_, sym):
+        calls.append(len(v_) * x_.shape[0])
+        return real(x_, v_, sym)
+
+    monkeypatch.setattr(pruning, "norms", counted)
+    got = vertex_max(x, v, w, reduce, False)
+    monkeypatch.setattr(pruning, "norms", real)
+    return got, calls
+
+
 @pytest.mark.parametrize("kind", ["random", "rank one", "zero", "extreme"])
 @pytest.mark.parametrize("reduce", ["sum", "max"])
 @pytest.mark.parametrize("symmetric", [False, True])
@@ -68,16 +83,7 @@ def test_many_terms_few_vertices_prune_and_agree(monkeypatch, kind, reduce) -> N
     assert len(v) < pruning.PRUNE_FROM <= len(v) * n_l
     x = _terms(kind, n, n_l, rng)
     w = rng.uniform(0.1, 2.0, size=n_l)
-    calls = []
-    real = pruning.norms
-
-    def counted(x_, v_, sym):
-        calls.append(len(v_) * x_.shape[0])
-        return real(x_, v_, sym)
-
-    monkeypatch.setattr(pruning, "norms", counted)
-    got = vertex_max(x, v, w, reduce, False)
-    monkeypatch.setattr(pruning, "norms", real)
+    got, calls = _counted_vertex_max(monkeypatch, x, v, w, reduce)
     want = _full(x, v, w, reduce, False)
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[1], want[1])
@@ -109,16 +115,7 @@ def test_pruning_skips_most_vertices_on_a_long_chain_like_batch(monkeypatch) -> 
     s = 0.6 ** np.arange(n)
     d = d * s[:, None, None] * s[None, :, None] * s[None, None, :]
     x = christoffel(d)[:, None]
-    calls = []
-    real = pruning.norms
-
-    def counted(x_, v_, sym):
-        calls.append(len(v_) * x_.shape[0])
-        return real(x_, v_, sym)
-
-    monkeypatch.setattr(pruning, "norms", counted)
-    got = vertex_max(x, v, np.ones(1), "sum", False)
-    monkeypatch.setattr(pruning, "norms", real)
+    got, calls = _counted_vertex_max(monkeypatch, x, v, np.ones(1), "sum")
     want = _full(x, v, np.ones(1), "sum", False)
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[1], want[1])
