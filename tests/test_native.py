@@ -85,6 +85,9 @@ def test_the_virtual_machine_on_numpy_buffers_matches_casadis_own_call() -> None
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, np.asarray(ca.densify(w)).T)
     assert np.all(got[0][:, [0, 2, 3]] == 0.0)
+    a = ca.SX.sym("a", 2, 2)  # a matrix input: refused, as the batch layout has none
+    with pytest.raises(ValueError, match="dense column-vector inputs"):
+        BatchFunction(ca.Function("rct_test_matrix_in", [a], [a[0, 1]]), compile=False)
 
 
 def test_a_function_too_large_for_the_limit_is_not_even_generated(monkeypatch) -> None:

@@ -36,8 +36,8 @@ _BATCH_LOOP = native_source("batch_loop.c.in")
 class BatchFunction:
     """A CasADi function evaluated row by row over numpy batches.
 
-    Every input and output is a column vector; each output's sparsity is scattered back
-    into a dense ``(N, rows)`` array.
+    Every input is a dense column vector, every output a column vector whose sparsity is
+    scattered back into a dense ``(N, rows)`` array.
 
     Args:
         fn: The function.
@@ -55,8 +55,9 @@ class BatchFunction:
         self._out_sp = [fn.sparsity_out(i) for i in range(fn.n_out())]
         if any(sp.size2() != 1 for sp in self._out_sp):
             raise ValueError(f"{fn.name()}: BatchFunction needs column-vector outputs")
-        self._dense_inputs = all(fn.sparsity_in(i).is_dense() and fn.size2_in(i) == 1
-                                 for i in range(fn.n_in()))
+        if not all(fn.sparsity_in(i).is_dense() and fn.size2_in(i) == 1
+                   for i in range(fn.n_in())):
+            raise ValueError(f"{fn.name()}: BatchFunction needs dense column-vector inputs")
         self._lib = self._build() if compile else None
         self.compiled = self._lib is not None
 
@@ -113,10 +114,6 @@ class BatchFunction:
                 raise FloatingPointError(f"{self.fn.name()}: generated code reported an error")
             return np.split(flat, np.cumsum(widths)[:-1], axis=1)
         mapped = self.fn.map(size, "serial")
-        if not self._dense_inputs:
-            res = mapped(*[x.T for x in rows])
-            res = res if isinstance(res, (list, tuple)) else [res]
-            return [np.asarray(ca.densify(val)).T for val in res]
         # The virtual machine on numpy memory: a row-major (N, width) input is the
         # column-major (width, N) matrix the map takes, and each output comes back as its
         # nonzeros per configuration, scattered here (DM → numpy went through a Python list
