@@ -1,7 +1,8 @@
 """Time to a gap of the proof over q of the constants (rctcert.prove.constants).
 
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
-                                     [--velocity-only | --w-only] [--region-radius R]
+                                     [--velocity-only | --w-only | --only SEARCH]
+                                     [--region-radius R]
                                      [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
@@ -17,7 +18,9 @@ dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measur
 apart from the M family with which they share the budget in a full proof.
 
 ``--w-only`` runs only the ‖w‖ search (rctcert.prove.wtargets: the norm inequality with
-every factor on the same cell) with the whole budget. ``--region-radius R`` replaces the
+every factor on the same cell) with the whole budget; ``--only SEARCH`` any one search of
+the plan (``nominal_min`` is σ's, ``nominal_max`` ‖M‖'s, ...), also printing the time
+to a 20 % gap. ``--region-radius R`` replaces the
 spec's region by q_centre ± R rad (a spec copy with ``[region] q_min, q_max``; the
 centre is the region's, the home pose 0 on ur5) to measure a smaller region.
 """
@@ -82,23 +85,27 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
                   + " / ".join(gap_at(p, c) for c in MILESTONES))
 
 
-def w_only(problem: Problem, budget: float, gap: float, workers: int | None) -> None:
-    """The ‖w‖ search alone, with the whole budget."""
+def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None) -> None:
+    """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget."""
     searches = plan(Models(problem))
-    if W_KEY not in searches:
-        print("  w_max is not searched for this spec (payload offset cube or too many "
-              "q̈_d vertices): it stays sampled")
+    if key not in searches:
+        why = (" (payload offset cube or too many q̈_d vertices: it stays sampled)"
+               if key == W_KEY else "")
+        print(f"  {key} is not searched for this spec{why}; the searches: "
+              + ", ".join(searches))
         return
-    fam = build_family(searches[W_KEY].specs)
-    with Evaluator({W_KEY: fam}, workers=workers) as ev:
-        p = prove(fam, problem.q_min, problem.q_max, "lambda_max", gap=gap, seconds=budget,
-                  mapper=ev.mapper(W_KEY))
-    parts = fam.parts(p.at)
-    print(f"  {'search':<11} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>10} "
-          f"{'attained':>10} {'status':>7} {'cells':>8} {'seconds':>8}")
-    print(f"  {W_KEY:<11} {reached(p, 0.10)} {reached(p, 0.05)} {100 * p.gap:8.2f}% "
-          f"{p.bound:10.5g} {p.attained:10.5g} {p.status:>7} {p.cells:>8} {p.seconds:8.1f}")
-    print("  at the attaining q: " + ", ".join(f"{k} {v:.5g}" for k, v in parts.items()))
+    fam = build_family(searches[key].specs)
+    with Evaluator({key: fam}, workers=workers) as ev:
+        p = prove(fam, problem.q_min, problem.q_max, searches[key].quantity, gap=gap,
+                  seconds=budget, mapper=ev.mapper(key))
+    print(f"  {'search':<11} {'to 20 %':>18} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} "
+          f"{'bound':>10} {'attained':>10} {'status':>7} {'cells':>8} {'seconds':>8}")
+    print(f"  {key:<11} {reached(p, 0.20)} {reached(p, 0.10)} {reached(p, 0.05)} "
+          f"{100 * p.gap:8.2f}% {p.bound:10.5g} {p.attained:10.5g} {p.status:>7} "
+          f"{p.cells:>8} {p.seconds:8.1f}")
+    if key == W_KEY:
+        parts = fam.parts(p.at)  # type: ignore[attr-defined]
+        print("  at the attaining q: " + ", ".join(f"{k} {v:.5g}" for k, v in parts.items()))
 
 
 def region_copy(name: str, radius: float, folder: Path) -> Path:
@@ -120,6 +127,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--velocity-only", action="store_true")
     ap.add_argument("--w-only", action="store_true")
+    ap.add_argument("--only", default=None, metavar="SEARCH",
+                    help="one search of the plan alone, e.g. nominal_min (σ)")
     ap.add_argument("--region-radius", type=float, default=None)
     args = ap.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="bench_prove_"))
@@ -129,9 +138,10 @@ def main() -> None:
         problem = resolve(load_spec(path))
         if args.region_radius is not None:
             print(f"{name}: region q_centre ± {args.region_radius:g} rad ({path})")
-        if args.w_only:
-            print(f"{name}: the ‖w‖ search only, budget {args.budget:g} s")
-            w_only(problem, args.budget, args.gap, args.workers)
+        if args.w_only or args.only:
+            key = args.only or W_KEY
+            print(f"{name}: the {key} search only, budget {args.budget:g} s")
+            only(problem, key, args.budget, args.gap, args.workers)
             continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")

@@ -1,4 +1,8 @@
-"""Per-cell eigenvalue bounds of M: closed form (planar_2link) and pinocchio samples (ur5)."""
+"""Per-cell eigenvalue bounds of M: closed form (planar_2link) and pinocchio samples (ur5).
+
+Each soundness test runs both bounds of :class:`CellBounder`: trigonometric lifting (the
+default where the graph allows it, :mod:`rctcert.prove.lift`) and the Taylor form.
+"""
 
 from __future__ import annotations
 
@@ -14,10 +18,11 @@ from rctcert.prove.cell import CellBounder
 rng = np.random.default_rng(14)
 
 
+@pytest.mark.parametrize("lift", [True, False], ids=["lift", "taylor"])
 @pytest.mark.parametrize("radius", [0.01, 0.05, 0.2, 0.5])
-def test_planar_bounds_against_closed_form(radius: float) -> None:
+def test_planar_bounds_against_closed_form(radius: float, lift: bool) -> None:
     _, mm, lo, hi = loaded("planar_2link")
-    bounder = CellBounder(mm)
+    bounder = CellBounder(mm, lift=lift)
     assert bounder.active.tolist() == [1]
     centres = np.concatenate([rng.uniform(lo[1] + radius, hi[1] - radius, 60),
                               [0.0, math.pi - radius / 3, -math.pi + radius / 2, 1e-9]])
@@ -35,11 +40,13 @@ def test_planar_bounds_against_closed_form(radius: float) -> None:
             assert b.lam_max[k] <= exact_max + 0.05 * exact_max
 
 
-@pytest.mark.parametrize("name,radius", [("ur5", 0.05), ("ur5", 0.2), ("panda", 0.03)])
-def test_cell_bounds_contain_pinocchio_samples(name: str, radius: float) -> None:
+@pytest.mark.parametrize("lift", [True, False], ids=["lift", "taylor"])
+@pytest.mark.parametrize("name,radius", [("ur5", 0.05), ("ur5", 0.2), ("ur5", 0.5),
+                                         ("panda", 0.03), ("panda", 0.3)])
+def test_cell_bounds_contain_pinocchio_samples(name: str, radius: float, lift: bool) -> None:
     """10⁵ configurations (100 cells x 1000, corners included) evaluated by pinocchio."""
     robot, mm, lo, hi = loaded(name)
-    bounder = CellBounder(mm)
+    bounder = CellBounder(mm, lift=lift)
     act = bounder.active
     n_cells, per_cell = 100, 1000
     centres = rng.uniform(lo[act] + radius, hi[act] - radius, (n_cells, len(act)))
@@ -54,17 +61,24 @@ def test_cell_bounds_contain_pinocchio_samples(name: str, radius: float) -> None
         assert ev[:, -1].max() <= b.lam_max[k], (name, k)
 
 
-def test_ur5_certified_fraction_regression() -> None:
+@pytest.mark.parametrize("lift,table", [
+    (False, ((0.1, 0.98, 1.08), (0.05, 0.99, 1.03), (0.01, 0.999, 1.01))),
+    (True, ((0.4, 0.94, 1.25), (0.2, 0.98, 1.11), (0.1, 0.99, 1.05), (0.01, 0.999, 1.01))),
+], ids=["taylor", "lift"])
+def test_ur5_certified_fraction_regression(lift: bool, table: tuple) -> None:
     """proof.md's table: fraction of the centre's λ_min certified over the cell.
 
-    Measured (200 cells): λ_min median 0.988 at 0.1 rad, 0.996 at 0.05, 0.9993 at 0.01
-    (the isotropic energy-norm form: 0.93, 0.985, 0.999; the prototype 0.948 at 0.05 and
-    0.9987 at 0.01); λ_max median 1.06, 1.021, 1.005 of the centre's.
+    Measured, Taylor form (200 cells): λ_min median 0.990 at 0.1 rad, 0.996 at 0.05,
+    0.9993 at 0.01 (the isotropic energy-norm form: 0.93, 0.985, 0.999; the prototype
+    0.948 at 0.05 and 0.9987 at 0.01), −150 at 0.4; λ_max median 1.06, 1.025, 1.004 of
+    the centre's. Lifted: λ_min 0.960 at 0.4 rad, 0.986 at 0.2, 0.993 at 0.1, 0.9993 at
+    0.01; λ_max 1.22, 1.094, 1.045, 1.0045 (these include M's true variation over the
+    cell, which the centre does not see).
     """
     _, mm, lo, hi = loaded("ur5")
-    bounder = CellBounder(mm)
+    bounder = CellBounder(mm, lift=lift)
     act = bounder.active
-    for radius, floor, ceiling in ((0.1, 0.98, 1.08), (0.05, 0.99, 1.03), (0.01, 0.999, 1.01)):
+    for radius, floor, ceiling in table:
         centres = rng.uniform(lo[act] + radius, hi[act] - radius, (200, len(act)))
         b = bounder(centres, np.full_like(centres, radius))
         assert np.median(b.lam_min / b.centre_min) >= floor

@@ -291,13 +291,23 @@ def proof_graphs(robot: str) -> list[IntervalFunction]:
     return list(found.values())
 
 
+def single_input(fn: ca.Function) -> IntervalFunction:
+    """``fn`` with its inputs stacked into one (the lifted M takes features and q)."""
+    if fn.n_in() == 1:
+        return IntervalFunction(fn)
+    syms = [ca.SX.sym(f"x{i}", fn.nnz_in(i)) for i in range(fn.n_in())]
+    outs = fn(*syms)
+    outs = list(outs) if isinstance(outs, (list, tuple)) else [outs]
+    return IntervalFunction(ca.Function(fn.name(), [ca.vertcat(*syms)], outs))
+
+
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_proof_graphs_on_random_cells(robot: str, repo_root: Path,
                                       monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(repo_root)
-    graphs = proof_graphs(robot)
+    graphs = [single_input(g.function) for g in proof_graphs(robot)]
     names = {g.function.name() for g in graphs}
-    assert {"rct_crba_value", "rct_crba_hessian", "rct_vec"} <= names
+    assert {"rct_crba_value", "rct_crba_hessian", "rct_vec", "rct_crba_lifted"} <= names
     for g in graphs:
         [n] = g.in_nnz
         c = rng.uniform(-math.pi, math.pi, (64, n))

@@ -16,7 +16,7 @@ from rctcert.prove.recheck import recheck
 def ur5_proofs() -> tuple[Proof, Proof, np.ndarray, np.ndarray]:
     _, mm, _, _ = loaded("ur5")
     centre = np.array([0.0, -1.0, 1.2, -0.5, 1.0, 0.3])
-    lo, hi = centre - 0.3, centre + 0.3
+    lo, hi = centre - 0.6, centre + 0.6  # wide enough for dozens of leaves at 1 %
     sup = prove(mm, lo, hi, LAMBDA_MAX, gap=0.01, max_cells=1500)
     inf = prove(mm, lo, hi, LAMBDA_MIN, gap=0.01, max_cells=1500)
     return sup, inf, lo, hi

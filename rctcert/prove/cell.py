@@ -1,4 +1,13 @@
-"""Certified bounds of λ_min(M) and λ_max(M) over q-cells: "second-order Taylor, exact corners".
+"""Certified bounds of λ_min(M) and λ_max(M) over q-cells.
+
+Where M's graph reaches every active joint through cos and sin of q and 2q (a CRBA
+does), :class:`CellBounder` bounds a cell by trigonometric lifting
+(:mod:`rctcert.prove.lift`: M multi-affine in per-joint features, eigenvalues at the
+vertices of polytopes around the arcs), which needs no Taylor remainder: on ur5 it
+certifies 0.96 of the centre's λ_min on 0.4 rad cells where the Taylor form below gives
+−150x, and it proved σ over the full torus to 5 % in 99 s where the Taylor form had not
+made it positive after 396 000 cells. Otherwise (``lift=False``, or a graph that is not
+multi-affine in the features), "second-order Taylor, exact corners":
 
 For a cell ``c ± r`` in the joints M depends on (proof.md), Taylor's theorem with the
 Lagrange remainder gives, entry by entry,
@@ -30,9 +39,10 @@ import numpy as np
 
 from rctcert.bounds.vertices import sign_patterns
 from rctcert.prove import intervals as iv
-from rctcert.prove.corners import corners, lambda_min_corners, rotate
+from rctcert.prove.corners import corners, lambda_min_corners, lambda_min_joint_corners, rotate
 from rctcert.prove.eig import lambda_max_upper, lambda_min_lower, lambda_min_point, perron_upper
 from rctcert.prove.interpreter import IntervalFunction
+from rctcert.prove.lift import LiftBounder, lift_function
 from rctcert.prove.model import MassModel, unpack_upper
 
 
@@ -66,11 +76,16 @@ class CellBounder:
     Args:
         model: The CRBA model; cells live in ``model.active`` (the other joints do not
             enter M structurally and are held at 0).
+        lift: Bound by trigonometric lifting (:mod:`rctcert.prove.lift`) where the
+            model's graph allows it (a CRBA does), instead of the Taylor form here.
 
     """
 
-    def __init__(self, model: MassModel):
+    def __init__(self, model: MassModel, *, lift: bool = True):
         self.model = model
+        lifted = lift_function(model.function()) if lift else None
+        self._lift = (None if lifted is None else
+                      LiftBounder(lifted, model.active, model.revolute))
         self.active = np.array(model.active, dtype=int)
         self.d = len(self.active)
         fns = model.taylor_functions()
@@ -128,6 +143,8 @@ class CellBounder:
         (+inf), for a search that needs only one of them.
         """
         centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
+        if self._lift is not None:
+            return self._lifted(centre, radius, lower, upper)
         n, d, size = self.model.n, self.d, centre.shape[0]
         lo, hi = iv.down(centre - radius), iv.up(centre + radius)  # covers the real cell
         (m0_lo, m0_hi), (g_lo, g_hi) = self._value.points(self._full(centre))
@@ -146,7 +163,9 @@ class CellBounder:
         if lower:
             rot = rotate((m0_lo, m0_hi), (g_lo, g_hi), e_mid, e_rad)
             lam_min, rho = lambda_min_corners(rot, self._signs, radius)
-            lam_min = np.maximum(lam_min, lambda_min_lower(hull_lo, hull_hi))
+            joint = lambda_min_joint_corners((m0_lo, m0_hi), (g_lo, g_hi), e_mid, e_rad,
+                                             self._signs, radius)
+            lam_min = np.maximum(np.maximum(lam_min, joint), lambda_min_lower(hull_lo, hull_hi))
             # Split heuristic for σ: each joint's share of the remainder in the centre's
             # energy norm where the bound works (ρ < 1); the widest joint where it does not.
             scale = np.abs(rot.vecs) / np.sqrt(rot.w)[:, None, :]  # |V| Λ^{-1/2}
@@ -162,3 +181,13 @@ class CellBounder:
             lam_max = np.minimum(weyl, lambda_max_upper(hull_lo, hull_hi))
         return CellBounds(lam_min=lam_min, lam_max=lam_max, centre_min=w[:, 0],
                           centre_max=w[:, -1], rho=rho, split=share)
+
+    def _lifted(self, centre: np.ndarray, radius: np.ndarray, lower: bool, upper: bool
+                ) -> CellBounds:
+        """The bounds by trigonometric lifting; the centres' eigenvalues in floating point."""
+        assert self._lift is not None
+        lam_min, lam_max, split = self._lift(centre, radius, lower=lower, upper=upper)
+        (m0_lo, m0_hi), _ = self._value.points(self._full(centre))
+        w = np.linalg.eigvalsh(unpack_upper(0.5 * m0_lo + 0.5 * m0_hi, self.model.n))
+        return CellBounds(lam_min=lam_min, lam_max=lam_max, centre_min=w[:, 0],
+                          centre_max=w[:, -1], rho=np.full(len(centre), np.inf), split=split)

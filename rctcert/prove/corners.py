@@ -19,6 +19,10 @@ in the smallest direction barely sees the remainders of the large directions (an
 isotropic energy-norm bound −ρM₀ charged them to σ: 0.65 of the centre's λ_min
 certified at 0.2 rad on ur5, against 0.85 here).
 
+**Joint coordinates.** :func:`lambda_min_joint_corners` takes the same diagonal bound
+without the change of basis, where a remainder concentrated in a few joints' entries
+stays with them; the cell keeps the better of the two.
+
 :func:`corners` also serves the λ_max bound of the cell (Weyl form).
 """
 
@@ -31,6 +35,9 @@ import numpy as np
 from rctcert.prove import intervals as iv
 from rctcert.prove.eig import U, lambda_max_upper, lambda_min_lower, lambda_min_point, row_sum_upper
 
+JOINT_ALPHAS = (0.25, 0.5, 0.75)
+"""Exponents of the joint-coordinate weights ``w_i = M₀_ii^{-α}`` (all certified, the best
+bound kept)."""
 ALPHAS = (0.5, 1.0)
 """Exponents tried for the Gershgorin weights (both certified, the better bound kept;
 choosing one by a float prediction at the centre lost panda's median certified fraction
@@ -135,6 +142,36 @@ def lambda_min_corners(rot: Rotated, signs: np.ndarray, radius: np.ndarray
         best = np.maximum(best, np.where(rot.ok, bound, -np.inf))
         loss = np.minimum(loss, dd[:, 0] / rot.w[:, 0])
     return best, loss
+
+
+def lambda_min_joint_corners(m0: iv.Pair, g: iv.Pair, s: np.ndarray, r: np.ndarray,
+                             signs: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Certified lower bound (N,) of λ_min over the box, the remainder charged per joint.
+
+    The same corners as :func:`lambda_min_corners` with the remainder's diagonal bound
+    taken in the joint coordinates instead of the eigenbasis: for any w > 0,
+    ``[−R, R] ⪰ −D``, ``D = diag((Rw)_i / w_i)`` (scaled diagonal dominance), so
+    ``M ⪰ L(δ) − D`` with no change of basis at all. A remainder concentrated in a few
+    entries, as the Hessian of ur5's base row ∂²M₁₁ is (6 kg·m² against a σ of 0.016),
+    stays where it is: rotated into the eigenbasis, ``|V|ᵀR|V|`` spreads it over every
+    direction that has a share of joint 1 (at q₂ = 1.4 rad, 0.2 rad cells, the
+    eigenbasis charge was 1.2 kg·m² on a 0.71 kg·m² direction, and σ's bound −0.72).
+    Weights ``w_i = M₀_ii^{-α}`` (M₀'s midpoint; any positive w is sound), α in
+    :data:`JOINT_ALPHAS`, the best bound kept.
+    """
+    n = r.shape[-1]
+    best = np.full(r.shape[0], -np.inf)
+    diag_m0 = np.diagonal(0.5 * m0[0] + 0.5 * m0[1], axis1=-2, axis2=-1)
+    ok = (diag_m0 > 0).all(axis=-1) & np.isfinite(r).all(axis=(-1, -2))
+    diag_m0 = np.where(ok[:, None], diag_m0, 1.0)
+    for alpha in JOINT_ALPHAS:
+        w = diag_m0 ** -alpha
+        dd = iv.up(matvec_up(r, w) / w)  # ≥ (Rw)_i / w_i
+        diag = np.eye(n) * dd[:, None, :]
+        mids, rad = corners(signs, m0, g, radius, iv.sub(s, s, diag, diag))
+        bound = iv.down(lambda_min_point(mids).min(axis=1) - rad)
+        best = np.maximum(best, np.where(ok, bound, -np.inf))
+    return best
 
 
 def matvec_up(p: np.ndarray, v: np.ndarray) -> np.ndarray:
