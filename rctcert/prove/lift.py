@@ -79,8 +79,36 @@ UPPER_ALPHAS = (0.0,)
 """The same for λ_max: plain row sums of the radii were the best there (ur5, 0.4 rad
 cells: 90th percentile of the bound over the true sup 1.087 against 1.17 for α = 0.75)."""
 _O = np.array([1.0, 0.0, 1.0, 0.0])  # γ(0)
-_P = np.array([[0.0, 1.0, 0.0, 2.0], [-1.0, 0.0, -4.0, 0.0]]) / np.array(
-    [[math.sqrt(5.0)], [math.sqrt(17.0)]])  # γ'(0), γ''(0) normalised (any floats will do)
+
+
+def plane(r: float) -> np.ndarray:
+    """The plane P (2, 4) of an arc of half-width r: minimax fits of its odd and even parts.
+
+    γ − o splits into an odd part (0, sin τ, 0, sin 2τ) and an even one
+    (cos τ − 1, 0, cos 2τ − 1, 0). Each lies close to a line through 0 in its coordinate
+    plane; P's rows are the directions that minimise the largest distance of the part
+    from that line over [−r, r] (found on a grid of angles, in floating point: any rows
+    will do for soundness, everything after is verified). Near the tangent γ'(0) the
+    odd residual is of order r³/√5; the minimax direction cuts it about four times
+    (Chebyshev: the best line through a cubic), which is what panda's σ needed (its
+    vertex matrices' radii came mostly from this box).
+    """
+    tau = np.linspace(0.0, r, 513)
+    odd = np.stack([np.sin(tau), np.sin(2 * tau)], -1)
+    even = np.stack([np.cos(tau) - 1.0, np.cos(2 * tau) - 1.0], -1)
+    rows = []
+    for part, start in ((odd, math.atan2(2.0, 1.0)), (even, math.atan2(-4.0, -1.0))):
+        best, best_phi = np.inf, start
+        for width in (0.5, 0.05, 0.005, 0.0005):
+            phis = best_phi + np.linspace(-width, width, 101)
+            normals = np.stack([-np.sin(phis), np.cos(phis)], -1)  # ⊥ (cos φ, sin φ)
+            worst = np.abs(part @ normals.T).max(axis=0)
+            k = int(np.argmin(worst))
+            if worst[k] < best:
+                best, best_phi = float(worst[k]), float(phis[k])
+        rows.append((math.cos(best_phi), math.sin(best_phi)))
+    (t1, t2), (n1, n2) = rows
+    return np.array([[0.0, t1, 0.0, t2], [n1, 0.0, n2, 0.0]])
 
 
 # --------------------------------------------------------------------------- the lift
@@ -234,14 +262,14 @@ def _mean_value(fun: iv.Pair, const: iv.Pair, g_mid: iv.Pair, d_box: iv.Pair, ha
     return iv.add(lo, hi, -w, w)
 
 
-def _polygon(r: float, tangents: int, eps: float) -> np.ndarray:
+def _polygon(r: float, tangents: int, eps: float, p_rows: np.ndarray) -> np.ndarray:
     """Floating-point vertices (L, 2) of y's tangent-and-chord polygon pushed out by eps."""
     taus = np.linspace(-r, r, tangents)
     g = np.stack([np.cos(taus), np.sin(taus), np.cos(2 * taus), np.sin(2 * taus)], -1)
     d = np.stack([-np.sin(taus), np.cos(taus), -2 * np.sin(2 * taus), 2 * np.cos(2 * taus)], -1)
-    y, dy = (g - _O) @ _P.T, d @ _P.T
+    y, dy = (g - _O) @ p_rows.T, d @ p_rows.T
     y_end = (np.array([[np.cos(r), -np.sin(r), np.cos(2 * r), -np.sin(2 * r)],
-                       [np.cos(r), np.sin(r), np.cos(2 * r), np.sin(2 * r)]]) - _O) @ _P.T
+                       [np.cos(r), np.sin(r), np.cos(2 * r), np.sin(2 * r)]]) - _O) @ p_rows.T
     inner = 0.5 * (y_end[0] + y_end[1])  # the chord's midpoint: inside every tangent
     lines = []  # (normal n, offset e): inside is n·y ≥ e
     for p, t in zip(y, dy, strict=True):
@@ -264,7 +292,7 @@ def _interval(x: float) -> iv.Pair:
     return np.array(x), np.array(x)
 
 
-def _barycentric(tri: np.ndarray) -> tuple[iv.Pair, iv.Pair]:
+def _barycentric(tri: np.ndarray, p_rows: np.ndarray) -> tuple[iv.Pair, iv.Pair]:
     """Interval functionals (3, 4) and constants (3,) with λ_a(τ) = ℓ_a·γ(τ) + κ_a exactly.
 
     λ are the barycentric coordinates of y = P(γ − o) in the float triangle ``tri``
@@ -289,7 +317,7 @@ def _barycentric(tri: np.ndarray) -> tuple[iv.Pair, iv.Pair]:
     det = cross(0, 1, 2)
     if det[0] <= 0 <= det[1]:
         raise ValueError("degenerate triangle")
-    po = iv.matmul(_P, _P, _O[:, None], _O[:, None])  # P o, (2, 1)
+    po = iv.matmul(p_rows, p_rows, _O[:, None], _O[:, None])  # P o, (2, 1)
     f_lo, f_hi, c_lo, c_hi = np.empty((3, 4)), np.empty((3, 4)), np.empty(3), np.empty(3)
     for a in range(3):
         b, c = (a + 1) % 3, (a + 2) % 3
@@ -298,8 +326,8 @@ def _barycentric(tri: np.ndarray) -> tuple[iv.Pair, iv.Pair]:
         bxc = iv.sub(*iv.mul(*_interval(x[b]), *_interval(y[c])),
                      *iv.mul(*_interval(x[c]), *_interval(y[b])))
         for k in range(4):  # coef·P e_k
-            f_lo[a, k], f_hi[a, k] = iv.add(*iv.mul(*coef_x, *_interval(_P[0, k])),
-                                            *iv.mul(*coef_y, *_interval(_P[1, k])))
+            f_lo[a, k], f_hi[a, k] = iv.add(*iv.mul(*coef_x, *_interval(p_rows[0, k])),
+                                            *iv.mul(*coef_y, *_interval(p_rows[1, k])))
         cpo = iv.add(*iv.mul(*coef_x, po[0][0, 0], po[1][0, 0]),
                      *iv.mul(*coef_y, po[0][1, 0], po[1][1, 0]))
         c_lo[a], c_hi[a] = iv.div(*iv.sub(*bxc, *cpo), *det)
@@ -324,7 +352,8 @@ def arc_polytope(r: float, tangents: int = TANGENTS) -> tuple[np.ndarray, np.nda
     g_mid, _ = _gamma(mid, mid)
     _, d_box = _gamma(tlo, thi)
     # the residual ρ = Π(γ − o), Π = I − PᵀP as an interval matrix
-    ptp = iv.matmul(_P.T.copy(), _P.T.copy(), _P, _P)
+    p_rows = plane(r)
+    ptp = iv.matmul(p_rows.T.copy(), p_rows.T.copy(), p_rows, p_rows)
     pi_lo, pi_hi = iv.sub(np.eye(4), np.eye(4), *ptp)
     res_lo, res_hi = np.empty(4), np.empty(4)
     for k in range(4):
@@ -334,11 +363,11 @@ def arc_polytope(r: float, tangents: int = TANGENTS) -> tuple[np.ndarray, np.nda
     kappa = 4.2  # ≥ |y''| (|P γ''| ≤ |γ''| = √17 cos-ish; only ε's size depends on it)
     eps = 4.0 * kappa * (2 * half) ** 2 + 1e-13
     for _ in range(6):
-        verts = _polygon(r, tangents, eps)
+        verts = _polygon(r, tangents, eps, p_rows)
         ok = np.zeros(s, dtype=bool)
         for tri in itertools.combinations(range(len(verts)), 3):
             try:
-                fun, con = _barycentric(verts[list(tri)])
+                fun, con = _barycentric(verts[list(tri)], p_rows)
             except ValueError:
                 continue
             inside = np.ones(s, dtype=bool)
@@ -353,7 +382,7 @@ def arc_polytope(r: float, tangents: int = TANGENTS) -> tuple[np.ndarray, np.nda
     else:
         return None
     # V_j = o + Pᵀ Q_j (interval) + B
-    v_lo, v_hi = iv.matmul(verts, verts, _P, _P)
+    v_lo, v_hi = iv.matmul(verts, verts, p_rows, p_rows)
     v_lo, v_hi = iv.add(v_lo, v_hi, _O[None], _O[None])
     return iv.add(v_lo, v_hi, res_lo[None], res_hi[None])
 
