@@ -310,6 +310,22 @@ NO_POSITIVE_SIGMA = "σ or σ_c not bounded away from 0"
 """The one term of every threshold when σ or σ_c has no positive lower bound."""
 
 
+def why_infinite(t: Threshold) -> str:
+    """Why a threshold is +inf, in words: which of its terms are unbounded.
+
+    σ or σ_c without a positive lower bound makes every term infinite
+    (:data:`NO_POSITIVE_SIGMA`); otherwise some constant in the named terms has no finite
+    bound (e.g. a proven ‖w‖ whose search ran out of budget while a cell was unbounded).
+    """
+    names = [k for k, v in t.terms.items() if not math.isfinite(v)]
+    if NO_POSITIVE_SIGMA in t.terms:
+        return "σ or σ_c has no positive lower bound over the region"
+    if not names:
+        return "its value is not finite"
+    return ("a constant in " + ("its term " if len(names) == 1 else "its terms ")
+            + ", ".join(names) + " has no finite bound over the region")
+
+
 def _without_positive_sigma(b: Mapping[str, float], *, mu: float,
                             alpha: Mapping[str, float], n: int) -> dict[str, Threshold]:
     """The thresholds when σ or σ_c is not bounded below by a positive number: all +inf.

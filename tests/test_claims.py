@@ -502,3 +502,18 @@ def test_certify_from_python_equals_the_command_line(cli: Any, specs_dir: Path,
                             command=from_cli["command"])
     assert again.cached and again.result is None
     assert again.certificate.data["thresholds"] == ours["thresholds"]
+
+
+def test_why_an_infinite_threshold_is_infinite() -> None:
+    """The reason names σ only when σ is the cause, else the unbounded terms (a ur5 proof
+    with σ proven positive and ‖w‖ still unbounded was once reported as 'σ or σ_c has no
+    positive lower bound')."""
+    from rctcert.theorems import NO_POSITIVE_SIGMA, Threshold, why_infinite
+
+    def th(terms: dict[str, float]) -> Threshold:
+        return Threshold("k_life", "t", "f", terms)
+
+    assert "σ or σ_c" in why_infinite(th({NO_POSITIVE_SIGMA: math.inf}))
+    said = why_infinite(th({"κ_life·α√‖M‖‖w‖": math.inf, "κ_life·2μ": 3.0}))
+    assert "κ_life·α√‖M‖‖w‖" in said and "σ or σ_c" not in said and "2μ" not in said
+    assert "terms a, b" in why_infinite(th({"a": math.inf, "b": math.inf}))

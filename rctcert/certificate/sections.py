@@ -16,7 +16,13 @@ from typing import TYPE_CHECKING, Any
 from rctcert.bounds.assessment import Assessment
 from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound, ProductDef
 from rctcert.refine import Refinement
-from rctcert.theorems import THEOREM_KEYS, Robustness, Threshold, reaching_time_printed
+from rctcert.theorems import (
+    THEOREM_KEYS,
+    Robustness,
+    Threshold,
+    reaching_time_printed,
+    why_infinite,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from rctcert.prove.proofset import ConstantProof
@@ -121,8 +127,9 @@ def comparison_entry(ths: Mapping[str, Threshold]) -> dict[str, Any]:
     lowest = min(vals, key=lambda k: vals[k])
     if not math.isfinite(vals[lowest]):
         return {"lowest": lowest, "values": vals, "ratio_to_lowest": dict.fromkeys(vals),
-                "note": "No theorem gives a finite threshold: σ or σ_c has no positive lower "
-                        "bound (basis.proof)."}
+                "note": "No theorem gives a finite threshold: "
+                        + "; ".join(f"{k}: {why_infinite(ths[k])}" for k in vals)
+                        + " (bounds.<name>.proof, basis.proof)."}
     return {
         "lowest": lowest,
         "values": vals,

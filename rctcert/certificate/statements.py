@@ -21,7 +21,7 @@ from rctcert.bounds.scenario_bound import (
 )
 from rctcert.problem import Problem
 from rctcert.status import Verdict
-from rctcert.theorems import Threshold
+from rctcert.theorems import Threshold, why_infinite
 
 
 def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float | None,
@@ -45,8 +45,8 @@ def summary(verdict: Verdict, gate: str, ths: Mapping[str, Threshold], kv: float
     if not math.isfinite(th):
         lead = ("No gain given" if verdict == Verdict.NO_GAINS else
                 f"k_v = {kv:.4g} 1/s is not proven sufficient")
-        return (f"{lead}: no finite k_v is proven sufficient, since σ or σ_c has no positive "
-                f"lower bound over the region (every threshold is infinite).{caveat}")
+        return (f"{lead}: no finite k_v is proven sufficient: {gate} is infinite, since "
+                f"{why_infinite(ths[gate])}.{caveat}")
     if verdict == Verdict.NO_GAINS:
         return f"No gain given: the lowest sufficient k_v is {th:.4g} 1/s ({gate}).{caveat}"
     word = "exceeds" if verdict == Verdict.PASS else "does not exceed"

@@ -30,10 +30,11 @@ from rctcert.prove.constants import _meta, derive
 from rctcert.prove.families import build_family
 from rctcert.prove.family import CellFamily
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.proofset import ProofSet, Search, plan
+from rctcert.prove.proofset import ProofSet, Search, plan, sigma_key, with_sigma_floor
 from rctcert.prove.recheck import MAX_PROBLEMS
 from rctcert.prove.recheck import recheck as recheck_proof
 from rctcert.prove.targets import Models
+from rctcert.prove.wtargets import W_KEY
 
 LEAF_RTOL = 1e-9
 """Relative agreement required between a recorded and a recomputed per-leaf bound."""
@@ -57,6 +58,10 @@ def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
             out.append(f"meta {k}: the proof was made for {artefact.meta.get(k)!r}, the "
                        f"problem has {fresh_meta[k]!r}")
     needed = plan(models)
+    sigma = artefact.searches.get(sigma_key(needed))
+    if W_KEY in needed and sigma is not None and sigma.proof is not None:
+        # ‖w‖'s σ floor is the σ search's recorded bound, re-checked below with it
+        needed[W_KEY] = with_sigma_floor(needed[W_KEY], sigma.proof.bound)
     if set(needed) != set(artefact.searches):
         out.append(f"searches: the proof has {sorted(artefact.searches)}, the problem needs "
                    f"{sorted(needed)}")

@@ -18,7 +18,9 @@ distinct search and derives every constant from the searches with outward roundi
 
 The budget (seconds and/or cells) is shared: each search gets the remainder divided by
 the searches still to run, so what one leaves flows to the next; searches for a sup come
-first, the inf ones (σ, the hard ones) last. Status ``proven``: every search a constant
+first, then the inf ones (σ), and ‖w‖ last: its per-cell σ is floored at the σ search's
+proven bound (:func:`~rctcert.prove.proofset.with_sigma_floor`; its workers start after
+σ's, since the floor is part of its spec). Status ``proven``: every search a constant
 rests on reached the gap target (a derived constant's own gap may be larger, it says so).
 """
 
@@ -37,7 +39,15 @@ from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_te
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.proofset import ConstantProof, ProofSet, ProofStatus, Search, plan
+from rctcert.prove.proofset import (
+    ConstantProof,
+    ProofSet,
+    ProofStatus,
+    Search,
+    plan,
+    sigma_key,
+    with_sigma_floor,
+)
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.wtargets import W_KEY
 
@@ -64,24 +74,35 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     start = time.perf_counter()
     models = Models(problem)
     searches = plan(models)
-    families = {k: build_family(s.specs) for k, s in searches.items()}
     done: dict[str, Search] = {}
-    with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
-        order = sorted(searches, key=lambda k: searches[k].quantity == LAMBDA_MIN)
-        for i, key in enumerate(order):
-            left = len(order) - i
-            used = time.perf_counter() - start
-            share_s = None if seconds is None else max(0.0, (seconds - used) / left)
-            spent = sum(s.result.cells for s in done.values())
-            share_c = None if cells is None else max(1, (cells - spent) // left)
-            s = searches[key]
-            proof = prove(families[key], problem.q_min, problem.q_max, s.quantity, gap=gap,
-                          seconds=share_s, max_cells=share_c, mapper=ev.mapper(key))
-            done[key] = Search(key, s.quantity, s.specs, s.digest, proof)
-            if progress is not None:
-                progress(key, proof.bound, proof.attained, proof.cells)
+    # The sups first, then the infs; ‖w‖ last, floored at the σ search's proven bound.
+    order = sorted((k for k in searches if k != W_KEY),
+                   key=lambda k: searches[k].quantity == LAMBDA_MIN)
+    stages = [order] + ([[W_KEY]] if W_KEY in searches else [])
+    total = sum(len(stage) for stage in stages)
+    where = ""
+    for stage in stages:
+        if stage == [W_KEY]:
+            floor = done[sigma_key(searches)].result.bound
+            searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
+        families = {k: build_family(searches[k].specs) for k in stage}
+        with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
+            where = ev.where
+            for key in stage:
+                left = total - len(done)
+                used = time.perf_counter() - start
+                share_s = None if seconds is None else max(0.0, (seconds - used) / left)
+                spent = sum(s.result.cells for s in done.values())
+                share_c = None if cells is None else max(1, (cells - spent) // left)
+                s = searches[key]
+                proof = prove(families[key], problem.q_min, problem.q_max, s.quantity,
+                              gap=gap, seconds=share_s, max_cells=share_c,
+                              mapper=ev.mapper(key))
+                done[key] = Search(key, s.quantity, s.specs, s.digest, proof)
+                if progress is not None:
+                    progress(key, proof.bound, proof.attained, proof.cells)
     return ProofSet(constants=derive(problem, models, done, gap), searches=done,
-                    meta=_meta(problem, models, gap, ev.where))
+                    meta=_meta(problem, models, gap, where))
 
 
 def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str, Any]:

@@ -10,6 +10,7 @@ name order) stored beside it and checked by :meth:`ProofSet.read`.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Mapping
@@ -94,6 +95,26 @@ def _num(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def sigma_key(searches: Mapping[str, Any]) -> str:
+    """The search whose members are ‖w‖'s σ (``lower_min`` if there is one)."""
+    return "lower_min" if "lower_min" in searches else "nominal_min"
+
+
+def with_sigma_floor(search: Search, floor: float) -> Search:
+    """The ‖w‖ search with σ floored at ``floor`` (the σ search's proven bound, > 0).
+
+    A lower bound of inf λ_min over the whole region holds on every cell, so each ‖w‖
+    cell may use the larger of its own certified λ_min and this; the floor is part of the
+    spec, hence of the digest, and a re-check takes it from the σ search it re-checks.
+    """
+    (spec,) = search.specs
+    if not isinstance(spec, WSpec):
+        raise TypeError(f"search {search.key} is not the ‖w‖ search")
+    floor = float(floor) if np.isfinite(floor) and floor > 0 else 0.0
+    floored = dataclasses.replace(spec, sigma_floor=floor)
+    return Search(search.key, search.quantity, (floored,), digest([floored]))
+
+
 @dataclass(frozen=True)
 class Search:
     """One branch and bound: its quantity over the worst of its members, and its proof."""
@@ -146,7 +167,7 @@ def plan(models: Models) -> dict[str, Search]:
     for key, vs in velocity.items():  # the C family (rctcert.prove.ctargets)
         out[key] = Search(key, LAMBDA_MAX, (vs,), digest([vs]))
     if w_provable(models):  # ‖w‖ by the norm inequality, per cell (rctcert.prove.wtargets)
-        sigma = out["lower_min" if "lower_min" in out else "nominal_min"].specs
+        sigma = out[sigma_key(out)].specs
         ws = w_spec(models, [s for s in sigma if isinstance(s, MatrixSpec)],
                     velocity.get(DC_KEY))
         out[W_KEY] = Search(W_KEY, LAMBDA_MAX, (ws,), digest([ws]))

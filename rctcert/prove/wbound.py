@@ -114,6 +114,11 @@ class WSpec:
         friction_box: h, the friction box |f_i| ≤ h_i = viscous_i q̇_max,i + coulomb_i (N·m).
         disturbance: d, the disturbance bound ‖u‖ ≤ d (N·m).
         revolute: Per joint, revolute (every term is 2π-periodic in it).
+        sigma_floor: A proven lower bound of the sigma members' worst λ_min over the whole
+            region (kg·m², before ``sigma_factor``; 0 for none): each cell's certified
+            λ_min is raised to it. The σ search's bound, once it has run
+            (:func:`rctcert.prove.proofset.with_sigma_floor`), so that the cells of ‖w‖
+            need not each be small enough to prove σ positive on their own.
 
     """
 
@@ -132,6 +137,7 @@ class WSpec:
     friction_box: tuple[float, ...]
     disturbance: float
     revolute: tuple[bool, ...]
+    sigma_floor: float = 0.0
 
     @classmethod
     def of(cls, name: str, q: ca.SX, *, sigma: Sequence[MatrixSpec], sigma_factor: float,
@@ -162,7 +168,7 @@ class WSpec:
         h.update(f"{self.name}|{self.sigma_factor!r}|{self.mass_scale!r}|"
                  f"{self.accel_weights!r}|{self.accel_vertices!r}|{self.gravity_weights!r}|"
                  f"{self.qd_dot_norm!r}|{self.friction!r}|{self.friction_box!r}|"
-                 f"{self.disturbance!r}|{self.revolute!r}".encode())
+                 f"{self.disturbance!r}|{self.revolute!r}|floor {self.sigma_floor!r}".encode())
         for s in self.sigma:
             h.update(s.name.encode())
             h.update(s.function.serialize().encode())
@@ -310,6 +316,7 @@ class WFamily:
         with np.errstate(invalid="ignore", over="ignore"):
             sb = self.sigma(centre[:, cs], radius[:, cs], lower=True, upper=False)
         lam = np.where(np.isnan(sb.lam_min), -np.inf, sb.lam_min)
+        lam = np.maximum(lam, self.spec.sigma_floor)  # proven over the region, so per cell
         sigma = np.where(lam > 0, iv.down(self.spec.sigma_factor * np.maximum(lam, 0.0)), 0.0)
         sigma_c = (1.0 - self.spec.mass_scale) * sb.centre_min
         split = np.zeros((size, d))
