@@ -17,8 +17,9 @@ Hence, if each joint's arc ``{u_i(q) : q ∈ cell}`` lies in ``conv(V_i1, …, V
 
 with no Taylor remainder at all: the only loss is the polytope's excess over the arc, of
 order r² in the features, and every vertex matrix is evaluated as a point (up to tiny
-interval widths). On ur5's σ this certifies 0.98 of the true λ_min on 0.4 rad cells where
-the second-order Taylor bound (:mod:`rctcert.prove.cell`) gives −170×; the Taylor form's
+interval widths). On ur5 this certifies a median 0.96 of the centre's λ_min on 0.4 rad
+cells (200 cells) where the second-order Taylor bound (:mod:`rctcert.prove.cell`) gives
+−150×; the Taylor form's
 cross terms ``δ_k δ_l ∂²_kl M`` bound with absolute values are what it loses.
 
 **The arc polytope** (:func:`arc_polytope`, in the local frame of a cell centred at 0 and
