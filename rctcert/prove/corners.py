@@ -133,7 +133,7 @@ def lambda_min_corners(rot: Rotated, signs: np.ndarray, radius: np.ndarray
     best, loss = np.full(len(rot.w), -np.inf), np.full(len(rot.w), np.inf)
     for alpha in ALPHAS:
         v = rot.w ** -alpha
-        dd = iv.up(matvec_up(rot.q, v) / v)  # ≥ (Qv)_i / v_i
+        dd = diagonal_charge(rot.q, v)
         diag = np.eye(n) * dd[:, None, :]
         mids, rad = corners(signs, rot.m0, rot.g, radius, iv.sub(*rot.s, diag, diag))
         t = iv.down(lambda_min_point(mids).min(axis=1) - rad)
@@ -166,12 +166,22 @@ def lambda_min_joint_corners(m0: iv.Pair, g: iv.Pair, s: np.ndarray, r: np.ndarr
     diag_m0 = np.where(ok[:, None], diag_m0, 1.0)
     for alpha in JOINT_ALPHAS:
         w = diag_m0 ** -alpha
-        dd = iv.up(matvec_up(r, w) / w)  # ≥ (Rw)_i / w_i
+        dd = diagonal_charge(r, w)
         diag = np.eye(n) * dd[:, None, :]
         mids, rad = corners(signs, m0, g, radius, iv.sub(s, s, diag, diag))
         bound = iv.down(lambda_min_point(mids).min(axis=1) - rad)
         best = np.maximum(best, np.where(ok, bound, -np.inf))
     return best
+
+
+def diagonal_charge(r: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``D_i ≥ (R w)_i / w_i``, rounded up: ``[−R, R] ⪰ −diag(D)`` for any w > 0.
+
+    Scaled diagonal dominance: ``W(diag(D) − X)W`` with ``|X| ≤ R``, W = diag(w), has
+    diagonal ``w_i²(D_i − X_ii) ≥ Σ_{j≠i} R_ij w_i w_j``, its off-diagonal row sum.
+    ``r`` (N, n, n) ≥ 0, ``w`` (N, n) > 0.
+    """
+    return iv.up(matvec_up(r, w) / w)
 
 
 def matvec_up(p: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -19,13 +19,14 @@ with no Taylor remainder at all: the only loss is the polytope's excess over the
 order r² in the features, and every vertex matrix is evaluated as a point (up to tiny
 interval widths). On ur5 this certifies a median 0.96 of the centre's λ_min on 0.4 rad
 cells (200 cells) where the second-order Taylor bound (:mod:`rctcert.prove.cell`) gives
-−150×; the Taylor form's
-cross terms ``δ_k δ_l ∂²_kl M`` bound with absolute values are what it loses.
+−150×; the Taylor form's cross terms ``δ_k δ_l ∂²_kl M``, bounded with absolute values,
+are what it loses.
 
 **The arc polytope** (:func:`arc_polytope`, in the local frame of a cell centred at 0 and
 rotated by ``R(c) = diag(rot c, rot 2c)`` onto the cell, an exact identity
 ``u(c + τ) = R(c) γ(τ)``, ``γ(τ) = (cos τ, sin τ, cos 2τ, sin 2τ)``): γ(τ) is written as
-``o + Pᵀ y(τ) + ρ(τ)`` with P the plane of γ'(0), γ''(0) (floats) and ``y = P(γ − o)``.
+``o + Pᵀ y(τ) + ρ(τ)`` with P a plane fitted to the arc (:func:`plane`, floats) and
+``y = P(γ − o)``.
 The planar curve y is enclosed by the polygon of its tangent lines at K points and its
 chord, each pushed outward by ε; ``ρ = (I − PᵀP)(γ − o)`` (of order τ³) by a box B.
 Both containments are *verified* rather than assumed: on 2048 subintervals of [−r, r],
@@ -53,14 +54,15 @@ import casadi as ca
 import numpy as np
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.corners import matvec_up
+from rctcert.prove.corners import diagonal_charge
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.interpreter import IntervalFunction
 
 TANGENTS = 2
 """Tangent points per arc (the polygon has TANGENTS + 1 vertices; 3^d combinations per
-cell on d joints). Three tangents (4 vertices) certify 0.99 instead of 0.98 of ur5's σ on
-0.4 rad cells but cost (4/3)^5 = 4.2x more combinations."""
+cell on d joints). Three tangents (4 vertices, median of 60 cells): ur5 0.969 of the
+centre's λ_min on 0.4 rad cells instead of 0.965, panda 0.92 on 0.2 rad cells instead of
+0.51, at (4/3)^d more combinations (4.2x on ur5, 5.6x on panda)."""
 R_MAX = 1.0
 """Largest cell half-width (rad) given an arc polytope; wider cells take the hull (with
 two tangents the check fails from about 0.9 rad: the hull then too)."""
@@ -345,8 +347,7 @@ def arc_polytope(r: float, tangents: int = TANGENTS) -> tuple[np.ndarray, np.nda
     if not R_MIN <= r <= R_MAX:
         return None
     s = SUBINTERVALS
-    edges = np.linspace(-r, r, s + 1)
-    edges[0], edges[-1] = -r, r
+    edges = np.linspace(-r, r, s + 1)  # the ends exactly ±r
     tlo, thi = edges[:-1], edges[1:]
     mid = 0.5 * tlo + 0.5 * thi
     half = float(iv.up(np.max(np.maximum(thi - mid, mid - tlo))))
@@ -361,7 +362,7 @@ def arc_polytope(r: float, tangents: int = TANGENTS) -> tuple[np.ndarray, np.nda
         row = (pi_lo[k], pi_hi[k])
         lo, hi = _mean_value(row, iv.neg(*_dot(row, (_O, _O))), g_mid, d_box, half)
         res_lo[k], res_hi[k] = lo.min(), hi.max()
-    kappa = 4.2  # ≥ |y''| (|P γ''| ≤ |γ''| = √17 cos-ish; only ε's size depends on it)
+    kappa = 4.2  # ≥ |y''| = |P γ''| ≤ |γ''| = √17 (orthonormal rows); sizes ε only
     eps = 4.0 * kappa * (2 * half) ** 2 + 1e-13
     for _ in range(6):
         verts = _polygon(r, tangents, eps, p_rows)
@@ -437,7 +438,7 @@ def _charged(mid: np.ndarray, rad: np.ndarray, sign: float, alphas: tuple[float,
     flat_diag = diag.reshape(-1, n)
     for alpha in alphas:
         w = flat_diag ** -alpha
-        dd = iv.up(matvec_up(flat_rad, w) / w)
+        dd = diagonal_charge(flat_rad, w)
         b = flat_mid.copy()
         b[:, ii, ii] = iv.down(b[:, ii, ii] - dd)
         best = np.maximum(best, lambda_min_point(b).reshape(best.shape))
