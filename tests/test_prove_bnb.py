@@ -8,7 +8,15 @@ import pytest
 from prove_support import loaded, pinocchio_eigs, planar_exact
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.bnb import BUDGET, LAMBDA_MAX, LAMBDA_MIN, PROVEN, prove, search_box
+from rctcert.prove.bnb import (
+    BUDGET,
+    LAMBDA_MAX,
+    LAMBDA_MIN,
+    PROVEN,
+    BranchAndBound,
+    prove,
+    search_box,
+)
 
 FLOAT_TOL = 1e-12  # relative: attained values are floating-point evaluations at points
 
@@ -45,6 +53,24 @@ def test_budget_is_still_a_proof() -> None:
     assert p.status == BUDGET and p.cells >= 40 and p.gap > 1e-6
     assert p.bound <= exact_min
     assert p.history[-1][1] == p.bound and p.history[0][3] == 1
+
+
+def test_a_search_in_slices_is_the_search_in_one_go() -> None:
+    """The scheduler runs searches a batch at a time: the same partition, bit for bit."""
+    _, mm, lo, hi = loaded("ur5")
+    whole = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-9, max_cells=800, batch=8)
+    search = BranchAndBound(mm, lo, hi, LAMBDA_MAX, gap=1e-9, batch=8)
+    slices = 0
+    while search.open and search.cells < 800:
+        search.run(batches=1)
+        slices += 1
+    sliced = search.result()
+    assert slices > 40 and sliced.cells == whole.cells
+    assert sliced.bound == whole.bound and sliced.attained == whole.attained
+    assert [h[1:] for h in sliced.history] == [h[1:] for h in whole.history]
+    for a, b in zip(sliced.leaves, whole.leaves, strict=True):
+        assert np.array_equal(a, b)
+    assert search.result().history == sliced.history  # asking again does not step
 
 
 def test_structural_reduction_and_periods() -> None:

@@ -66,3 +66,28 @@ def test_alterations_fail(ur5_proofs) -> None:
     messages = " ".join(recheck(mm, cases["leaf removed"], lo, hi).problems)
     assert "do not tile" in messages
     assert "beyond the proven" in " ".join(recheck(mm, cases["bound"], lo, hi).problems)
+
+
+def test_inherited_bounds_are_rechecked_through_their_witness() -> None:
+    """Over ur5's whole box, wide children are often looser than their parent and keep the
+    parent's bound: the recheck evaluates the parent, and a leaf cannot swap it away."""
+    _, mm, lo, hi = loaded("ur5")
+    p = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=700, batch=32)
+    leaf_lo, leaf_hi, bound = p.leaves
+    assert p.witnesses is not None
+    w_lo, w_hi = p.witnesses
+    inherited = np.flatnonzero(np.any(w_lo != leaf_lo, axis=1) | np.any(w_hi != leaf_hi, axis=1))
+    assert len(inherited) > 10
+    assert np.all(w_lo <= leaf_lo) and np.all(leaf_hi <= w_hi)
+    r = recheck(mm, p, lo, hi)
+    assert r.ok, r.problems
+    assert np.allclose(r.fresh, bound, rtol=1e-12, atol=0)
+    bounds = np.array([b for _, b, _, _ in p.history])
+    assert np.all(np.diff(bounds) <= 0)  # inherited: the bound never rises
+    own = recheck(mm, dataclasses.replace(p, witnesses=None), lo, hi)  # every leaf alone
+    assert not own.ok and own.bound > p.bound
+    k = int(inherited[0])
+    shrunk = w_hi.copy()
+    shrunk[k] = leaf_hi[k] - 1e-6 * (leaf_hi[k] - leaf_lo[k])
+    bad = recheck(mm, dataclasses.replace(p, witnesses=(w_lo, shrunk)), lo, hi)
+    assert not bad.ok and f"leaf {k}: its witness cell" in " ".join(bad.problems)

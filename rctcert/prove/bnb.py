@@ -13,8 +13,11 @@ It splits the leaves with the worst bound first (in batches, vectorised), each a
 joint with the largest share of its Taylor remainder (halving the widest joint instead
 left ur5's ‖M‖ at a 41 % gap after 60 s, against 13 %), and stops when the relative gap
 reaches the target, or at the budget (seconds or cells), which still proves the looser
-bound. Units: kg·m² for the bounds,
-rad (or m) for q, seconds for time.
+bound. A child whose own bound is looser than its parent's keeps the parent's (it holds
+on the child too) and names the parent as its witness: about 8 % of ur5's children are
+looser than their parent while cells are wider than the arc polytopes reach, which made
+the bound rise fivefold from 255 to 7 000 cells; now it never rises. Units: kg·m² for
+the bounds, rad (or m) for q, seconds for time.
 """
 
 from __future__ import annotations
@@ -73,6 +76,9 @@ class Proof:
         leaves: ``(lo, hi, bounds)`` of the final partition's cells, in the active joints.
             Cells are closed float boxes split at a float inside them, so the children
             cover the parent exactly (no rounding of centres).
+        witnesses: ``(lo, hi)`` per leaf of the cell whose evaluated bound the leaf
+            keeps: the leaf itself, or the ancestor whose bound was tighter (a bound over
+            a box holds on every box inside it); None for leaves that are all their own.
 
     """
 
@@ -88,6 +94,7 @@ class Proof:
     domain: tuple[np.ndarray, np.ndarray]
     history: tuple[tuple[float, float, float, int], ...]
     leaves: tuple[np.ndarray, np.ndarray, np.ndarray]
+    witnesses: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def search_box(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray
@@ -129,6 +136,176 @@ def chunked(c: np.ndarray, r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]
     return [(c[k:k + CHUNK], r[k:k + CHUNK]) for k in range(0, len(c), CHUNK)]
 
 
+class BranchAndBound:
+    """A resumable best-first search: :func:`prove` in steps, for a scheduler to interleave.
+
+    The constructor evaluates the root cell; :meth:`run` continues the search until the gap
+    target, a limit of its own (seconds spent in this search, cells, batches) or a batch
+    count, and can be called again; :meth:`result` is the proof at any time. The steps
+    are the same whatever the calls' limits are, so a search run in slices is the same
+    search, bit for bit, as one run in one go (with a cell budget; a time budget stops it
+    where the clock says).
+
+    Args: as :func:`prove` (its budget goes to :meth:`run`).
+    """
+
+    def __init__(self, model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray,
+                 quantity: str, *, gap: float = 0.05, batch: int = 512,
+                 bounder: CellBounder | None = None, mapper: Mapper | None = None):
+        if quantity not in (LAMBDA_MAX, LAMBDA_MIN):
+            raise ValueError(
+                f"quantity must be {LAMBDA_MAX!r} or {LAMBDA_MIN!r}, not {quantity!r}")
+        t0 = time.perf_counter()
+        self.family = family = as_family(model, bounder)
+        self.quantity, self.target, self.batch = quantity, gap, batch
+        self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
+
+        def sequential(chunks: Sequence[tuple[np.ndarray, np.ndarray]], lower: bool,
+                       upper: bool) -> list[CellBounds]:
+            return [family(c, r, lower=lower, upper=upper) for c, r in chunks]
+
+        self._run = mapper or sequential
+        self.sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # an upper bound of f = sign·λ
+        self.lo, self.hi = search_box(family, q_min, q_max)
+        d, cap = len(self.lo), 1024
+        self._lows, self._highs = np.empty((cap, d)), np.empty((cap, d))
+        self._score, self._share = np.empty(cap), np.empty((cap, d))
+        self._alive = np.zeros(cap, dtype=bool)
+        self._witness = np.empty(cap, dtype=np.intp)  # the cell whose bound a leaf keeps
+        self._heap: list[tuple[float, int]] = []
+        self._size = 0
+        self.best, self.best_q = -np.inf, 0.5 * self.lo + 0.5 * self.hi
+        self.cells = 0
+        self.status = BUDGET
+        self.seconds = 0.0
+        self._steps = 0
+        self._checked = False  # the current partition has its history entry
+        self._history: list[tuple[float, float, float, int]] = []
+        self._evaluate(self.lo[None], self.hi[None])
+        self.seconds += time.perf_counter() - t0
+
+    @property
+    def upper(self) -> float:
+        """The proven upper bound of sign·λ (max over the leaves)."""
+        return -self._heap[0][0]
+
+    @property
+    def gap(self) -> float:
+        """The current relative gap (inf while the attained value is 0 or not finite)."""
+        if self.best == 0 or not np.isfinite(self.best):
+            return np.inf
+        return (self.upper - self.best) / abs(self.best)
+
+    @property
+    def open(self) -> bool:
+        """Whether more work can narrow the gap: not proven, and a value was attained."""
+        return self.status != PROVEN and bool(np.isfinite(self.best))
+
+    def run(self, *, seconds: float | None = None, max_cells: int | None = None,
+            batches: int | None = None) -> None:
+        """Search on, until the gap target or one of the limits (None: no limit).
+
+        The limits are this search's own seconds and cells, counted from its start, and
+        ``batches`` more splits from now.
+        """
+        t0 = time.perf_counter()
+        split = 0
+        while True:
+            if not self._checked:
+                self._check(self.seconds + time.perf_counter() - t0)
+            if not self.open or (batches is not None and split >= batches):
+                break
+            if (seconds is not None and self.seconds + time.perf_counter() - t0 >= seconds) or (
+                    max_cells is not None and self.cells >= max_cells):
+                break
+            self._split()
+            split += 1
+        self.seconds += time.perf_counter() - t0
+
+    def result(self) -> Proof:
+        """The proof of the current partition's bound."""
+        t0 = time.perf_counter()
+        if not self._checked:
+            self._check(self.seconds)
+        sign, upper = self.sign, self.upper
+        at = _into_region(self.family, self.best_q, self.q_min, self.q_max)
+        best = _value(self.family, sign, at)  # the same point, up to rounding whole turns
+        live = np.flatnonzero(self._alive[:self._size])
+        wit = self._witness[live]
+        self.seconds += time.perf_counter() - t0
+        return Proof(
+            quantity=self.quantity, status=self.status, bound=sign * upper,
+            attained=sign * best, at=at,
+            gap=(upper - best) / abs(best) if best != 0 else np.inf, cells=self.cells,
+            seconds=self.seconds, joints=tuple(self.family.active), domain=(self.lo, self.hi),
+            history=tuple(self._history),
+            leaves=(self._lows[live].copy(), self._highs[live].copy(),
+                    sign * self._score[live]),
+            witnesses=(self._lows[wit], self._highs[wit]))
+
+    def _check(self, elapsed: float) -> None:
+        """Polish the attained value (every POLISH_EVERY checks), log, test the target."""
+        if self._steps % POLISH_EVERY == 0:
+            value, point = _polish(self.family, self.sign, self.best_q, self.lo, self.hi)
+            if value > self.best:
+                self.best, self.best_q = value, point
+        self._steps += 1
+        self._history.append((elapsed, self.sign * self.upper, self.sign * self.best,
+                              self.cells))
+        if self.upper - self.best <= self.target * abs(self.best):
+            self.status = PROVEN
+        self._checked = True
+
+    def _split(self) -> None:
+        """Halve the ``batch`` worst leaves, each along its own split joint."""
+        take = [heapq.heappop(self._heap)[1] for _ in range(min(self.batch, len(self._heap)))]
+        self._alive[take] = False
+        p_lo, p_hi = self._lows[take], self._highs[take]
+        rows, axis = np.arange(len(take)), np.argmax(self._share[take], axis=1)
+        cut = 0.5 * p_lo[rows, axis] + 0.5 * p_hi[rows, axis]  # a float inside the cell
+        left_hi, right_lo = p_hi.copy(), p_lo.copy()
+        left_hi[rows, axis], right_lo[rows, axis] = cut, cut
+        parents = np.concatenate([take, take])
+        self._evaluate(np.vstack([p_lo, right_lo]), np.vstack([left_hi, p_hi]), parents)
+        self._checked = False
+
+    def _evaluate(self, c_lo: np.ndarray, c_hi: np.ndarray,
+                  parents: np.ndarray | None = None) -> None:
+        c = 0.5 * c_lo + 0.5 * c_hi
+        r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))  # c ± r contains [c_lo, c_hi]
+        sign = self.sign
+        b = concat_bounds(self._run(chunked(c, r), sign < 0, sign > 0))
+        s = b.lam_max if sign > 0 else -b.lam_min
+        f = b.centre_max if sign > 0 else -b.centre_min
+        k = int(np.argmax(f))
+        if f[k] > self.best:
+            self.best, self.best_q = float(f[k]), c[k].copy()
+        d = len(self.lo)
+        while self._size + len(c) > len(self._score):
+            grow = len(self._score)
+            self._lows = np.vstack([self._lows, np.empty((grow, d))])
+            self._highs = np.vstack([self._highs, np.empty((grow, d))])
+            self._share = np.vstack([self._share, np.empty((grow, d))])
+            self._score = np.concatenate([self._score, np.empty(grow)])
+            self._alive = np.concatenate([self._alive, np.zeros(grow, dtype=bool)])
+            self._witness = np.concatenate([self._witness, np.empty(grow, dtype=np.intp)])
+        idx = np.arange(self._size, self._size + len(c))
+        witness = idx.copy()
+        if parents is not None:
+            # A parent's bound holds on its children: keep it where theirs is looser.
+            looser = self._score[parents] < s
+            s = np.where(looser, self._score[parents], s)
+            witness[looser] = self._witness[parents[looser]]
+        self._lows[idx], self._highs[idx], self._score[idx] = c_lo, c_hi, s
+        self._witness[idx] = witness
+        self._alive[idx] = True
+        self._share[idx] = b.split
+        for i, v in zip(idx.tolist(), s.tolist(), strict=True):
+            heapq.heappush(self._heap, (-v, i))
+        self._size += len(c)
+        self.cells += len(c)
+
+
 def prove(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,
           gap: float = 0.05, seconds: float | None = None, max_cells: int | None = None,
           batch: int = 512, bounder: CellBounder | None = None,
@@ -151,92 +328,10 @@ def prove(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, q
             in order. It must return what the family would, chunk by chunk.
 
     """
-    if quantity not in (LAMBDA_MAX, LAMBDA_MIN):
-        raise ValueError(f"quantity must be {LAMBDA_MAX!r} or {LAMBDA_MIN!r}, not {quantity!r}")
-    start = time.perf_counter()
-    family = as_family(model, bounder)
-
-    def sequential(chunks: Sequence[tuple[np.ndarray, np.ndarray]], lower: bool,
-                   upper: bool) -> list[CellBounds]:
-        return [family(c, r, lower=lower, upper=upper) for c, r in chunks]
-
-    run = mapper or sequential
-    sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # search an upper bound of f = sign·λ
-    lo, hi = search_box(family, q_min, q_max)
-    d = len(lo)
-    cap = 1024
-    lows, highs, score = np.empty((cap, d)), np.empty((cap, d)), np.empty(cap)
-    share = np.empty((cap, d))
-    alive = np.zeros(cap, dtype=bool)
-    heap: list[tuple[float, int]] = []
-    size = 0
-    best, best_q = -np.inf, 0.5 * lo + 0.5 * hi
-    cells = 0
-    history: list[tuple[float, float, float, int]] = []
-
-    def evaluate(c_lo: np.ndarray, c_hi: np.ndarray) -> None:
-        nonlocal size, best, best_q, cells, lows, highs, score, alive, share
-        c = 0.5 * c_lo + 0.5 * c_hi
-        r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))  # c ± r contains [c_lo, c_hi]
-        b = concat_bounds(run(chunked(c, r), sign < 0, sign > 0))
-        s = b.lam_max if sign > 0 else -b.lam_min
-        f = b.centre_max if sign > 0 else -b.centre_min
-        k = int(np.argmax(f))
-        if f[k] > best:
-            best, best_q = float(f[k]), c[k].copy()
-        while size + len(c) > len(score):
-            grow = len(score)
-            lows = np.vstack([lows, np.empty((grow, d))])
-            highs = np.vstack([highs, np.empty((grow, d))])
-            share = np.vstack([share, np.empty((grow, d))])
-            score = np.concatenate([score, np.empty(grow)])
-            alive = np.concatenate([alive, np.zeros(grow, dtype=bool)])
-        idx = np.arange(size, size + len(c))
-        lows[idx], highs[idx], score[idx], alive[idx] = c_lo, c_hi, s, True
-        share[idx] = b.split
-        for i, v in zip(idx.tolist(), s.tolist(), strict=True):
-            heapq.heappush(heap, (-v, i))
-        size += len(c)
-        cells += len(c)
-
-    evaluate(lo[None], hi[None])
-    status = BUDGET
-    steps = 0
-    while True:
-        elapsed = time.perf_counter() - start
-        if steps % POLISH_EVERY == 0:
-            value, point = _polish(family, sign, best_q, lo, hi)
-            if value > best:
-                best, best_q = value, point
-        steps += 1
-        upper = -heap[0][0]
-        history.append((elapsed, sign * upper, sign * best, cells))
-        if upper - best <= gap * abs(best):
-            status = PROVEN
-            break
-        if (seconds is not None and elapsed >= seconds) or (
-                max_cells is not None and cells >= max_cells) or not np.isfinite(best):
-            break
-        take = [heapq.heappop(heap)[1] for _ in range(min(batch, len(heap)))]
-        alive[take] = False
-        p_lo, p_hi = lows[take], highs[take]
-        rows, axis = np.arange(len(take)), np.argmax(share[take], axis=1)
-        cut = 0.5 * p_lo[rows, axis] + 0.5 * p_hi[rows, axis]  # a float inside the cell
-        left_hi, right_lo = p_hi.copy(), p_lo.copy()
-        left_hi[rows, axis], right_lo[rows, axis] = cut, cut
-        evaluate(np.vstack([p_lo, right_lo]), np.vstack([left_hi, p_hi]))
-
-    upper = -heap[0][0]
-    at = _into_region(family, best_q, q_min, q_max)
-    best = _value(family, sign, at)  # the same point, up to the rounding of whole turns
-    live = np.flatnonzero(alive[:size])
-    return Proof(
-        quantity=quantity, status=status, bound=sign * upper, attained=sign * best, at=at,
-        gap=(upper - best) / abs(best) if best != 0 else np.inf, cells=cells,
-        seconds=time.perf_counter() - start, joints=tuple(family.active), domain=(lo, hi),
-        history=tuple(history),
-        leaves=(lows[live].copy(), highs[live].copy(), sign * score[live]),
-    )
+    search = BranchAndBound(model, q_min, q_max, quantity, gap=gap, batch=batch,
+                            bounder=bounder, mapper=mapper)
+    search.run(seconds=seconds, max_cells=max_cells)
+    return search.result()
 
 
 def _value(family: CellFamily, sign: float, q: np.ndarray) -> float:

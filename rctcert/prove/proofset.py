@@ -198,6 +198,9 @@ class ProofSet:
                        f"{key}.domain_lo": p.domain[0], f"{key}.domain_hi": p.domain[1],
                        f"{key}.joints": np.array(p.joints, dtype=np.int64),
                        f"{key}.at": p.at, f"{key}.history": np.array(p.history, float)}
+            if p.witnesses is not None:
+                arrays |= {f"{key}.witness_lo": p.witnesses[0],
+                           f"{key}.witness_hi": p.witnesses[1]}
             searches[key] = {"quantity": s.quantity, "digest": s.digest,
                              "members": [m.name for m in s.specs], "status": p.status,
                              "bound": p.bound, "attained": p.attained, "gap": p.gap,
@@ -240,7 +243,9 @@ class ProofSet:
                 joints=tuple(int(j) for j in arrays[f"{key}.joints"]),
                 domain=(arrays[f"{key}.domain_lo"], arrays[f"{key}.domain_hi"]),
                 history=tuple(tuple(r) for r in arrays[f"{key}.history"].tolist()),
-                leaves=(arrays[f"{key}.lo"], arrays[f"{key}.hi"], arrays[f"{key}.leaf_bound"]))
+                leaves=(arrays[f"{key}.lo"], arrays[f"{key}.hi"], arrays[f"{key}.leaf_bound"]),
+                witnesses=((arrays[f"{key}.witness_lo"], arrays[f"{key}.witness_hi"])
+                           if f"{key}.witness_lo" in arrays else None))
             searches[key] = Search(key, info["quantity"], (), info["digest"], proof)
         constants = {k: ConstantProof(
             name=k, kind=e["kind"], status=ProofStatus(e["status"]),

@@ -11,9 +11,14 @@ A :class:`~rctcert.prove.bnb.Proof` keeps its final partition of the searched bo
    or is cut at that float on some joint with no leaf straddling the cut, and both halves
    are tiled in turn. Anything else (a gap, an overlap, a leaf outside, a foreign cut)
    fails;
-3. the bound: a fresh per-cell bound of every leaf is on the safe side of the proven one.
+3. the witnesses: a leaf keeps the bound of its witness cell, itself or an ancestor whose
+   bound was tighter (:class:`~rctcert.prove.bnb.Proof`); each witness must contain its
+   leaf;
+4. the bound: a fresh per-cell bound of every distinct witness is on the safe side of the
+   proven one.
 
-Checking costs one cell evaluation per leaf, about half of the cells the search used.
+Checking costs one cell evaluation per distinct witness, at most one per leaf: about half
+of the cells the search used, or fewer.
 """
 
 from __future__ import annotations
@@ -51,8 +56,8 @@ class Recheck:
         bound: The bound recomputed from the leaves (kg·m²); on the safe side of the
             proof's whenever ``ok``.
         leaves: Leaves checked.
-        fresh: The recomputed bound of every leaf, in leaf order (λmax for a sup, λmin
-            for an inf, kg·m²); None when the check stopped before evaluating them all.
+        fresh: The recomputed bound of every leaf (its witness's), in leaf order (λmax
+            for a sup, λmin for an inf, kg·m²); None when there are no leaves.
 
     """
 
@@ -103,11 +108,11 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     Args:
         model: The CRBA model (or :class:`Family`) the proof is claimed for, rebuilt by
             the checker.
-        proof: The proof to check; only its quantity, bound, joints, domain and leaves
-            are read.
+        proof: The proof to check; only its quantity, bound, joints, domain, leaves and
+            witnesses are read.
         q_min: Lower corner of the region, all n joints.
         q_max: Upper corner.
-        batch: Leaves evaluated at once.
+        batch: Witness cells evaluated at once.
         bounder: A :class:`CellBounder` of ``model`` to reuse.
         mapper: Evaluates chunks of cells, e.g. on worker processes
             (:meth:`rctcert.prove.parallel.Evaluator.mapper`); default: in this process.
@@ -131,25 +136,33 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     tiling = _tiling_problem(lo, hi, leaf_lo, leaf_hi)
     if tiling is not None:
         problems.append(f"the leaves do not tile the box: {tiling}")
+    w_lo, w_hi = proof.witnesses if proof.witnesses is not None else (leaf_lo, leaf_hi)
+    if w_lo.shape != leaf_lo.shape or w_hi.shape != leaf_hi.shape:
+        problems.append(f"{len(w_lo)} witness cells for {len(leaf_lo)} leaves")
+        return Recheck(False, tuple(problems), np.nan, len(leaf_lo))
+    outside = np.flatnonzero(np.any((w_lo > leaf_lo) | (w_hi < leaf_hi), axis=1))
+    for k in outside[:MAX_PROBLEMS - len(problems)]:
+        problems.append(f"leaf {k}: its witness cell {w_lo[k].tolist()} .. "
+                        f"{w_hi[k].tolist()} does not contain it")
+    # Each distinct witness once (many leaves keep the bound of one ancestor).
+    boxes, of = np.unique(np.hstack([w_lo, w_hi]), axis=0, return_inverse=True)
+    of = of.reshape(-1)
+    d = leaf_lo.shape[1]
     sign = 1.0 if proof.quantity == LAMBDA_MAX else -1.0
-    worst = -np.inf
-    scores: list[np.ndarray] = []
-    for start in range(0, len(leaf_lo), batch):
-        c_lo, c_hi = leaf_lo[start:start + batch], leaf_hi[start:start + batch]
+    parts_s: list[np.ndarray] = []
+    for start in range(0, len(boxes), batch):
+        c_lo, c_hi = boxes[start:start + batch, :d], boxes[start:start + batch, d:]
         c = 0.5 * c_lo + 0.5 * c_hi
         r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))
         chunks = list(chunked(c, r))
         parts = (mapper(chunks, sign < 0, sign > 0) if mapper is not None else
                  [family(cc, rr, lower=sign < 0, upper=sign > 0) for cc, rr in chunks])
         b = concat_bounds(parts)
-        s = b.lam_max if sign > 0 else -b.lam_min
-        scores.append(s)
-        worst = max(worst, float(s.max()))
-        for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
-            problems.append(f"leaf {start + k}: its bound {sign * s[k]:.10g} is beyond the "
-                            f"proven {proof.bound:.10g}")
-        if len(problems) >= MAX_PROBLEMS:
-            break
-    complete = sum(len(s) for s in scores) == len(leaf_lo)
-    fresh = sign * np.concatenate(scores) if complete and scores else None
+        parts_s.append(b.lam_max if sign > 0 else -b.lam_min)
+    s = np.concatenate(parts_s)[of] if parts_s else np.empty(0)
+    worst = float(s.max()) if len(s) else -np.inf
+    for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
+        problems.append(f"leaf {k}: its bound {sign * s[k]:.10g} is beyond the "
+                        f"proven {proof.bound:.10g}")
+    fresh = sign * s if len(s) == len(leaf_lo) and len(s) else None
     return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo), fresh)
