@@ -7,7 +7,9 @@
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
 :func:`rctcert.prove.constants.prove_constants` with the budget in seconds shared by all
-of its searches (each search gets what is left divided by the searches still to run).
+of its searches (by its scheduler: a σ that is not yet positive first, then in proportion
+to each search's distance from the gap target). It prints each search's own seconds,
+cells and gap.
 Per constant it prints the time and cells to a 10 % and to a 5 % gap (from its main
 search's history; "-" if not reached), the gap and bound at the end, the status, the
 cells and the basis. The search is anytime: a run that stops at the budget has proven
@@ -147,11 +149,15 @@ def main() -> None:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
             velocity_only(problem, args.budget, args.gap, args.workers)
             continue
-        ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers,
-                             progress=lambda k, b, a, n: print(f"  search {k}: bound {b:.6g}, "
-                                                               f"attained {a:.6g}, {n} cells"))
+        ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers)
         print(f"{name}: budget {args.budget:g} s shared by {len(ps.searches)} searches "
               f"({ps.meta['evaluated_on']})")
+        print(f"  {'search':<13} {'own s':>7} {'cells':>8} {'gap':>9} {'bound':>12} "
+              f"{'attained':>12} {'status':>7}")
+        for s in ps.searches.values():
+            r = s.result
+            print(f"  {s.key:<13} {r.seconds:7.1f} {r.cells:>8} {100 * r.gap:8.2f}% "
+                  f"{r.bound:12.6g} {r.attained:12.6g} {r.status:>7}")
         print(f"  {'constant':<11} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>12} "
               f"{'status':>7} {'cells':>8}")
         for c in ps.constants.values():

@@ -243,8 +243,8 @@ def _prove(problem: Problem, seen_values: Mapping[str, float], resources: Resour
     pr = problem.spec.proof
     report = None
     if progress is not None:
-        def report(search: str, bound: float, attained: float, cells: int) -> None:
-            progress(f"prove {search}", cells, cells)
+        def report(search: str, gap: float, done: float, total: float) -> None:
+            progress(f"prove {search} (gap {gap:.1%})", round(done), round(total))
     proofs = prove_constants(problem, gap=pr.gap, seconds=pr.seconds, cells=pr.cells,
                              workers=resources.workers, scheduler=resources.scheduler,
                              progress=report)

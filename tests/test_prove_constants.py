@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import types
 
 import closed_form as cf
 import numpy as np
@@ -12,11 +13,12 @@ import pytest
 
 from rctcert.problem import resolve
 from rctcert.prove.artefact import recheck
-from rctcert.prove.bnb import LAMBDA_MAX
-from rctcert.prove.constants import prove_constants
+from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, PROVEN, BranchAndBound
+from rctcert.prove.constants import Budget, need, prove_constants, schedule
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY
-from rctcert.prove.proofset import ProofSet, ProofStatus
-from rctcert.prove.targets import with_payload
+from rctcert.prove.families import build_family
+from rctcert.prove.proofset import ProofSet, ProofStatus, plan
+from rctcert.prove.targets import Models, with_payload
 from rctcert.spec import load_spec
 
 GAP = 0.05
@@ -120,6 +122,60 @@ def test_budget_exhausted_ur5_is_still_sound() -> None:
     assert c["sigma"].bound <= (1 - x) * ev_nom[:, 0].min()
     assert c["kappa_relax"].bound >= c["kappa_relax"].attained
     assert sum(s.proof.cells for s in ps.searches.values()) <= 3000 + 2 * 1024
+
+
+def stub(quantity: str, upper: float, gap: float, seconds: float, cells: int):
+    return types.SimpleNamespace(quantity=quantity, upper=upper, gap=gap, target=GAP,
+                                 seconds=seconds, cells=cells)
+
+
+def test_need_puts_an_unbounded_constant_first_then_the_distance_to_the_target() -> None:
+    # an inf search stores the upper bound of −λ_min: upper ≥ 0 is a σ bound ≤ 0
+    sigma_not_positive = stub(LAMBDA_MIN, 0.01, 3.0, 50.0, 9000)
+    sup_unbounded = stub(LAMBDA_MAX, np.inf, np.inf, 1.0, 10)
+    far, near = stub(LAMBDA_MAX, 9.0, 1.0, 1.0, 10), stub(LAMBDA_MAX, 9.0, 0.1, 1.0, 10)
+    served = stub(LAMBDA_MAX, 9.0, 1.0, 20.0, 10)
+    done = stub(LAMBDA_MAX, 9.0, 0.01, 1.0, 10)
+    by = functools.partial(need, by_time=True)
+    assert by(sigma_not_positive)[0] == by(sup_unbounded)[0] == 1
+    assert by(sup_unbounded) > by(sigma_not_positive)  # the less served one
+    assert by(sigma_not_positive) > by(far) > by(near) > by(done)
+    assert by(far) > by(served)  # the same gap, 20 times the time spent
+    assert by(done)[1] < 0  # within the target: nothing left to win
+    assert need(served, by_time=False) == need(far, by_time=False)  # by cells: 10 each
+    assert by(stub(LAMBDA_MIN, -0.01, 0.2, 1.0, 10))[0] == 0  # σ ≥ 0.01: bounded
+
+
+@functools.cache
+def planned(robot: str, key: str) -> tuple:
+    p = problem(robot)
+    s = plan(Models(p))[key]
+    return build_family(s.specs), p.q_min, p.q_max, s.quantity
+
+
+def run(key: str, gap: float = GAP, robot: str = "ur5") -> BranchAndBound:
+    family, lo, hi, quantity = planned(robot, key)
+    return BranchAndBound(family, lo, hi, quantity, gap=gap, batch=32)
+
+
+def test_schedule_gives_every_slice_to_a_sigma_that_is_not_positive() -> None:
+    runs = {"nominal_max": run("nominal_max"), "nominal_min": run("nominal_min")}
+    seen = []
+    schedule(runs, Budget(seconds=None, cells=1200), by_time=False,
+              progress=lambda key, gap, done, total: seen.append((key, done, total)))
+    assert runs["nominal_min"].upper >= 0  # still not positive after 1 200 cells of it
+    assert runs["nominal_max"].cells == 1  # its root only
+    assert {k for k, _, _ in seen} == {"nominal_min"} and seen[-1][2] == 1200
+    assert 1200 <= runs["nominal_min"].cells + 1 < 1200 + 64
+
+
+def test_schedule_gives_a_finished_share_to_the_open_search() -> None:
+    easy = run("nominal_max", gap=0.02, robot="double_pendulum")  # one joint: quick
+    hard = run("upper_max", gap=1e-4)
+    schedule({"easy": easy, "hard": hard}, Budget(seconds=None, cells=1500), by_time=False)
+    assert easy.status == PROVEN and not easy.open and hard.open
+    assert easy.cells + hard.cells >= 1500 and hard.cells > 1500 - easy.cells - 64
+    assert hard.cells > 2 * easy.cells  # it had the larger gap all along
 
 
 def same(a: ProofSet, b: ProofSet) -> None:

@@ -16,25 +16,30 @@ distinct search and derives every constant from the searches with outward roundi
   else per cell (diagonal controller) or the product ``M_max · Mcinv_max`` (loose);
   a constant controller's M_c is a point matrix: certified eigenvalues, no search.
 
-The budget (seconds and/or cells) is shared: each search gets the remainder divided by
-the searches still to run, so what one leaves flows to the next; searches for a sup come
-first, then the inf ones (σ), and ‖w‖ last: its per-cell σ is floored at the σ search's
-proven bound (:func:`~rctcert.prove.proofset.with_sigma_floor`; its workers start after
-σ's, since the floor is part of its spec). Status ``proven``: every search a constant
-rests on reached the gap target (a derived constant's own gap may be larger, it says so).
+The budget (seconds and/or cells) is shared by a scheduler (:func:`schedule`): the
+searches run in slices of a batch, a search that leaves a constant unbounded (σ not yet
+positive) first, then in proportion to how far each is from the gap target, so what a
+finished search leaves goes to the ones still open. ‖w‖ runs last, in its own stage with
+at least its even share: its per-cell σ is floored at the σ search's proven bound
+(:func:`~rctcert.prove.proofset.with_sigma_floor`; its workers start after σ's, since
+the floor is part of its spec). A search's history and seconds count its own slices.
+Status ``proven``: every search a constant rests on reached the gap target (a derived
+constant's own gap may be larger, it says so).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from rctcert.problem import Problem
-from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, prove
+from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, BranchAndBound
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_terms
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.families import build_family
@@ -51,8 +56,13 @@ from rctcert.prove.proofset import (
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.wtargets import W_KEY
 
-ProgressFn = Callable[[str, float, float, int], None]
-"""Called as ``progress(search, bound, attained, cells)`` after a search finishes."""
+ProgressFn = Callable[[str, float, float, float], None]
+"""Called as ``progress(search, gap, done, total)`` after every slice of a search: its
+current gap, and the budget used of the total (seconds, else cells; without a budget,
+searches finished of all)."""
+
+SLICE_BATCHES = 1
+"""Batches a search runs each time the scheduler picks it."""
 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
@@ -68,41 +78,103 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
         workers: Local worker processes (default: the usable cores).
         scheduler: A Dask scheduler address or ``distributed.Client`` (then no local
             workers); None for local.
-        progress: Optional callback after each search.
+        progress: Optional callback after every slice of a search.
 
     """
     start = time.perf_counter()
     models = Models(problem)
     searches = plan(models)
     done: dict[str, Search] = {}
-    # The sups first, then the infs; ‖w‖ last, floored at the σ search's proven bound.
-    order = sorted((k for k in searches if k != W_KEY),
-                   key=lambda k: searches[k].quantity == LAMBDA_MIN)
-    stages = [order] + ([[W_KEY]] if W_KEY in searches else [])
-    total = sum(len(stage) for stage in stages)
+    first = [k for k in searches if k != W_KEY]
+    stages = [first] + ([[W_KEY]] if W_KEY in searches else [])
+    total = len(first) + len(stages) - 1
     where = ""
+    spent_cells = 0
     for stage in stages:
         if stage == [W_KEY]:
             floor = done[sigma_key(searches)].result.bound
             searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
+        # What the stages after this one get, at the least: their even share of the total.
+        keep = (total - len(done) - len(stage)) / (total - len(done))
+        budget = Budget(
+            seconds=None if seconds is None
+            else (seconds - (time.perf_counter() - start)) * (1 - keep),
+            cells=None if cells is None else max(1, int((cells - spent_cells) * (1 - keep))))
         families = {k: build_family(searches[k].specs) for k in stage}
         with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
             where = ev.where
-            for key in stage:
-                left = total - len(done)
-                used = time.perf_counter() - start
-                share_s = None if seconds is None else max(0.0, (seconds - used) / left)
-                spent = sum(s.result.cells for s in done.values())
-                share_c = None if cells is None else max(1, (cells - spent) // left)
-                s = searches[key]
-                proof = prove(families[key], problem.q_min, problem.q_max, s.quantity,
-                              gap=gap, seconds=share_s, max_cells=share_c,
-                              mapper=ev.mapper(key))
-                done[key] = Search(key, s.quantity, s.specs, s.digest, proof)
-                if progress is not None:
-                    progress(key, proof.bound, proof.attained, proof.cells)
+            runs = {k: BranchAndBound(families[k], problem.q_min, problem.q_max,
+                                      searches[k].quantity, gap=gap, mapper=ev.mapper(k))
+                    for k in stage}
+            schedule(runs, budget, by_time=seconds is not None, progress=progress)
+        for k in stage:
+            s = searches[k]
+            done[k] = Search(k, s.quantity, s.specs, s.digest, runs[k].result())
+            spent_cells += runs[k].cells
     return ProofSet(constants=derive(problem, models, done, gap), searches=done,
                     meta=_meta(problem, models, gap, where))
+
+
+def need(run: BranchAndBound, *, by_time: bool) -> tuple[int, float]:
+    """How much a search needs the next slice; the scheduler takes the max.
+
+    ``(1, −spent)`` while its bound leaves the constant unbounded (an inf at or below 0, a
+    sup that is not finite); otherwise ``(0, log((1 + gap) / (1 + target)) / spent)``,
+    ``spent`` its own seconds (``by_time``) or cells so far.
+    """
+    spent = max(run.seconds if by_time else float(run.cells), 1e-9)
+    if not np.isfinite(run.upper) or (run.quantity == LAMBDA_MIN and run.upper >= 0):
+        return 1, -spent
+    return 0, (math.log1p(run.gap) - math.log1p(run.target)) / spent
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What a stage of searches may spend together (None: no limit).
+
+    Attributes:
+        seconds: Wall time from the stage's start (s).
+        cells: Cells evaluated by its searches, their roots included.
+
+    """
+
+    seconds: float | None
+    cells: int | None
+
+
+def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: bool,
+              progress: ProgressFn | None = None) -> None:
+    """Run the searches of a stage in slices, each slice to the one that needs it most.
+
+    A search whose bound leaves a constant unbounded (an inf at or below 0, which makes
+    1/σ and every threshold built on it infinite; a sup that is not finite) goes first,
+    the least served of them first. Otherwise the next slice goes to the open search with
+    the largest ``log((1 + gap) / (1 + target)) / spent``: time is shared in proportion to
+    how far each search is from its target, and a search that reaches it stops and leaves
+    its share to the others, not only to those after it. ``spent`` is the search's own
+    seconds with a time budget, its cells otherwise (so that a cell budget gives the same
+    proof on any machine). Ties go to the plan's order.
+    """
+    start = time.perf_counter()
+    order = list(runs)
+
+    def used() -> float:
+        if budget.seconds is not None:
+            return time.perf_counter() - start
+        return float(sum(r.cells for r in runs.values()))
+
+    limit = budget.seconds if budget.seconds is not None else budget.cells
+    while True:
+        live = [k for k in order if runs[k].open]
+        if not live or (budget.seconds is not None and used() >= budget.seconds) or (
+                budget.cells is not None and sum(r.cells for r in runs.values()) >= budget.cells):
+            return
+        key = max(live, key=lambda k: (*need(runs[k], by_time=by_time), -order.index(k)))
+        runs[key].run(batches=SLICE_BATCHES)
+        if progress is not None:
+            closed = sum(not r.open for r in runs.values())
+            progress(key, runs[key].gap, used() if limit is not None else closed,
+                     limit if limit is not None else len(runs))
 
 
 def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str, Any]:

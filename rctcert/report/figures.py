@@ -182,7 +182,8 @@ def proof(cert: Mapping[str, Any]) -> dict[str, Any] | None:
     plot = None
     if series:
         plot = Markup(svg.line_plot(
-            series, title="Gap of each proof over time", xlabel="seconds", ylabel="gap",
+            series, title="Gap of each proof over time", xlabel="seconds spent in its search",
+            ylabel="gap",
             ylog=True, rules=[svg.Rule(target, f"target {num(target)}")] if target else [],
             width=640, height=320))
     return {"rows": rows, "svg": plot, "entry": entry}
