@@ -7,7 +7,13 @@ import itertools
 import numpy as np
 import pytest
 
-from rctcert.prove.eig import lambda_max_upper, lambda_min_lower, lambda_min_point, perron_upper
+from rctcert.prove.eig import (
+    certified_psd,
+    lambda_max_upper,
+    lambda_min_lower,
+    lambda_min_point,
+    perron_upper,
+)
 
 flint = pytest.importorskip("flint")
 flint.ctx.prec = 200
@@ -37,6 +43,26 @@ def test_point_bound_is_below_the_truth_and_tight(n: int, cond: float) -> None:
         truth_lo, _ = arb_eigs(a[k])[0]
         assert lower[k] <= truth_lo
         assert truth_lo - lower[k] <= 1e-12 * np.abs(a[k]).max()
+
+
+@pytest.mark.parametrize("n", [2, 6, 9])
+def test_psd_certificate_against_arb(n: int) -> None:
+    """Shifted to λ_min ∈ ±{1e-8, 1e-12, 1e-15, 0}·scale: never certifies a negative one,
+    and certifies every one well above the rounding level."""
+    base = random_symmetric(40, n, 1e6)
+    shifts = np.array([1e-8, 1e-12, 1e-15, 0.0, -1e-15, -1e-12, -1e-8])
+    for a in base:
+        lam = np.linalg.eigvalsh(a)[0]
+        for s in shifts:
+            m = a + (s * np.abs(a).max() - lam) * np.eye(n)
+            said = bool(certified_psd(m))
+            lo, hi = arb_eigs(m)[0]
+            if said:
+                assert lo >= 0, (s, lo)
+            if lo > 1e-12 * np.abs(m).max():
+                assert said, (s, lo)
+    assert not certified_psd(np.full((3, 3), np.nan)) and not certified_psd(-np.eye(4))
+    assert certified_psd(np.zeros((0, 3, 3))).shape == (0,)
 
 
 def test_point_bound_on_structured_matrices() -> None:

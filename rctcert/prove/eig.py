@@ -110,6 +110,38 @@ def lambda_min_point(a: np.ndarray, guess: np.ndarray | None = None) -> np.ndarr
     return out.reshape(lead)
 
 
+def certified_psd(a: np.ndarray, *, strict: bool = False) -> np.ndarray:
+    """Whether each float symmetric matrix ``a`` (..., n, n) is certified ⪰ 0 (``strict``: ≻ 0).
+
+    The test of :func:`lambda_min_point` at the shift ``x' = s > 0`` chosen a priori
+    (``s ≈ 3γ Σ|a_ii|``, above the backward error of the factorisation), so one Cholesky
+    and no eigenvalues: if ``fl(a − sI)`` factorises, ``λ_min(a) ≥ s − η − (shift
+    rounding) − TINY``, and the answer is whether that rounded-down bound is ≥ 0 (> 0).
+    False says nothing (the matrix may still be ⪰ 0).
+    """
+    a = np.asarray(a, dtype=float)
+    lead, n = a.shape[:-2], a.shape[-1]
+    flat = a.reshape(-1, n, n)
+    flat = np.triu(flat) + np.swapaxes(np.triu(flat, 1), -1, -2)
+    if flat.shape[0] == 0:
+        return np.zeros(lead, dtype=bool)
+    finite = np.isfinite(flat).all(axis=(-1, -2))
+    flat = np.where(finite[:, None, None], flat, 0.0)
+    ii = np.arange(n)
+    gamma = (n + 1) * U / (1 - (n + 1) * U)
+    coef = math.nextafter(1.001 * gamma / (1 - gamma), math.inf)
+    total = row_sum_upper(np.abs(flat[:, ii, ii])[:, None, :])  # ≥ Σ|a_ii|
+    shift = iv.up(3.0 * coef * total + 4.0 * TINY)
+    diag = flat[:, ii, ii] - shift[:, None]
+    b = flat.copy()
+    b[:, ii, ii] = diag
+    ok = _cholesky_ok(b)
+    eta = iv.up(coef * row_sum_upper(np.abs(diag)[:, None, :]))
+    shift_err = np.spacing(np.abs(diag)).max(axis=-1)
+    bound = iv.down(iv.down(iv.down(shift - eta) - shift_err) - TINY)
+    return (ok & finite & ((bound > 0) if strict else (bound >= 0))).reshape(lead)
+
+
 def lambda_min_lower(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Certified lower bound of λ_min over each symmetric interval matrix [lo, hi]."""
     mid, rad = _symmetric(np.asarray(lo, float), np.asarray(hi, float))

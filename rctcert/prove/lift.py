@@ -421,7 +421,7 @@ def _hull(lo: np.ndarray, hi: np.ndarray) -> iv.Pair:
     return (np.stack([c[0], s[0], c2[0], s2[0]], -1), np.stack([c[1], s[1], c2[1], s2[1]], -1))
 
 
-def _charged(mid: np.ndarray, rad: np.ndarray, sign: float, alphas: tuple[float, ...]
+def charged(mid: np.ndarray, rad: np.ndarray, sign: float, alphas: tuple[float, ...]
              ) -> np.ndarray:
     """Certified bound of sign·λ_min(sign·A) over ``|A − mid| ≤ rad`` (…, n, n).
 
@@ -453,16 +453,21 @@ class LiftBounder:
         active: The joints the cells live in (their order is the cells' columns).
         revolute: Per joint, revolute.
         tangents: Tangent points per arc polytope (:data:`TANGENTS`).
+        vertex: Per active joint, whether its arc gets a polytope (default: lifted and
+            revolute). Several functions evaluated on one set of vertex combinations
+            (:mod:`rctcert.prove.pencil`) share one, which must be within each one's
+            default: a function is affine in those blocks only.
 
     """
 
     def __init__(self, lift: Lift, active: tuple[int, ...], revolute: tuple[bool, ...],
-                 tangents: int = TANGENTS):
+                 tangents: int = TANGENTS, vertex: tuple[bool, ...] | None = None):
         self.lift = lift
         self.active = tuple(active)
         self.n = len(lift.lifted)
         self.tangents = tangents
-        self.vertex = tuple(lift.lifted[j] and revolute[j] for j in self.active)
+        self.vertex = (tuple(lift.lifted[j] and revolute[j] for j in self.active)
+                       if vertex is None else tuple(vertex))
         self._fn = IntervalFunction(lift.function)
 
     def _joint(self, k: int, c: np.ndarray, r: np.ndarray) -> tuple[iv.Pair, np.ndarray]:
@@ -495,6 +500,75 @@ class LiftBounder:
             out_lo[~done], out_hi[~done] = h[0][:, None], h[1][:, None]
         return (out_lo, out_hi), ~done
 
+    def options(self, centre: np.ndarray, radius: np.ndarray) -> list[tuple[iv.Pair, np.ndarray]]:
+        """Per active joint, its feature options over the cells and where they are a hull."""
+        return [self._joint(k, centre[:, k], radius[:, k]) for k in range(len(self.active))]
+
+    def matrices(self, options: list[tuple[iv.Pair, np.ndarray]], centre: np.ndarray,
+                 radius: np.ndarray) -> iv.Pair:
+        """The function's interval matrices (N, C, n, n) at every vertex combination.
+
+        The combinations are ``np.indices`` of the options' counts in C order; each matrix
+        is enclosed with the joints' feature options and the raw joints' boxes, and
+        intersected with its transpose (the exact matrix is symmetric).
+        """
+        size, n = centre.shape[0], self.n
+        counts = [o[0][0].shape[1] for o in options]
+        combos = np.indices(counts).reshape(len(counts), -1).T  # (C, d)
+        c_n = len(combos)
+        u_lo = np.tile(features(np.zeros(n)), (size, c_n, 1))
+        u_hi = u_lo.copy()
+        q_lo, q_hi = np.zeros((size, c_n, n)), np.zeros((size, c_n, n))
+        for k, j in enumerate(self.active):
+            (o_lo, o_hi), _ = options[k]
+            u_lo[:, :, 4 * j:4 * j + 4] = o_lo[:, combos[:, k]]
+            u_hi[:, :, 4 * j:4 * j + 4] = o_hi[:, combos[:, k]]
+            q_lo[:, :, j] = iv.down(centre[:, k] - radius[:, k])[:, None]
+            q_hi[:, :, j] = iv.up(centre[:, k] + radius[:, k])[:, None]
+        [(a_lo, a_hi)] = self._fn((u_lo.reshape(-1, 4 * n), u_hi.reshape(-1, 4 * n)),
+                                  (q_lo.reshape(-1, n), q_hi.reshape(-1, n)))
+        a_lo = a_lo.reshape(size, c_n, n, n)
+        a_hi = a_hi.reshape(size, c_n, n, n)
+        return (np.maximum(a_lo, np.swapaxes(a_lo, -1, -2)),
+                np.minimum(a_hi, np.swapaxes(a_hi, -1, -2)))
+
+    def at(self, centre: np.ndarray) -> np.ndarray:
+        """The function at the points ``centre`` (N, d; other joints at 0), floating point."""
+        q = np.zeros((centre.shape[0], self.n))
+        q[:, list(self.active)] = centre
+        u = features(q)
+        [(a_lo, a_hi)] = self._fn((u, u), (q, q))
+        return (0.5 * a_lo + 0.5 * a_hi).reshape(-1, self.n, self.n)
+
+    def shares(self, values: list[np.ndarray], options: list[tuple[iv.Pair, np.ndarray]],
+               radius: np.ndarray) -> np.ndarray:
+        """Per cell and joint, how much its vertex choice moves the bound (N, d).
+
+        ``values`` (N, C each): per-combination quantities whose minimum is the bound.
+        A joint taken as its hull: a lifted one (an arc too wide for a polytope) is split
+        first, the widest first; one that is not lifted by its width relative to the
+        widest joint, times the largest spread (any positive share would be sound).
+        """
+        size, d = radius.shape
+        counts = [o[0][0].shape[1] for o in options]
+        split = np.zeros((size, d))
+        for v in values:  # per joint: the best minus the worst of its options' minima
+            t = v.reshape(size, *counts)
+            for k in range(d):
+                axes = tuple(a + 1 for a in range(d) if a != k)
+                per = t.min(axis=axes) if axes else t
+                spread = per.max(axis=1) - per.min(axis=1)
+                split[:, k] = np.maximum(split[:, k], np.nan_to_num(spread, posinf=1e300))
+        top = np.maximum(split.max(axis=1), 1e-300)
+        widest = np.maximum(radius.max(axis=1), 1e-300)
+        for k in range(d):
+            hull = options[k][1]
+            if self.vertex[k]:
+                split[hull, k] = 1e300 * radius[hull, k] / widest[hull]
+            else:
+                split[:, k] = np.maximum(split[:, k], top * radius[:, k] / widest)
+        return np.where(radius > 0, split, 0.0)
+
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
                  upper: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(lam_min, lam_max, split)`` over the cells ``centre ± radius`` (N, d).
@@ -504,57 +578,21 @@ class LiftBounder:
         much its vertex choice moves the bound (for the search only).
         """
         centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
-        size, d, n = centre.shape[0], len(self.active), self.n
-        opts = [self._joint(k, centre[:, k], radius[:, k]) for k in range(d)]
-        counts = [o[0][0].shape[1] for o in opts]
-        combos = np.indices(counts).reshape(d, -1).T  # (C, d)
-        c_n = len(combos)
-        u_lo = np.tile(features(np.zeros(n)), (size, c_n, 1))
-        u_hi = u_lo.copy()
-        q_lo, q_hi = np.zeros((size, c_n, n)), np.zeros((size, c_n, n))
-        for k, j in enumerate(self.active):
-            (o_lo, o_hi), _ = opts[k]
-            u_lo[:, :, 4 * j:4 * j + 4] = o_lo[:, combos[:, k]]
-            u_hi[:, :, 4 * j:4 * j + 4] = o_hi[:, combos[:, k]]
-            q_lo[:, :, j] = iv.down(centre[:, k] - radius[:, k])[:, None]
-            q_hi[:, :, j] = iv.up(centre[:, k] + radius[:, k])[:, None]
-        [(a_lo, a_hi)] = self._fn((u_lo.reshape(-1, 4 * n), u_hi.reshape(-1, 4 * n)),
-                                  (q_lo.reshape(-1, n), q_hi.reshape(-1, n)))
-        a_lo = a_lo.reshape(size, c_n, n, n)
-        a_hi = a_hi.reshape(size, c_n, n, n)
-        a_lo = np.maximum(a_lo, np.swapaxes(a_lo, -1, -2))  # the exact matrix is symmetric
-        a_hi = np.minimum(a_hi, np.swapaxes(a_hi, -1, -2))
+        size = centre.shape[0]
+        opts = self.options(centre, radius)
+        a_lo, a_hi = self.matrices(opts, centre, radius)
         mid, rad = iv.mid_rad(a_lo, a_hi)
         bad = np.asarray(~(np.isfinite(a_lo) & np.isfinite(a_hi)).all(axis=(-1, -2)))
         mid = np.where(bad[..., None, None], 0.0, mid)  # certifies nothing: see below
         rad = np.where(bad[..., None, None], 0.0, rad)
         lam_min, lam_max = np.full(size, -np.inf), np.full(size, np.inf)
-        split = np.zeros((size, d))
         values = []
         if lower:
-            low = np.where(bad, -np.inf, _charged(mid, rad, 1.0, LOWER_ALPHAS))  # (N, C)
+            low = np.where(bad, -np.inf, charged(mid, rad, 1.0, LOWER_ALPHAS))  # (N, C)
             lam_min = low.min(axis=1)
             values.append(low)
         if upper:
-            high = np.where(bad, np.inf, -_charged(mid, rad, -1.0, UPPER_ALPHAS))
+            high = np.where(bad, np.inf, -charged(mid, rad, -1.0, UPPER_ALPHAS))
             lam_max = high.max(axis=1)
             values.append(-high)
-        for v in values:  # per joint: the best minus the worst of its options' minima
-            t = v.reshape(size, *counts)
-            for k in range(d):
-                axes = tuple(a + 1 for a in range(d) if a != k)
-                per = t.min(axis=axes) if axes else t
-                spread = per.max(axis=1) - per.min(axis=1)
-                split[:, k] = np.maximum(split[:, k], np.nan_to_num(spread, posinf=1e300))
-        # A joint taken as its hull: a lifted one (an arc too wide for a polytope) is split
-        # first, the widest first; one that is not lifted by its width relative to the
-        # widest joint, times the largest spread (any positive share would be sound).
-        top = np.maximum(split.max(axis=1), 1e-300)
-        widest = np.maximum(radius.max(axis=1), 1e-300)
-        for k in range(d):
-            hull = opts[k][1]
-            if self.vertex[k]:
-                split[hull, k] = 1e300 * radius[hull, k] / widest[hull]
-            else:
-                split[:, k] = np.maximum(split[:, k], top * radius[:, k] / widest)
-        return lam_min, lam_max, np.where(radius > 0, split, 0.0)
+        return lam_min, lam_max, self.shares(values, opts, radius)

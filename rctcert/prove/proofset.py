@@ -24,16 +24,18 @@ import numpy as np
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
 from rctcert.prove.ctargets import DC_KEY, velocity_specs
 from rctcert.prove.family import MatrixSpec
+from rctcert.prove.pencil import PencilSpec, liftable
 from rctcert.prove.targets import Models, digest, relative
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
 from rctcert.prove.wtargets import W_KEY, w_provable, w_spec
 
 RELAX_MAX_DOF = 3
-"""Largest dof for which κ_relax of a nominal controller with a payload is searched per
-cell (L⁻¹ M L⁻ᵀ with a symbolic Cholesky factor); beyond, its Hessian graph (52k
-instructions on ur5, 20 ms per cell) and the wide enclosures of L⁻¹ over large cells made
-no progress in 30 s, and the product bound is used."""
+"""Where the generalised-eigenvalue bound of κ_relax (:mod:`rctcert.prove.pencil`) does not
+apply (no lifted joint), the largest dof for which κ_relax of a nominal controller with
+a payload is searched per cell as L⁻¹ M L⁻ᵀ with a symbolic Cholesky factor; beyond, its
+Hessian graph (52k instructions on ur5, 20 ms per cell) and the wide enclosures of L⁻¹
+over large cells made no progress in 30 s, and the product bound is used."""
 HISTORY_POINTS = 60
 """History points a certificate entry keeps (evenly thinned, last one kept)."""
 
@@ -121,7 +123,7 @@ class Search:
 
     key: str
     quantity: str
-    specs: tuple[MatrixSpec | VelocitySpec | WSpec, ...]
+    specs: tuple[MatrixSpec | VelocitySpec | WSpec | PencilSpec, ...]
     digest: str
     proof: Proof | None = None
 
@@ -131,6 +133,16 @@ class Search:
         if self.proof is None:
             raise ValueError(f"search {self.key} has not run")
         return self.proof
+
+
+def relax_pencil(models: Models) -> PencilSpec | None:
+    """κ_relax's generalised eigenvalue problem λ_max(M_c⁻¹ M_up), if its graphs lift."""
+    mc = models.controller()
+    if mc is None:
+        return None
+    pencil = PencilSpec.of("M_c^-1 (M nominal + m+ M_p)", models.q, mc, models.upper(),
+                           models.revolute)
+    return pencil if liftable(pencil) else None
 
 
 def plan(models: Models) -> dict[str, Search]:
@@ -159,10 +171,13 @@ def plan(models: Models) -> dict[str, Search]:
     if inertia == "diagonal" and mc is not None:
         add("controller_max", LAMBDA_MAX, [("M_c diagonal", mc)])
         add("controller_min", LAMBDA_MIN, [("M_c diagonal", mc)])
-    if mc is not None and (inertia == "diagonal" or (
-            models.m_plus > 0 and models.problem.robot.dof <= RELAX_MAX_DOF)):
-        add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
-                                       relative(mc, e)) for k, e in enumerate(models.upper())])
+    if mc is not None and (inertia == "diagonal" or models.m_plus > 0):
+        pencil = relax_pencil(models)
+        if pencil is not None:  # the generalised eigenvalue at lifted vertices
+            out["relax_max"] = Search("relax_max", LAMBDA_MAX, (pencil,), digest([pencil]))
+        elif inertia == "diagonal" or models.problem.robot.dof <= RELAX_MAX_DOF:
+            add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
+                                           relative(mc, e)) for k, e in enumerate(models.upper())])
     velocity = velocity_specs(models)
     for key, vs in velocity.items():  # the C family (rctcert.prove.ctargets)
         out[key] = Search(key, LAMBDA_MAX, (vs,), digest([vs]))

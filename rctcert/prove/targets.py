@@ -34,6 +34,7 @@ from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import crba
+from rctcert.prove.pencil import PencilSpec
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
 
@@ -205,7 +206,7 @@ def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def digest(specs: Sequence[MatrixSpec | VelocitySpec | WSpec]) -> str:
+def digest(specs: Sequence[MatrixSpec | VelocitySpec | WSpec | PencilSpec]) -> str:
     """SHA-256 of the members' serialised CasADi functions (what a proof was proven for).
 
     A velocity spec adds its kind, weights and velocity vertices, a w spec its gravity and

@@ -1,0 +1,332 @@
+"""Per-cell bounds of a generalised eigenvalue, sup λ_max(B(q)⁻¹ A(q)), by lifting.
+
+κ_relax is ``sup_q λ_max(M_c^-½ M M_c^-½) = sup_q λ_max(M_c⁻¹ M)``: the largest t with
+``t M_c − M`` singular. Where B = M_c and every A_k (M's upper models, one per payload
+corner) are CRBA graphs, all are multi-affine in the per-joint trigonometric features u
+(:mod:`rctcert.prove.lift`), and so is ``F_t(u) = t B(u) − A_k(u)`` for a fixed t. Its
+λ_min is concave in each joint's feature block, so over a product of polytopes around
+the arcs it is smallest at a vertex combination, and
+
+    F_t(v) ⪰ 0 at every combination v  ⇒  t B(q) − A_k(q) ⪰ 0 on the cell
+                                        ⇒  λ_max(B(q)⁻¹ A_k(q)) ≤ t  (B(q) ≻ 0).
+
+B(q) ≻ 0 on the cell is part of the claim: its λ_min is bounded below at the same
+combinations, and a cell where that bound is not positive gets +inf. Per cell, t starts
+at the largest floating-point generalised eigenvalue over the combinations' midpoints,
+plus the margin the enclosures' radii need (``charge / λ_min(B)``), and is certified by
+the certified λ_min of the interval matrix ``t[B] − [A_k]`` (outward-rounded, the
+joint-coordinate Gershgorin charge of :func:`rctcert.prove.lift.charged`); a t that
+fails is raised (:data:`RAISES` times) before the cell gets +inf. This replaces the SX
+Cholesky factor ``L⁻¹ M L⁻ᵀ`` of :mod:`rctcert.prove.targets`, whose enclosures over
+wide cells made no progress beyond three joints, and the product bound ‖M‖ ‖M_c⁻¹‖ it
+left for a nominal controller with a payload (551 against 1.86 attained on ur5).
+
+Joints that some member does not reach affinely through its features enter as the
+interval hull of their features, for every member alike. Units: 1 (a ratio of inertias).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from rctcert.prove import intervals as iv
+from rctcert.prove.cell import CellBounds
+from rctcert.prove.corners import diagonal_charge
+from rctcert.prove.eig import certified_psd, lambda_min_lower
+from rctcert.prove.family import MatrixSpec
+from rctcert.prove.lift import LOWER_ALPHAS, UPPER_ALPHAS, LiftBounder, charged, lift_function
+from rctcert.prove.model import MassModel
+
+RAISES = (1.0, 4.0, 16.0, 64.0)
+"""Multiples of the estimated margin tried for t, the first one certified kept."""
+MARGIN = 1.5
+"""Safety factor on the first-order margin estimate of the first t tried."""
+EIGENBASIS_ALPHAS = (1.0,)
+"""Exponents of the eigenbasis weights ``|λ_i|^{-α}``: α = 1 charges the near-singular
+direction almost only its own radius."""
+
+
+@dataclass(frozen=True)
+class PencilSpec:
+    """A generalised eigenvalue problem ``sup λ_max(B⁻¹ A_k)`` over members k, picklable.
+
+    Attributes:
+        name: What it is, for messages.
+        denominator: CasADi SX function q (n) → B(q) (n×n, symmetric positive definite
+            on the region: the controller's M_c).
+        numerators: Per member, q → A_k(q) (n×n, symmetric).
+        revolute: Per joint, revolute.
+
+    """
+
+    name: str
+    denominator: ca.Function
+    numerators: tuple[ca.Function, ...]
+    revolute: tuple[bool, ...]
+
+    @classmethod
+    def of(cls, name: str, q: ca.SX, denominator: ca.SX, numerators: Sequence[ca.SX],
+           revolute: Sequence[bool]) -> PencilSpec:
+        """The spec of SX expressions of the symbol ``q``."""
+        if not numerators:
+            raise ValueError("a pencil needs at least one numerator")
+        tag = "_".join(re.findall(r"[A-Za-z0-9]+", name))
+        return cls(name, ca.Function(f"rct_{tag}_den", [q], [denominator]),
+                   tuple(ca.Function(f"rct_{tag}_{k}", [q], [a])
+                         for k, a in enumerate(numerators)),
+                   tuple(bool(r) for r in revolute))
+
+    def fingerprint(self) -> bytes:
+        """Everything the bound depends on, as bytes (for the proof's digest)."""
+        h = hashlib.sha256()
+        h.update(f"{self.name}|pencil|{self.revolute!r}".encode())
+        for f in (self.denominator, *self.numerators):
+            h.update(f.serialize().encode())
+        return h.digest()
+
+    def models(self) -> list[MassModel]:
+        """B, then each A_k, as :class:`MassModel` s (fresh symbols)."""
+        return [MatrixSpec(self.name, f, self.revolute).model()
+                for f in (self.denominator, *self.numerators)]
+
+
+def liftable(spec: PencilSpec) -> bool:
+    """Whether every member lifts (the only form :class:`PencilFamily` bounds)."""
+    return all(lift_function(m.function()) is not None for m in spec.models())
+
+
+class PencilFamily:
+    """Per-cell upper bounds of ``max_k λ_max(B⁻¹ A_k)`` (module docstring).
+
+    The interface of :class:`~rctcert.prove.family.Family` that the branch and bound, the
+    re-check and the evaluators use, for a search of a sup.
+
+    Args:
+        spec: What to bound; every member's graph must lift (:func:`liftable`).
+
+    """
+
+    def __init__(self, spec: PencilSpec):
+        self.spec = spec
+        self.specs = (spec,)
+        models = spec.models()
+        self.n = models[0].n
+        self.revolute = spec.revolute
+        self.active = tuple(sorted(set().union(*(m.active for m in models))))
+        if not self.active:
+            raise ValueError("no member depends on any joint: nothing to search")
+        lifts = [lift_function(m.function()) for m in models]
+        if any(lf is None for lf in lifts):
+            raise ValueError(f"{spec.name}: a member's graph is not multi-affine in the "
+                             "trigonometric features; the pencil bound needs it")
+        # A joint gets vertices only where every member is affine in its block.
+        vertex = tuple(self.revolute[j] and all(lf.lifted[j] or j not in m.active
+                                                for lf, m in zip(lifts, models, strict=True)
+                                                if lf is not None)
+                       for j in self.active)
+        self._bounders = [LiftBounder(lf, self.active, self.revolute, vertex=vertex)
+                          for lf in lifts if lf is not None]
+        self._fns = [m.function() for m in models]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["spec"])  # type: ignore[misc]
+
+    def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
+                 upper: bool = True) -> CellBounds:
+        """Bounds over the cells ``centre ± radius`` (N, d); only the sup side is bounded."""
+        centre, radius = np.atleast_2d(centre), np.atleast_2d(radius)
+        size = centre.shape[0]
+        first = self._bounders[0]
+        opts = first.options(centre, radius)
+        with np.errstate(invalid="ignore", over="ignore"):  # inf − inf in the shares
+            den = first.matrices(opts, centre, radius)
+            b_mid, b_rad = iv.mid_rad(*den)
+            finite = np.isfinite(den[0]).all(axis=(-1, -2)) & np.isfinite(den[1]).all(
+                axis=(-1, -2))
+            b_mid, b_rad = np.nan_to_num(b_mid), np.nan_to_num(b_rad)
+            # B ≻ 0 on the cell, certified at the same combinations (concave λ_min).
+            b_ok = finite & charged_psd(b_mid, b_rad, LOWER_ALPHAS, strict=True)
+            pd = b_ok.all(axis=1)
+            bound = np.full(size, np.inf)  # where B is not certified positive definite
+            split = np.zeros(radius.shape)
+            rows, other = np.flatnonzero(pd), np.flatnonzero(~pd)
+            if other.size:  # there: split for B's λ_min
+                b_low = charged(b_mid[other], b_rad[other], 1.0, LOWER_ALPHAS)
+                split[other] = first.shares([b_low], _rows(opts, other), radius[other])
+            if rows.size:
+                sub = _rows(opts, rows)
+                c, r = centre[rows], radius[rows]
+                d_sub = (den[0][rows], den[1][rows])
+                worst, values = np.full(rows.size, -np.inf), []
+                for bounder in self._bounders[1:]:
+                    num = bounder.matrices(sub, c, r)
+                    t_cell, per = _certified_t(d_sub, num)
+                    lost = np.flatnonzero(np.isinf(t_cell))  # no t certified: the ratio
+                    if lost.size:
+                        low = charged(b_mid[rows[lost]], b_rad[rows[lost]], 1.0, LOWER_ALPHAS)
+                        t_cell[lost] = _ratio_bound((num[0][lost], num[1][lost]), low)
+                    worst = np.maximum(worst, t_cell)
+                    values.append(-per)
+                bound[rows] = worst
+                split[rows] = first.shares(values, sub, r)
+        lam_max = bound if upper else np.full(size, np.inf)
+        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=lam_max,
+                          centre_min=np.full(size, -np.inf), centre_max=self._centre(centre),
+                          rho=np.full(size, np.inf), split=split)
+
+    def _centre(self, centre: np.ndarray) -> np.ndarray:
+        """max_k λ_max(B⁻¹A_k) at each centre, floating point (a value at a real point)."""
+        pts = [b.at(centre) for b in self._bounders]
+        out = np.full(len(centre), -np.inf)
+        w, v = np.linalg.eigh(0.5 * (pts[0] + np.swapaxes(pts[0], -1, -2)))
+        scale = v / np.sqrt(np.maximum(w, 1e-300))[..., None, :]
+        for a in pts[1:]:
+            k = np.swapaxes(scale, -1, -2) @ a @ scale
+            out = np.maximum(out, np.linalg.eigvalsh(0.5 * (k + np.swapaxes(k, -1, -2)))[:, -1])
+        return np.where(w[:, 0] > 0, out, -np.inf)
+
+    def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
+        """(min_k λ_min, max_k λ_max) of B⁻¹A_k at q (n), floating point."""
+        b = np.asarray(self._fns[0](q).full())
+        lo, hi = np.inf, -np.inf
+        for fn in self._fns[1:]:
+            ev = scipy.linalg.eigh(np.asarray(fn(q).full()), b, eigvals_only=True)
+            lo, hi = min(lo, float(ev[0])), max(hi, float(ev[-1]))
+        return lo, hi
+
+
+def _rows(options: list[tuple[iv.Pair, np.ndarray]], rows: np.ndarray
+          ) -> list[tuple[iv.Pair, np.ndarray]]:
+    """The joints' feature options of the cells ``rows`` only."""
+    return [((lo[rows], hi[rows]), hull[rows]) for (lo, hi), hull in options]
+
+
+def _ratio_bound(num: iv.Pair, b_low: np.ndarray) -> np.ndarray:
+    """``max_v λ_max(A_v)⁺ / min_v λ_min(B_v)`` per cell, rounded up (B_v certified ≻ 0).
+
+    ``xᵀAx / xᵀBx ≤ λ_max(A)⁺ / λ_min(B)``, with λ_max convex and λ_min concave in each
+    feature block: a sound bound where the pencil's t was not certified, and a loose one.
+    """
+    a_mid, a_rad = iv.mid_rad(*num)
+    ok = np.asarray(np.isfinite(num[0]).all(axis=(-1, -2))
+                    & np.isfinite(num[1]).all(axis=(-1, -2)))
+    high = -charged(np.where(ok[..., None, None], a_mid, 0.0),
+                    np.where(ok[..., None, None], a_rad, 0.0), -1.0, UPPER_ALPHAS)
+    high = np.where(ok, high, np.inf).max(axis=1)
+    return np.asarray(iv.up(np.maximum(high, 0.0) / b_low.min(axis=1)))
+
+
+def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell the smallest tried t with ``t[B] − [A] ⪰ 0`` certified at every combination.
+
+    ``den``, ``num``: interval matrices (N, C, n, n), B certified ≻ 0 at every one.
+    The first t tried is ``max_v (t_v + MARGIN·m_v)``: t_v the floating-point generalised
+    eigenvalue at combination v's midpoints, y_v its eigenvector (yᵀB y = 1) and
+    ``m_v = |y|ᵀ(t_v rad B + rad A)|y|``, the first-order growth of t_v over the
+    enclosures. Returns t (N,; +inf where none was certified) and t_v (N, C), for the
+    splitting heuristic.
+    """
+    size, n = den[0].shape[0], den[0].shape[-1]
+    ok = np.asarray(np.isfinite(num[0]).all(axis=(-1, -2))
+                    & np.isfinite(num[1]).all(axis=(-1, -2)))
+    b_mid, b_rad = iv.mid_rad(*den)
+    a_mid, a_rad = iv.mid_rad(*num)
+    safe = ok[..., None, None]
+    b_mid = np.where(safe, b_mid, np.eye(n))
+    a_mid, a_rad, b_rad = (np.where(safe, x, 0.0) for x in (a_mid, a_rad, b_rad))
+    w, v = np.linalg.eigh(b_mid)
+    scale = v / np.sqrt(np.maximum(w, 1e-300))[..., None, :]  # Sᵀ B S = I
+    k = np.swapaxes(scale, -1, -2) @ a_mid @ scale
+    kw, kv = np.linalg.eigh(0.5 * (k + np.swapaxes(k, -1, -2)))
+    est = kw[..., -1]  # (N, C)
+    y = np.abs(np.einsum("ncij,ncj->nci", scale, kv[..., -1]))
+    grow = np.einsum("nci,ncij,ncj->nc", y, np.abs(est)[..., None, None] * b_rad + a_rad, y)
+    per = np.where(ok, est, np.inf)
+    cells_ok = ok.all(axis=1)
+    t0 = np.where(cells_ok, per.max(axis=1), np.inf)
+    margin = np.where(cells_ok, (np.where(ok, est + MARGIN * grow, np.inf)).max(axis=1) - t0,
+                      np.inf)
+    margin = np.maximum(margin, 0.0) + 1e-12 * np.abs(np.where(cells_ok, t0, 0.0)) + 1e-300
+    t_out = np.full(size, np.inf)
+    todo = np.flatnonzero(cells_ok)
+    for factor in RAISES:
+        if not todo.size:
+            break
+        t = iv.up(t0[todo] + factor * margin[todo])
+        tt = t[:, None, None, None]
+        f_lo, f_hi = iv.sub(*iv.mul(tt, tt, den[0][todo], den[1][todo]),
+                            num[0][todo], num[1][todo])
+        good = _positive(f_lo, f_hi)
+        t_out[todo[good]] = t[good]
+        todo = todo[~good]
+    return t_out, per
+
+
+def _positive(f_lo: np.ndarray, f_hi: np.ndarray) -> np.ndarray:
+    """Per cell (m,): every symmetric matrix in the (m, C) interval matrices is ⪰ 0.
+
+    First the joint-coordinate charge (:func:`~rctcert.prove.lift.charged`); where it
+    fails, the same in the eigenbasis V of the midpoint (a near-singular direction is
+    then charged its own radius, ``|V|ᵀ rad |V|``, instead of its joints' row sums):
+    ``VᵀFV ⪰ 0`` with V certified invertible (λ_min(VᵀV) > 0) gives ``F ⪰ 0``.
+    """
+    mid, rad = iv.mid_rad(f_lo, f_hi)
+    good = charged_psd(mid, rad, LOWER_ALPHAS)  # (m, C)
+    redo = np.argwhere(~good)
+    if len(redo):
+        rows, cols = redo[:, 0], redo[:, 1]
+        good[rows, cols] = _positive_eigenbasis(mid[rows, cols], rad[rows, cols])
+    return np.asarray(good.all(axis=1))
+
+
+def _positive_eigenbasis(mid: np.ndarray, rad: np.ndarray) -> np.ndarray:
+    """(K,) whether every matrix in ``mid ± rad`` (K, n, n) is ⪰ 0, via VᵀFV (above)."""
+    _, vecs = np.linalg.eigh(mid)
+    vt = np.swapaxes(vecs, -1, -2)
+    m_lo, m_hi = iv.matmul(*iv.matmul(vt, vt, mid, mid), vecs, vecs)
+    av = np.abs(vecs)
+    avt = np.swapaxes(av, -1, -2)
+    _, q = iv.matmul(*iv.matmul(avt, avt, rad, rad), av, av)
+    lo, hi = iv.down(m_lo - q), iv.up(m_hi + q)
+    lo, hi = np.maximum(lo, np.swapaxes(lo, -1, -2)), np.minimum(hi, np.swapaxes(hi, -1, -2))
+    r_mid, r_rad = iv.mid_rad(lo, hi)
+    gram_min = lambda_min_lower(*iv.matmul(vt, vt, vecs, vecs))
+    return charged_psd(r_mid, r_rad, EIGENBASIS_ALPHAS) & (gram_min > 0)
+
+
+def charged_psd(mid: np.ndarray, rad: np.ndarray, alphas: tuple[float, ...], *,
+                strict: bool = False) -> np.ndarray:
+    """Whether every symmetric matrix in ``mid ± rad`` (..., n, n) is certified ⪰ 0 (≻ 0).
+
+    :func:`~rctcert.prove.lift.charged`'s bound ``mid − D ⪯ A`` (scaled diagonal
+    dominance, weights ``|mid_ii|^{-α}``), tested by :func:`certified_psd` instead of
+    bounding its λ_min: one Cholesky per α, no eigenvalues.
+    """
+    n = mid.shape[-1]
+    ii = np.arange(n)
+    flat_mid, flat_rad = mid.reshape(-1, n, n), rad.reshape(-1, n, n)
+    diag = np.maximum(np.abs(flat_mid[:, ii, ii]), 1e-300)
+    good = np.zeros(flat_mid.shape[0], dtype=bool)
+    for alpha in alphas:
+        todo = np.flatnonzero(~good)
+        if not todo.size:
+            break
+        w = diag[todo] ** -alpha
+        b = flat_mid[todo].copy()
+        b[:, ii, ii] = iv.down(b[:, ii, ii] - diagonal_charge(flat_rad[todo], w))
+        good[todo] = certified_psd(b, strict=strict)
+    return good.reshape(mid.shape[:-2])
+
+
+__all__ = ["PencilFamily", "PencilSpec", "liftable"]

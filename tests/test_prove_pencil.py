@@ -1,0 +1,122 @@
+"""κ_relax's generalised eigenvalue per cell: against pinocchio at random points, tightness."""
+
+from __future__ import annotations
+
+import functools
+import pickle
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rctcert.problem import resolve
+from rctcert.prove.lift import charged
+from rctcert.prove.pencil import PencilFamily, PencilSpec, _positive_eigenbasis
+from rctcert.prove.targets import Models, with_payload
+from rctcert.spec import load_spec
+
+POINTS = 40  # random configurations per cell
+
+
+@functools.cache
+def setting(controller: str):
+    text = Path("specs/ur5.toml").read_text()
+    assert 'inertia = "nominal"' in text
+    path = Path(tempfile.mkdtemp()) / f"ur5_{controller}.toml"
+    path.write_text(text.replace('inertia = "nominal"', f'inertia = "{controller}"'))
+    p = resolve(load_spec(path))
+    models = Models(p)
+    spec = PencilSpec.of("kappa relax", models.q, models.controller(), models.upper(),
+                         models.revolute)
+    return p, models, PencilFamily(spec)
+
+
+def reference(p, models, controller: str, q: np.ndarray) -> float:
+    """max over the payload corners of λ_max(M_c⁻¹ M_up) at q, from pinocchio's CRBA."""
+    nominal = p.robot.model
+    mc = pin.crba(nominal, nominal.createData(), q)
+    mc = np.triu(mc) + np.triu(mc, 1).T
+    if controller == "diagonal":
+        mc = np.diag(np.diag(mc))
+    low = np.linalg.cholesky(mc)
+    out = -np.inf
+    for c in models.positions:
+        up = with_payload(p, models.m_plus, c)
+        a = pin.crba(up, up.createData(), q)
+        a = np.triu(a) + np.triu(a, 1).T
+        k = np.linalg.solve(low, np.linalg.solve(low, a).T)
+        out = max(out, float(np.linalg.eigvalsh(0.5 * (k + k.T))[-1]))
+    return out
+
+
+@pytest.mark.parametrize("controller", ["nominal", "diagonal"])
+@pytest.mark.parametrize("radius", [0.5, 0.2, 0.05])
+def test_cell_bounds_hold_at_random_points(controller: str, radius: float) -> None:
+    p, models, fam = setting(controller)
+    rng = np.random.default_rng(int(100 * radius))
+    d = len(fam.active)
+    centre = rng.uniform(-np.pi, np.pi, (24, d))
+    b = fam(centre, np.full((24, d), radius), lower=False)
+    assert np.isfinite(b.lam_max).sum() >= (6 if radius > 0.3 else 20)  # some certified
+    for k in range(len(centre)):
+        for _ in range(POINTS):
+            q = np.zeros(p.robot.dof)
+            q[list(fam.active)] = centre[k] + rng.uniform(-radius, radius, d)
+            # pinocchio and the SX graph agree to ~1e-15 relative: the bound is not rounded
+            # for their difference, hence the 1e-12
+            assert reference(p, models, controller, q) <= b.lam_max[k] * (1 + 1e-12)
+        assert b.centre_max[k] <= b.lam_max[k]
+
+
+def test_small_cells_are_tight() -> None:
+    """The vertex argument and the certification together lose ~1 % at 0.1 rad on ur5."""
+    _, _, fam = setting("nominal")
+    rng = np.random.default_rng(4)
+    d = len(fam.active)
+    for radius, within in ((0.1, 1.02), (0.02, 1.002)):
+        b = fam(rng.uniform(-np.pi, np.pi, (40, d)), np.full((40, d), radius), lower=False)
+        assert np.median(b.lam_max / b.centre_max) <= within, radius
+
+
+def test_a_singular_denominator_certifies_nothing() -> None:
+    """B = a unit payload's M has rank 3 on six joints: no t makes tB − A ⪰ 0."""
+    p, models, _ = setting("nominal")
+    spec = PencilSpec.of("singular", models.q, models.payload_unit(), [models.nominal],
+                         models.revolute)
+    fam = PencilFamily(spec)
+    d = len(fam.active)
+    b = fam(np.zeros((3, d)) + 0.3, np.full((3, d), 0.05), lower=False)
+    assert np.all(np.isposinf(b.lam_max))
+
+
+def test_the_eigenbasis_test_is_sound_and_sees_near_singular_directions() -> None:
+    """Random PSD matrices with one near-null direction, and radii around it."""
+    rng = np.random.default_rng(9)
+    n, m = 6, 400
+    q, _ = np.linalg.qr(rng.normal(size=(m, n, n)))
+    ev = np.exp(rng.uniform(-4, 2, (m, n)))
+    ev[:, 0] = rng.uniform(-1e-3, 1e-2, m)  # near-singular; some slightly indefinite
+    mid = q @ (ev[..., None] * np.swapaxes(q, -1, -2))
+    mid = 0.5 * (mid + np.swapaxes(mid, -1, -2))
+    rad = np.abs(rng.normal(size=(m, n, n))) * 1e-4
+    rad = 0.5 * (rad + np.swapaxes(rad, -1, -2))
+    said = _positive_eigenbasis(mid, rad)
+    joint = charged(mid, rad, 1.0, (0.75,)) >= 0
+    assert said.sum() > joint.sum()  # it certifies more than the joint-coordinate charge
+    for k in np.flatnonzero(said):  # and never a matrix that is not PSD
+        for _ in range(20):
+            e = rng.uniform(-1, 1, (n, n)) * rad[k]
+            e = np.triu(e) + np.triu(e, 1).T
+            assert np.linalg.eigvalsh(mid[k] + e)[0] >= -1e-13
+        corner = mid[k] - np.sign(np.outer(q[k][:, 0], q[k][:, 0])) * rad[k]
+        assert np.linalg.eigvalsh(corner)[0] >= -1e-13  # the worst sign pattern for v₀
+
+
+def test_pickles_to_the_same_bounds() -> None:
+    _, _, fam = setting("nominal")
+    d = len(fam.active)
+    c, r = np.full((4, d), 0.7), np.full((4, d), 0.1)
+    back = pickle.loads(pickle.dumps(fam))
+    assert np.array_equal(back(c, r).lam_max, fam(c, r).lam_max)
