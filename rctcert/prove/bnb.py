@@ -146,18 +146,22 @@ class BranchAndBound:
     search, bit for bit, as one run in one go (with a cell budget; a time budget stops it
     where the clock says).
 
-    Args: as :func:`prove` (its budget goes to :meth:`run`).
+    Args: as :func:`prove` (its budget goes to :meth:`run`), and ``ceiling``: a bound of
+    the quantity known from elsewhere (above the sup, below the inf), which caps
+    :attr:`gap` for a scheduler (what this search can still win), never the proof.
     """
 
     def __init__(self, model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray,
                  quantity: str, *, gap: float = 0.05, batch: int = 512,
-                 bounder: CellBounder | None = None, mapper: Mapper | None = None):
+                 bounder: CellBounder | None = None, mapper: Mapper | None = None,
+                 ceiling: float | None = None):
         if quantity not in (LAMBDA_MAX, LAMBDA_MIN):
             raise ValueError(
                 f"quantity must be {LAMBDA_MAX!r} or {LAMBDA_MIN!r}, not {quantity!r}")
         t0 = time.perf_counter()
         self.family = family = as_family(model, bounder)
         self.quantity, self.target, self.batch = quantity, gap, batch
+        self.ceiling = ceiling
         self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
 
         def sequential(chunks: Sequence[tuple[np.ndarray, np.ndarray]], lower: bool,
@@ -191,10 +195,12 @@ class BranchAndBound:
 
     @property
     def gap(self) -> float:
-        """The current relative gap (inf while the attained value is 0 or not finite)."""
+        """The relative gap under the ceiling; inf while the attained value is 0 or inf."""
         if self.best == 0 or not np.isfinite(self.best):
             return np.inf
-        return (self.upper - self.best) / abs(self.best)
+        upper = self.upper if self.ceiling is None else min(self.upper,
+                                                             self.sign * self.ceiling)
+        return (upper - self.best) / abs(self.best)
 
     @property
     def open(self) -> bool:

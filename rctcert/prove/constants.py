@@ -29,6 +29,7 @@ constant's own gap may be larger, it says so).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -50,6 +51,7 @@ from rctcert.prove.proofset import (
     ProofStatus,
     Search,
     plan,
+    relax_pencil,
     sigma_key,
     with_sigma_floor,
 )
@@ -63,6 +65,11 @@ searches finished of all)."""
 
 SLICE_BATCHES = 1
 """Batches a search runs each time the scheduler picks it."""
+RELAX_KEY = "relax_max"
+LATE = (RELAX_KEY, W_KEY)
+"""Searches that start once the others have finished: ‖w‖ (its σ floor) and κ_relax's
+generalised eigenvalue (it only improves on the product ‖M‖·‖M_c⁻¹‖ of the first
+stage's bounds, which is its ceiling in the schedule)."""
 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
@@ -85,15 +92,20 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     models = Models(problem)
     searches = plan(models)
     done: dict[str, Search] = {}
-    first = [k for k in searches if k != W_KEY]
-    stages = [first] + ([[W_KEY]] if W_KEY in searches else [])
-    total = len(first) + len(stages) - 1
+    late = [k for k in LATE if k in searches]
+    stages = [[k for k in searches if k not in late]] + ([late] if late else [])
+    total = len(searches)
     where = ""
     spent_cells = 0
+    ceilings: dict[str, float] = {}
     for stage in stages:
-        if stage == [W_KEY]:
-            floor = done[sigma_key(searches)].result.bound
-            searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
+        if stage is not stages[0]:
+            if W_KEY in stage:
+                floor = done[sigma_key(searches)].result.bound
+                searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
+            if RELAX_KEY in stage:  # what the product bound already gives, for the schedule
+                product = derive(problem, models, done, gap)["kappa_relax"].bound
+                ceilings[RELAX_KEY] = product / models.f_up
         # What the stages after this one get, at the least: their even share of the total.
         keep = (total - len(done) - len(stage)) / (total - len(done))
         budget = Budget(
@@ -104,7 +116,8 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
         with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
             where = ev.where
             runs = {k: BranchAndBound(families[k], problem.q_min, problem.q_max,
-                                      searches[k].quantity, gap=gap, mapper=ev.mapper(k))
+                                      searches[k].quantity, gap=gap, mapper=ev.mapper(k),
+                                      ceiling=ceilings.get(k))
                     for k in stage}
             schedule(runs, budget, by_time=seconds is not None, progress=progress)
         for k in stage:
@@ -118,12 +131,13 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
 def need(run: BranchAndBound, *, by_time: bool) -> tuple[int, float]:
     """How much a search needs the next slice; the scheduler takes the max.
 
-    ``(1, −spent)`` while its bound leaves the constant unbounded (an inf at or below 0, a
-    sup that is not finite); otherwise ``(0, log((1 + gap) / (1 + target)) / spent)``,
-    ``spent`` its own seconds (``by_time``) or cells so far.
+    ``(1, −spent)`` while its bound leaves the constant unbounded (an inf at or below 0,
+    a gap that is not finite even under its ceiling); otherwise
+    ``(0, log((1 + gap) / (1 + target)) / spent)``, ``spent`` its own seconds
+    (``by_time``) or cells so far.
     """
     spent = max(run.seconds if by_time else float(run.cells), 1e-9)
-    if not np.isfinite(run.upper) or (run.quantity == LAMBDA_MIN and run.upper >= 0):
+    if not np.isfinite(run.gap) or (run.quantity == LAMBDA_MIN and run.upper >= 0):
         return 1, -spent
     return 0, (math.log1p(run.gap) - math.log1p(run.target)) / spent
 
@@ -336,21 +350,37 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
         return _point("kappa_relax", "sup", models.f_up, 1.0 + models.x,
                       "Nominal controller, no payload: M = Σ s_k M_k ⪯ (1 + x) M_c exactly, "
                       "with equality at the all-upper vertex (no search).")
-    if "relax_max" in done:
-        s = done["relax_max"]
-        return _const("kappa_relax", "sup", scale_up(models.f_up, s.result.bound),
-                      models.f_up * s.result.attained, s.result.at, problem, [s],
-                      "B&B over q-cells of sup λmax(L⁻¹ M L⁻ᵀ), L Lᵀ = M_c(q) in SX (similar to "
-                      "M_c^-½ M M_c^-½), per payload corner, times 1 + x.", models.f_up)
     m, mi = out["M_max"], out["Mcinv_max"]
     rests = [done[k] for k in (*m.searches, *mi.searches)]
     cands = [(rel, q) for q in _points(problem, out, ("M_max", "sigma_c"))
              for _, _, rel in [_eig_at(models, q)]]
     attained, at = max(cands, key=lambda t: t[0])
-    return _const("kappa_relax", "sup", scale_up(1.0, m.bound * mi.bound), attained, at,
-                  problem, rests, "Product of proven bounds M_max · Mcinv_max (sound, loose: "
-                  "λmax(M_c^-½ M M_c^-½) ≤ ‖M‖ ‖M_c⁻¹‖); attained: its value at M_max's or "
-                  "sigma_c's configuration.")
+    product = _const("kappa_relax", "sup", scale_up(1.0, m.bound * mi.bound), attained, at,
+                     problem, rests, "Product of proven bounds M_max · Mcinv_max (sound, "
+                     "loose: λmax(M_c^-½ M M_c^-½) ≤ ‖M‖ ‖M_c⁻¹‖); attained: its value at "
+                     "M_max's or sigma_c's configuration.")
+    if RELAX_KEY not in done:
+        return product
+    s = done[RELAX_KEY]
+    how = ("B&B over q-cells of sup λmax(M_c⁻¹ M_up) (similar to M_c^-½ M_up M_c^-½), "
+           "M_up = M_nom + m⁺M_p per payload corner: per cell the smallest t certified "
+           "with t M_c − M_up ⪰ 0 at every vertex combination of the lifted "
+           "trigonometric features (multi-affine in them, λ_min concave per joint), "
+           "M_c certified positive definite there; times 1 + x."
+           if relax_pencil(models) is not None else
+           "B&B over q-cells of sup λmax(L⁻¹ M L⁻ᵀ), L Lᵀ = M_c(q) in SX (similar to "
+           "M_c^-½ M M_c^-½), per payload corner, times 1 + x.")
+    searched = _const("kappa_relax", "sup", scale_up(models.f_up, s.result.bound),
+                      models.f_up * s.result.attained, s.result.at, problem, [s], how,
+                      models.f_up)
+    if searched.bound <= product.bound:
+        return searched
+    best = max((searched, product), key=lambda c: c.attained)  # values at real points
+    return dataclasses.replace(
+        product, attained=best.attained, at=best.at,
+        gap=abs(product.bound - best.attained) / abs(best.attained),
+        basis=f"{product.basis} Smaller than the bound its own search reached "
+              f"({searched.bound:.6g}: {how})")
 
 
 def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search]
