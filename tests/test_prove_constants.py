@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import types
 
 import closed_form as cf
@@ -14,7 +15,7 @@ import pytest
 from rctcert.problem import resolve
 from rctcert.prove.artefact import recheck
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, PROVEN, BranchAndBound
-from rctcert.prove.constants import Budget, need, prove_constants, schedule
+from rctcert.prove.constants import Budget, eta, need, prove_constants, schedule
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY
 from rctcert.prove.families import build_family
 from rctcert.prove.proofset import ProofSet, ProofStatus, plan
@@ -124,26 +125,42 @@ def test_budget_exhausted_ur5_is_still_sound() -> None:
     assert sum(s.proof.cells for s in ps.searches.values()) <= 3000 + 2 * 1024
 
 
-def stub(quantity: str, upper: float, gap: float, seconds: float, cells: int):
+def stub(quantity: str, upper: float, gap: float, seconds: float, cells: int,
+         history=((0.0, 2.0, 1.0, 1), (1.0, 2.0, 1.0, 1))):
+    sign = 1.0 if quantity == LAMBDA_MAX else -1.0
     return types.SimpleNamespace(quantity=quantity, upper=upper, gap=gap, target=GAP,
-                                 seconds=seconds, cells=cells)
+                                 seconds=seconds, cells=cells, sign=sign, ceiling=None,
+                                 history=[tuple(map(float, h)) for h in history])
 
 
-def test_need_puts_an_unbounded_constant_first_then_the_distance_to_the_target() -> None:
+def falling(gaps: list[float], seconds: list[float]) -> list[tuple]:
+    """A sup's history whose gap is ``gaps[i]`` at own time ``seconds[i]`` (attained 1)."""
+    pairs = enumerate(zip(seconds, gaps, strict=True))
+    return [(t, 1.0 + g, 1.0, 100 * (i + 1)) for i, (t, g) in pairs]
+
+
+def test_need_puts_an_unbounded_constant_first_then_one_about_to_finish() -> None:
     # an inf search stores the upper bound of −λ_min: upper ≥ 0 is a σ bound ≤ 0
     sigma_not_positive = stub(LAMBDA_MIN, 0.01, 3.0, 50.0, 9000)
     sup_unbounded = stub(LAMBDA_MAX, np.inf, np.inf, 1.0, 10)
-    far, near = stub(LAMBDA_MAX, 9.0, 1.0, 1.0, 10), stub(LAMBDA_MAX, 9.0, 0.1, 1.0, 10)
-    served = stub(LAMBDA_MAX, 9.0, 1.0, 20.0, 10)
-    done = stub(LAMBDA_MAX, 9.0, 0.01, 1.0, 10)
     by = functools.partial(need, by_time=True)
-    assert by(sigma_not_positive)[0] == by(sup_unbounded)[0] == 1
+    assert by(sigma_not_positive)[0] == by(sup_unbounded)[0] == 2
     assert by(sup_unbounded) > by(sigma_not_positive)  # the less served one
-    assert by(sigma_not_positive) > by(far) > by(near) > by(done)
-    assert by(far) > by(served)  # the same gap, 20 times the time spent
-    assert by(done)[1] < 0  # within the target: nothing left to win
-    assert need(served, by_time=False) == need(far, by_time=False)  # by cells: 10 each
+    # 0.5 → 0.1 over the last second of ten: at that rate the 5 % target is ~0.2 s away
+    finishing = stub(LAMBDA_MAX, 1.1, 0.1, 10.0, 1000,
+                     falling([1.0, 0.5, 0.1], [0.0, 9.0, 10.0]))
+    slow = stub(LAMBDA_MAX, 1.1, 0.1, 10.0, 1000, falling([1.0, 0.12, 0.1], [0.0, 1.0, 10.0]))
+    plateau = stub(LAMBDA_MAX, 1.5, 0.5, 2.0, 100, falling([0.5, 0.5], [1.0, 2.0]))
+    served = stub(LAMBDA_MAX, 1.5, 0.5, 30.0, 100, falling([0.5, 0.5], [1.0, 30.0]))
+    assert by(finishing)[0] == 1 and by(slow)[0] == 0  # slow: 23 s to go at its last rate
+    assert by(sigma_not_positive) > by(finishing) > by(plateau) > by(served)
+    rate = (math.log1p(0.5) - math.log1p(0.1)) / 1.0
+    assert eta(finishing, by_time=True) == pytest.approx(
+        (math.log1p(0.1) - math.log1p(GAP)) / rate, rel=1e-12)
+    assert eta(plateau, by_time=True) == np.inf
     assert by(stub(LAMBDA_MIN, -0.01, 0.2, 1.0, 10))[0] == 0  # σ ≥ 0.01: bounded
+    by_cells = need(served, by_time=False)  # in cells: 100 each
+    assert by_cells == need(plateau, by_time=False)
 
 
 @functools.cache

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import pickle
 import tempfile
@@ -120,3 +121,27 @@ def test_pickles_to_the_same_bounds() -> None:
     c, r = np.full((4, d), 0.7), np.full((4, d), 0.1)
     back = pickle.loads(pickle.dumps(fam))
     assert np.array_equal(back(c, r).lam_max, fam(c, r).lam_max)
+
+
+def test_a_floor_of_the_denominator_bounds_every_cell() -> None:
+    """Wide cells, where M_c is not certified ≻ 0 at the vertices, take max λ_max(A)/floor.
+
+    ur5's σ_c is proven ≥ 0.01507 over its region (the σ_c search, 600 s) and attained
+    0.01583; 0.015 is below both, so the floor is sound here.
+    """
+    p, models, _ = setting("nominal")
+    spec = dataclasses.replace(PencilSpec.of("kappa relax", models.q, models.controller(),
+                                             models.upper(), models.revolute), floor=0.015)
+    fam, plain = PencilFamily(spec), setting("nominal")[2]
+    rng = np.random.default_rng(21)
+    d = len(fam.active)
+    centre, radius = rng.uniform(-np.pi, np.pi, (12, d)), np.full((12, d), 0.9)
+    floored, bare = fam(centre, radius).lam_max, plain(centre, radius).lam_max
+    assert np.isinf(bare).sum() >= 6 and np.isfinite(floored).all()
+    assert np.all(floored <= bare)
+    for k in range(len(centre)):
+        for _ in range(POINTS):
+            q = np.zeros(p.robot.dof)
+            q[list(fam.active)] = centre[k] + rng.uniform(-0.9, 0.9, d)
+            assert reference(p, models, "nominal", q) <= floored[k] * (1 + 1e-12)
+    assert spec.fingerprint() != plain.spec.fingerprint()

@@ -203,6 +203,11 @@ class BranchAndBound:
         return (upper - self.best) / abs(self.best)
 
     @property
+    def history(self) -> list[tuple[float, float, float, int]]:
+        """``(own seconds, bound, attained, cells)`` after every batch so far."""
+        return self._history
+
+    @property
     def open(self) -> bool:
         """Whether more work can narrow the gap: not proven, and a value was attained."""
         return self.status != PROVEN and bool(np.isfinite(self.best))

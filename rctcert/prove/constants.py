@@ -17,12 +17,14 @@ distinct search and derives every constant from the searches with outward roundi
   a constant controller's M_c is a point matrix: certified eigenvalues, no search.
 
 The budget (seconds and/or cells) is shared by a scheduler (:func:`schedule`): the
-searches run in slices of a batch, a search that leaves a constant unbounded (σ not yet
-positive) first, then in proportion to how far each is from the gap target, so what a
-finished search leaves goes to the ones still open. ‖w‖ runs last, in its own stage with
-at least its even share: its per-cell σ is floored at the σ search's proven bound
-(:func:`~rctcert.prove.proofset.with_sigma_floor`; its workers start after σ's, since
-the floor is part of its spec). A search's history and seconds count its own slices.
+searches run in slices of a batch: a search that leaves a constant unbounded (σ not yet
+positive) first, then one about to reach its target, otherwise the least served, so
+what a finished search leaves goes to the ones still open. κ_relax's and ‖w‖'s searches
+run after them, each in its own stage (:data:`LATE`, :data:`WEIGHTS`): their specs carry
+the proven σ_c and σ of the first stage as floors
+(:func:`~rctcert.prove.proofset.with_pencil_floor`,
+:func:`~rctcert.prove.proofset.with_sigma_floor`), so their workers start after those
+searches end. A search's history and seconds count its own slices.
 Status ``proven``: every search a constant rests on reached the gap target (a derived
 constant's own gap may be larger, it says so).
 """
@@ -45,14 +47,17 @@ from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_te
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
+from rctcert.prove.pencil import PencilSpec
 from rctcert.prove.proofset import (
     ConstantProof,
     ProofSet,
     ProofStatus,
     Search,
+    controller_min_key,
     plan,
     relax_pencil,
     sigma_key,
+    with_pencil_floor,
     with_sigma_floor,
 )
 from rctcert.prove.targets import Models, scale_down, scale_up
@@ -65,11 +70,20 @@ searches finished of all)."""
 
 SLICE_BATCHES = 1
 """Batches a search runs each time the scheduler picks it."""
+FINISH = 0.25
+"""A search that would reach its target within this share of the time it has had is
+served before the others (:func:`need`)."""
 RELAX_KEY = "relax_max"
 LATE = (RELAX_KEY, W_KEY)
-"""Searches that start once the others have finished: ‖w‖ (its σ floor) and κ_relax's
-generalised eigenvalue (it only improves on the product ‖M‖·‖M_c⁻¹‖ of the first
-stage's bounds, which is its ceiling in the schedule)."""
+"""Searches that run after the others, one at a time, in this order: κ_relax's
+generalised eigenvalue (its M_c is floored at σ_c's proven bound, and it only has to
+improve on the product ‖M‖·‖M_c⁻¹‖ of the first searches, its ceiling) and ‖w‖ (its σ
+floor)."""
+WEIGHTS = {RELAX_KEY: 2.0}
+"""Budget weights (1 for the others): a stage gets its searches' weighted share of what
+is left, and what it leaves goes to the next. κ_relax multiplies every term of k_relax,
+and on ur5 its search falls from the product (459) to 6.7 in 100 s, most of it in the
+last 15 s; an even share (75 s of 600 s) left the product."""
 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
@@ -93,8 +107,8 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     searches = plan(models)
     done: dict[str, Search] = {}
     late = [k for k in LATE if k in searches]
-    stages = [[k for k in searches if k not in late]] + ([late] if late else [])
-    total = len(searches)
+    stages = [[k for k in searches if k not in late]] + [[k] for k in late]
+    weight = {k: WEIGHTS.get(k, 1.0) for k in searches}
     where = ""
     spent_cells = 0
     ceilings: dict[str, float] = {}
@@ -103,11 +117,16 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
             if W_KEY in stage:
                 floor = done[sigma_key(searches)].result.bound
                 searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
+            if RELAX_KEY in stage and isinstance(searches[RELAX_KEY].specs[0], PencilSpec):
+                # M_c ⪰ σ_c on the region: every cell starts from the per-cell product
+                floor = done[controller_min_key(searches)].result.bound
+                searches[RELAX_KEY] = with_pencil_floor(searches[RELAX_KEY], floor)
             if RELAX_KEY in stage:  # what the product bound already gives, for the schedule
                 product = derive(problem, models, done, gap)["kappa_relax"].bound
                 ceilings[RELAX_KEY] = product / models.f_up
-        # What the stages after this one get, at the least: their even share of the total.
-        keep = (total - len(done) - len(stage)) / (total - len(done))
+        # What the stages after this one get, at the least: their weighted share.
+        left = sum(weight[k] for k in searches if k not in done)
+        keep = (left - sum(weight[k] for k in stage)) / left
         budget = Budget(
             seconds=None if seconds is None
             else (seconds - (time.perf_counter() - start)) * (1 - keep),
@@ -131,15 +150,51 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
 def need(run: BranchAndBound, *, by_time: bool) -> tuple[int, float]:
     """How much a search needs the next slice; the scheduler takes the max.
 
-    ``(1, −spent)`` while its bound leaves the constant unbounded (an inf at or below 0,
-    a gap that is not finite even under its ceiling); otherwise
-    ``(0, log((1 + gap) / (1 + target)) / spent)``, ``spent`` its own seconds
-    (``by_time``) or cells so far.
+    * ``(2, −spent)`` while its bound leaves the constant unbounded (an inf at or below
+      0, a gap that is not finite even under its ceiling);
+    * ``(1, −eta)`` while it is about to finish: at the rate at which log(1 + gap) fell
+      over its last :data:`WINDOW` of its time, it reaches its target within
+      :data:`FINISH` of the time it has had (:func:`eta`);
+    * otherwise ``(0, −spent)``: the least served first.
+
+    ``spent`` and ``eta`` are in its own seconds (``by_time``) or cells.
     """
     spent = max(run.seconds if by_time else float(run.cells), 1e-9)
     if not np.isfinite(run.gap) or (run.quantity == LAMBDA_MIN and run.upper >= 0):
-        return 1, -spent
-    return 0, (math.log1p(run.gap) - math.log1p(run.target)) / spent
+        return 2, -spent
+    left = eta(run, by_time=by_time)
+    if left <= FINISH * spent:
+        return 1, -left
+    return 0, -spent
+
+
+WINDOW = 0.25
+"""Share of a search's own time over which its recent rate of progress is measured."""
+
+
+def eta(run: BranchAndBound, *, by_time: bool) -> float:
+    """Own seconds (or cells) to the gap target at the recent rate (inf if not falling)."""
+    rows = run.history
+    if len(rows) < 2:
+        return np.inf
+    column = 0 if by_time else 3
+    now = rows[-1][column]
+    recent = [r for r in rows if r[column] >= now * (1 - WINDOW)]
+    first = recent[0] if len(recent) > 1 else rows[max(0, len(rows) - 2)]
+
+    def log_gap(row: tuple[float, float, float, int]) -> float:
+        bound, attained = row[1], row[2]
+        if run.ceiling is not None:
+            bound = min(bound, run.ceiling) if run.sign > 0 else max(bound, run.ceiling)
+        gap = run.sign * (bound - attained) / abs(attained) if attained else np.inf
+        return math.log1p(gap) if gap > -1 else -np.inf
+
+    fall = log_gap(first) - log_gap(rows[-1])
+    span = now - first[column]
+    left = log_gap(rows[-1]) - math.log1p(run.target)
+    if not (fall > 0 and span > 0 and np.isfinite(fall)):
+        return np.inf
+    return left / (fall / span)
 
 
 @dataclass(frozen=True)
@@ -161,13 +216,17 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     """Run the searches of a stage in slices, each slice to the one that needs it most.
 
     A search whose bound leaves a constant unbounded (an inf at or below 0, which makes
-    1/σ and every threshold built on it infinite; a sup that is not finite) goes first,
-    the least served of them first. Otherwise the next slice goes to the open search with
-    the largest ``log((1 + gap) / (1 + target)) / spent``: time is shared in proportion to
-    how far each search is from its target, and a search that reaches it stops and leaves
-    its share to the others, not only to those after it. ``spent`` is the search's own
-    seconds with a time budget, its cells otherwise (so that a cell budget gives the same
-    proof on any machine). Ties go to the plan's order.
+    1/σ and every threshold built on it infinite; a gap not finite even under its
+    ceiling) goes first, the least served of them first. Then a search about to reach its
+    target at its recent rate (:func:`need`), so that it finishes and leaves the rest
+    to the others; otherwise the least served one: the open searches share the time
+    evenly, and what a finished one leaves goes to all the others. Two rules measured
+    against it on ur5 (8 searches): the largest gap first (time in proportion to
+    log(1 + gap)) left σ at 14 % and ‖M‖ at 7.5 % after 600 s, with 202 s on ‖ΔC‖ at
+    56 %; the soonest to finish first, with a floor of half an even share, left ‖M_c‖ on
+    its early plateau (86 % after 120 s). Time is the searches' own seconds with a time
+    budget, cells otherwise (so that a cell budget gives the same proof on any machine).
+    Ties go to the plan's order.
     """
     start = time.perf_counter()
     order = list(runs)

@@ -21,6 +21,12 @@ Cholesky factor ``L⁻¹ M L⁻ᵀ`` of :mod:`rctcert.prove.targets`, whose encl
 wide cells made no progress beyond three joints, and the product bound ‖M‖ ‖M_c⁻¹‖ it
 left for a nominal controller with a payload (551 against 1.86 attained on ur5).
 
+Where B is not certified ≻ 0 at a cell's combinations (wide cells), the cell gets
+``max_v λ_max(A_v)⁺ / floor`` if the spec carries a proven ``floor ≤ λ_min(B(q))`` over
+the region (σ_c's search: the product bound ‖M‖/σ_c, per cell), else +inf: without the
+floor, ur5's search spent 80 s making every leaf's B positive definite before its bound
+was finite.
+
 Joints that some member does not reach affinely through its features enter as the
 interval hull of their features, for every member alike. Units: 1 (a ratio of inertias).
 """
@@ -64,6 +70,9 @@ class PencilSpec:
             on the region: the controller's M_c).
         numerators: Per member, q → A_k(q) (n×n, symmetric).
         revolute: Per joint, revolute.
+        floor: A proven lower bound of λ_min(B(q)) over the whole region (0: none), from
+            another search (σ_c's): every cell then also has the bound
+            ``max λ_max(A)⁺ / floor``, finite from the first cell on.
 
     """
 
@@ -71,6 +80,7 @@ class PencilSpec:
     denominator: ca.Function
     numerators: tuple[ca.Function, ...]
     revolute: tuple[bool, ...]
+    floor: float = 0.0
 
     @classmethod
     def of(cls, name: str, q: ca.SX, denominator: ca.SX, numerators: Sequence[ca.SX],
@@ -87,7 +97,7 @@ class PencilSpec:
     def fingerprint(self) -> bytes:
         """Everything the bound depends on, as bytes (for the proof's digest)."""
         h = hashlib.sha256()
-        h.update(f"{self.name}|pencil|{self.revolute!r}".encode())
+        h.update(f"{self.name}|pencil|{self.revolute!r}|{self.floor!r}".encode())
         for f in (self.denominator, *self.numerators):
             h.update(f.serialize().encode())
         return h.digest()
@@ -164,6 +174,12 @@ class PencilFamily:
             if other.size:  # there: split for B's λ_min
                 b_low = charged(b_mid[other], b_rad[other], 1.0, LOWER_ALPHAS)
                 split[other] = first.shares([b_low], _rows(opts, other), radius[other])
+                if self.spec.floor > 0:  # λ_min(B(q)) ≥ floor on the region: the ratio
+                    sub = _rows(opts, other)
+                    floor = np.full((other.size, 1), self.spec.floor)
+                    bound[other] = np.max([_ratio_bound(b.matrices(sub, centre[other],
+                                                                   radius[other]), floor)
+                                           for b in self._bounders[1:]], axis=0)
             if rows.size:
                 sub = _rows(opts, rows)
                 c, r = centre[rows], radius[rows]
@@ -175,6 +191,7 @@ class PencilFamily:
                     lost = np.flatnonzero(np.isinf(t_cell))  # no t certified: the ratio
                     if lost.size:
                         low = charged(b_mid[rows[lost]], b_rad[rows[lost]], 1.0, LOWER_ALPHAS)
+                        low = np.maximum(low, self.spec.floor)
                         t_cell[lost] = _ratio_bound((num[0][lost], num[1][lost]), low)
                     worst = np.maximum(worst, t_cell)
                     values.append(-per)
@@ -213,10 +230,12 @@ def _rows(options: list[tuple[iv.Pair, np.ndarray]], rows: np.ndarray
 
 
 def _ratio_bound(num: iv.Pair, b_low: np.ndarray) -> np.ndarray:
-    """``max_v λ_max(A_v)⁺ / min_v λ_min(B_v)`` per cell, rounded up (B_v certified ≻ 0).
+    """``max_v λ_max(A_v)⁺ / min b_low`` per cell, rounded up.
 
-    ``xᵀAx / xᵀBx ≤ λ_max(A)⁺ / λ_min(B)``, with λ_max convex and λ_min concave in each
-    feature block: a sound bound where the pencil's t was not certified, and a loose one.
+    ``xᵀAx / xᵀBx ≤ λ_max(A)⁺ / λ_min(B)`` where B ≻ 0, with λ_max convex in each
+    feature block (its max over the cell is at a vertex combination); ``b_low`` (N, ·) > 0
+    lower bounds of λ_min(B) on the cell (at its combinations, or the region's floor). A
+    sound bound where the pencil's t was not certified, and a loose one.
     """
     a_mid, a_rad = iv.mid_rad(*num)
     ok = np.asarray(np.isfinite(num[0]).all(axis=(-1, -2))

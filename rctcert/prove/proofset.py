@@ -117,6 +117,25 @@ def with_sigma_floor(search: Search, floor: float) -> Search:
     return Search(search.key, search.quantity, (floored,), digest([floored]))
 
 
+def controller_min_key(searches: Mapping[str, Any]) -> str:
+    """The search whose bound is σ_c (``controller_min`` for a diagonal controller)."""
+    return "controller_min" if "controller_min" in searches else "nominal_min"
+
+
+def with_pencil_floor(search: Search, floor: float) -> Search:
+    """κ_relax's search with its M_c floored at ``floor`` (σ_c's proven bound, > 0).
+
+    As :func:`with_sigma_floor`: part of the spec and its digest; a re-check takes the
+    floor from the σ_c search it re-checks.
+    """
+    (spec,) = search.specs
+    if not isinstance(spec, PencilSpec):
+        raise TypeError(f"search {search.key} is not a generalised eigenvalue search")
+    floor = float(floor) if np.isfinite(floor) and floor > 0 else 0.0
+    floored = dataclasses.replace(spec, floor=floor)
+    return Search(search.key, search.quantity, (floored,), digest([floored]))
+
+
 @dataclass(frozen=True)
 class Search:
     """One branch and bound: its quantity over the worst of its members, and its proof."""
