@@ -16,7 +16,8 @@ reaches the target, or at the budget (seconds or cells), which still proves the 
 bound. A child whose own bound is looser than its parent's keeps the parent's (it holds
 on the child too) and names the parent as its witness: about 8 % of ur5's children are
 looser than their parent while cells are wider than the arc polytopes reach, which made
-the bound rise fivefold from 255 to 7 000 cells; now it never rises. Units: kg·m² for
+‖M_c‖'s bound rise from 10.0 to 56 between 63 and 1 023 cells (above 10 until about
+7 000); now it never rises. Units: kg·m² for
 the bounds, rad (or m) for q, seconds for time.
 """
 

@@ -282,10 +282,11 @@ def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
     for factor in RAISES:
         if not todo.size:
             break
-        t = iv.up(t0[todo] + factor * margin[todo])
+        t = np.maximum(iv.up(t0[todo] + factor * margin[todo]), 0.0)  # a larger t is valid
         tt = t[:, None, None, None]
-        f_lo, f_hi = iv.sub(*iv.mul(tt, tt, den[0][todo], den[1][todo]),
-                            num[0][todo], num[1][todo])
+        # t ≥ 0: t[B] − [A] ⊆ [t B_lo − A_hi, t B_hi − A_lo], each operation rounded outward
+        f_lo = iv.down(iv.down(tt * den[0][todo]) - num[1][todo])
+        f_hi = iv.up(iv.up(tt * den[1][todo]) - num[0][todo])
         good = _positive(f_lo, f_hi)
         t_out[todo[good]] = t[good]
         todo = todo[~good]
