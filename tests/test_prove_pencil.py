@@ -13,8 +13,9 @@ import pinocchio as pin
 import pytest
 
 from rctcert.problem import resolve
+from rctcert.prove import intervals as iv
 from rctcert.prove.lift import charged
-from rctcert.prove.pencil import PencilFamily, PencilSpec, _positive_eigenbasis
+from rctcert.prove.pencil import PencilFamily, PencilSpec, _estimates, _positive_eigenbasis
 from rctcert.prove.targets import Models, with_payload
 from rctcert.spec import load_spec
 
@@ -145,3 +146,22 @@ def test_a_floor_of_the_denominator_bounds_every_cell() -> None:
             q[list(fam.active)] = centre[k] + rng.uniform(-0.9, 0.9, d)
             assert reference(p, models, "nominal", q) <= floored[k] * (1 + 1e-12)
     assert spec.fingerprint() != plain.spec.fingerprint()
+
+
+def test_the_first_estimates_are_exact_at_the_top_combinations_and_low_elsewhere() -> None:
+    """The Rayleigh quotients that stand in for t_v are below it (then the certification
+    of the first t fails and the cell is redone exactly, never proven on a guess)."""
+    _, _, fam = setting("nominal")
+    rng = np.random.default_rng(5)
+    d = len(fam.active)
+    centre, radius = rng.uniform(-np.pi, np.pi, (16, d)), np.full((16, d), 0.15)
+    opts = fam._bounders[0].options(centre, radius)
+    b_mid, b_rad = iv.mid_rad(*fam._bounders[0].matrices(opts, centre, radius))
+    a_mid, a_rad = iv.mid_rad(*fam._bounders[1].matrices(opts, centre, radius))
+    exact, _ = _estimates(b_mid, b_rad, a_mid, a_rad, top=None)
+    quick, _ = _estimates(b_mid, b_rad, a_mid, a_rad, top=8)
+    assert np.all(quick <= exact * (1 + 1e-12))
+    assert (np.isclose(quick, exact, rtol=1e-12, atol=0).sum(axis=1) >= 8).all()
+    # the largest is among the top 8 in most cells (13 of 16 here); a miss costs a redo
+    found = np.isclose(quick.max(axis=1), exact.max(axis=1), rtol=1e-12, atol=0)
+    assert found.sum() >= 10

@@ -51,10 +51,15 @@ from rctcert.prove.family import MatrixSpec
 from rctcert.prove.lift import LOWER_ALPHAS, UPPER_ALPHAS, LiftBounder, charged, lift_function
 from rctcert.prove.model import MassModel
 
+TOP = 8
+"""Combinations per cell whose generalised eigenvalue is computed exactly at first."""
 RAISES = (1.0, 4.0, 16.0, 64.0)
 """Multiples of the estimated margin tried for t, the first one certified kept."""
-MARGIN = 1.5
-"""Safety factor on the first-order margin estimate of the first t tried."""
+MARGIN = 3.0
+"""Safety factor on the first-order margin estimate of the first t tried. With 1.5, 155 of
+256 ur5 cells (0.1 and 0.2 rad) failed their first t and were certified twice; 3 halves
+the time per cell (with :data:`TOP`) for 0.07 % of bound at 0.2 rad
+(``benchmarks/bench_pencil.py``)."""
 EIGENBASIS_ALPHAS = (1.0,)
 """Exponents of the eigenbasis weights ``|λ_i|^{-α}``: α = 1 charges the near-singular
 direction almost only its own radius."""
@@ -253,10 +258,13 @@ def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
     The first t tried is ``max_v (t_v + MARGIN·m_v)``: t_v the floating-point generalised
     eigenvalue at combination v's midpoints, y_v its eigenvector (yᵀB y = 1) and
     ``m_v = |y|ᵀ(t_v rad B + rad A)|y|``, the first-order growth of t_v over the
-    enclosures. Returns t (N,; +inf where none was certified) and t_v (N, C), for the
-    splitting heuristic.
+    enclosures. t_v is computed exactly only at the :data:`TOP` combinations with the
+    largest Rayleigh quotient under the cell's mean eigenvector, elsewhere estimated by
+    that quotient (a lower estimate); a cell whose first t fails is redone with every t_v
+    exact and :data:`RAISES`. Only the certification decides what is proven. Returns t
+    (N,; +inf where none was certified) and t_v (N, C), for the splitting heuristic.
     """
-    size, n = den[0].shape[0], den[0].shape[-1]
+    n = den[0].shape[-1]
     ok = np.asarray(np.isfinite(num[0]).all(axis=(-1, -2))
                     & np.isfinite(num[1]).all(axis=(-1, -2)))
     b_mid, b_rad = iv.mid_rad(*den)
@@ -264,13 +272,52 @@ def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
     safe = ok[..., None, None]
     b_mid = np.where(safe, b_mid, np.eye(n))
     a_mid, a_rad, b_rad = (np.where(safe, x, 0.0) for x in (a_mid, a_rad, b_rad))
-    w, v = np.linalg.eigh(b_mid)
-    scale = v / np.sqrt(np.maximum(w, 1e-300))[..., None, :]  # Sᵀ B S = I
-    k = np.swapaxes(scale, -1, -2) @ a_mid @ scale
-    kw, kv = np.linalg.eigh(0.5 * (k + np.swapaxes(k, -1, -2)))
-    est = kw[..., -1]  # (N, C)
-    y = np.abs(np.einsum("ncij,ncj->nci", scale, kv[..., -1]))
-    grow = np.einsum("nci,ncij,ncj->nc", y, np.abs(est)[..., None, None] * b_rad + a_rad, y)
+    cells_ok = ok.all(axis=1)
+    est, grow = _estimates(b_mid, b_rad, a_mid, a_rad, top=TOP)
+    t_out = _try_t(est, grow, ok, den, num, np.flatnonzero(cells_ok), RAISES[:1])
+    redo = np.flatnonzero(cells_ok & np.isinf(t_out))
+    if redo.size:
+        e, g = _estimates(b_mid[redo], b_rad[redo], a_mid[redo], a_rad[redo], top=None)
+        est[redo], grow[redo] = e, g
+        sub = (den[0][redo], den[1][redo]), (num[0][redo], num[1][redo])
+        t_out[redo] = _try_t(e, g, ok[redo], *sub, np.arange(redo.size), RAISES)
+    return t_out, np.where(ok, est, np.inf)
+
+
+def _estimates(b_mid: np.ndarray, b_rad: np.ndarray, a_mid: np.ndarray, a_rad: np.ndarray,
+               *, top: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Floating-point t_v and m_v (N, C) of :func:`_certified_t`; exact at ``top`` only."""
+    size, c_n, n = b_mid.shape[0], b_mid.shape[1], b_mid.shape[-1]
+
+    def exact(b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w, v = np.linalg.eigh(b)
+        scale = v / np.sqrt(np.maximum(w, 1e-300))[..., None, :]  # Sᵀ B S = I
+        k = np.swapaxes(scale, -1, -2) @ a @ scale
+        kw, kv = np.linalg.eigh(0.5 * (k + np.swapaxes(k, -1, -2)))
+        return kw[..., -1], np.einsum("...ij,...j->...i", scale, kv[..., -1])
+
+    if top is None or top >= c_n:
+        est, y = exact(b_mid, a_mid)
+    else:  # the cell's mean pencil's eigenvector, its Rayleigh quotient at every v
+        _, y_c = exact(b_mid.mean(axis=1), a_mid.mean(axis=1))
+        y = np.broadcast_to(y_c[:, None, :], (size, c_n, n)).copy()
+        num = np.einsum("ni,ncij,nj->nc", y_c, a_mid, y_c)
+        den = np.einsum("ni,ncij,nj->nc", y_c, b_mid, y_c)
+        est = num / np.maximum(den, 1e-300)
+        pick = np.argpartition(-est, top - 1, axis=1)[:, :top]  # (N, top)
+        rows = np.arange(size)[:, None]
+        e, yy = exact(b_mid[rows, pick], a_mid[rows, pick])
+        est[rows, pick], y[rows, pick] = e, yy
+    ay = np.abs(y)
+    scale_b = np.einsum("nci,ncij,ncj->nc", y, b_mid, y)  # 1 where y is exact
+    grow = np.einsum("nci,ncij,ncj->nc", ay, np.abs(est)[..., None, None] * b_rad + a_rad, ay)
+    return est, grow / np.maximum(scale_b, 1e-300)
+
+
+def _try_t(est: np.ndarray, grow: np.ndarray, ok: np.ndarray, den: iv.Pair, num: iv.Pair,
+           todo: np.ndarray, factors: tuple[float, ...]) -> np.ndarray:
+    """T per cell (inf where none certified) over ``todo``, trying ``t0 + factor·margin``."""
+    size = est.shape[0]
     per = np.where(ok, est, np.inf)
     cells_ok = ok.all(axis=1)
     t0 = np.where(cells_ok, per.max(axis=1), np.inf)
@@ -278,8 +325,7 @@ def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
                       np.inf)
     margin = np.maximum(margin, 0.0) + 1e-12 * np.abs(np.where(cells_ok, t0, 0.0)) + 1e-300
     t_out = np.full(size, np.inf)
-    todo = np.flatnonzero(cells_ok)
-    for factor in RAISES:
+    for factor in factors:
         if not todo.size:
             break
         t = np.maximum(iv.up(t0[todo] + factor * margin[todo]), 0.0)  # a larger t is valid
@@ -290,7 +336,7 @@ def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
         good = _positive(f_lo, f_hi)
         t_out[todo[good]] = t[good]
         todo = todo[~good]
-    return t_out, per
+    return t_out
 
 
 def _positive(f_lo: np.ndarray, f_hi: np.ndarray) -> np.ndarray:
