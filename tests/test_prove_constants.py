@@ -128,9 +128,11 @@ def test_budget_exhausted_ur5_is_still_sound() -> None:
 def stub(quantity: str, upper: float, gap: float, seconds: float, cells: int,
          history=((0.0, 2.0, 1.0, 1), (1.0, 2.0, 1.0, 1))):
     sign = 1.0 if quantity == LAMBDA_MAX else -1.0
-    return types.SimpleNamespace(quantity=quantity, upper=upper, gap=gap, target=GAP,
-                                 seconds=seconds, cells=cells, sign=sign, ceiling=None,
-                                 history=[tuple(map(float, h)) for h in history])
+    run = types.SimpleNamespace(quantity=quantity, upper=upper, gap=gap, target=GAP,
+                                seconds=seconds, cells=cells, sign=sign, ceiling=None,
+                                history=[tuple(map(float, h)) for h in history])
+    run.gap_of = functools.partial(BranchAndBound.gap_of, run)
+    return run
 
 
 def falling(gaps: list[float], seconds: list[float]) -> list[tuple]:

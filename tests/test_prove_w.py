@@ -360,15 +360,15 @@ def test_the_sigma_floor_bounds_wide_cells_and_is_in_the_digest() -> None:
     """ur5's ‖w‖ on 0.8 rad cells: some have no positive σ of their own (bound inf); with
     the σ search's proven bound as the floor every cell is finite, never below the
     unfloored bound, and the floor changes the digest (a re-check must rebuild it)."""
-    from rctcert.prove.proofset import with_sigma_floor
+    from rctcert.prove.proofset import with_floor
 
     p = problem("ur5")
     searches = plan(Models(p))
     plain = WFamily(searches[W_KEY].specs[0])  # type: ignore[arg-type]
     floor = 0.8 * 0.015  # below ur5's inf λ_min(M_nom) = 0.01583 (proven 0.01507)
-    floored_search = with_sigma_floor(searches[W_KEY], floor)
+    floored_search = with_floor(searches[W_KEY], floor)
     assert floored_search.digest != searches[W_KEY].digest
-    assert with_sigma_floor(searches[W_KEY], -1.0).digest == searches[W_KEY].digest
+    assert with_floor(searches[W_KEY], -1.0).digest == searches[W_KEY].digest
     floored = WFamily(floored_search.specs[0])  # type: ignore[arg-type]
     rng = np.random.default_rng(5)
     centres = rng.uniform(-np.pi, np.pi, (16, len(plain.active)))

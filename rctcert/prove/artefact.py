@@ -26,24 +26,14 @@ import numpy as np
 
 from rctcert.problem import Problem
 from rctcert.prove.bnb import LAMBDA_MAX, Mapper
-from rctcert.prove.constants import RELAX_KEY, _meta, derive
+from rctcert.prove.constants import _meta, derive
 from rctcert.prove.families import build_family
 from rctcert.prove.family import CellFamily
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.pencil import PencilSpec
-from rctcert.prove.proofset import (
-    ProofSet,
-    Search,
-    controller_min_key,
-    plan,
-    sigma_key,
-    with_pencil_floor,
-    with_sigma_floor,
-)
+from rctcert.prove.proofset import ProofSet, Search, plan, with_floors
 from rctcert.prove.recheck import MAX_PROBLEMS
 from rctcert.prove.recheck import recheck as recheck_proof
 from rctcert.prove.targets import Models
-from rctcert.prove.wtargets import W_KEY
 
 LEAF_RTOL = 1e-9
 """Relative agreement required between a recorded and a recomputed per-leaf bound."""
@@ -67,15 +57,8 @@ def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
             out.append(f"meta {k}: the proof was made for {artefact.meta.get(k)!r}, the "
                        f"problem has {fresh_meta[k]!r}")
     needed = plan(models)
-    sigma = artefact.searches.get(sigma_key(needed))
-    if W_KEY in needed and sigma is not None and sigma.proof is not None:
-        # ‖w‖'s σ floor is the σ search's recorded bound, re-checked below with it
-        needed[W_KEY] = with_sigma_floor(needed[W_KEY], sigma.proof.bound)
-    sigma_c = artefact.searches.get(controller_min_key(needed))
-    if (RELAX_KEY in needed and isinstance(needed[RELAX_KEY].specs[0], PencilSpec)
-            and sigma_c is not None and sigma_c.proof is not None):
-        # κ_relax's M_c floor is the σ_c search's recorded bound, re-checked below with it
-        needed[RELAX_KEY] = with_pencil_floor(needed[RELAX_KEY], sigma_c.proof.bound)
+    # ‖w‖'s and κ_relax's floors are σ's and σ_c's recorded bounds, re-checked below
+    needed = with_floors(needed, artefact.searches)
     if set(needed) != set(artefact.searches):
         out.append(f"searches: the proof has {sorted(artefact.searches)}, the problem needs "
                    f"{sorted(needed)}")

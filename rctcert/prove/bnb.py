@@ -197,11 +197,19 @@ class BranchAndBound:
     @property
     def gap(self) -> float:
         """The relative gap under the ceiling; inf while the attained value is 0 or inf."""
-        if self.best == 0 or not np.isfinite(self.best):
+        return self.gap_of(self.sign * self.upper, self.sign * self.best)
+
+    def gap_of(self, bound: float, attained: float) -> float:
+        """The relative gap of a bound and an attained value of λ (a history row's).
+
+        Under the ceiling; inf if the attained value is 0 or not finite.
+        """
+        if attained == 0 or not np.isfinite(attained):
             return np.inf
-        upper = self.upper if self.ceiling is None else min(self.upper,
-                                                             self.sign * self.ceiling)
-        return (upper - self.best) / abs(self.best)
+        upper = self.sign * bound
+        if self.ceiling is not None:
+            upper = min(upper, self.sign * self.ceiling)
+        return (upper - self.sign * attained) / abs(attained)
 
     @property
     def history(self) -> list[tuple[float, float, float, int]]:

@@ -22,8 +22,7 @@ positive) first, then one about to reach its target, otherwise the least served,
 what a finished search leaves goes to the ones still open. κ_relax's and ‖w‖'s searches
 run after them, each in its own stage (:data:`LATE`, :data:`WEIGHTS`): their specs carry
 the proven σ_c and σ of the first stage as floors
-(:func:`~rctcert.prove.proofset.with_pencil_floor`,
-:func:`~rctcert.prove.proofset.with_sigma_floor`), so their workers start after those
+(:func:`~rctcert.prove.proofset.with_floors`), so their workers start after those
 searches end. A search's history and seconds count its own slices.
 Status ``proven``: every search a constant rests on reached the gap target (a derived
 constant's own gap may be larger, it says so).
@@ -47,18 +46,14 @@ from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_te
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.pencil import PencilSpec
 from rctcert.prove.proofset import (
+    RELAX_KEY,
     ConstantProof,
     ProofSet,
     ProofStatus,
     Search,
-    controller_min_key,
     plan,
-    relax_pencil,
-    sigma_key,
-    with_pencil_floor,
-    with_sigma_floor,
+    with_floors,
 )
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.wtargets import W_KEY
@@ -73,7 +68,6 @@ SLICE_BATCHES = 1
 FINISH = 0.25
 """A search that would reach its target within this share of the time it has had is
 served before the others (:func:`need`)."""
-RELAX_KEY = "relax_max"
 LATE = (RELAX_KEY, W_KEY)
 """Searches that run after the others, one at a time, in this order: κ_relax's
 generalised eigenvalue (its M_c is floored at σ_c's proven bound, and it only has to
@@ -114,13 +108,7 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     ceilings: dict[str, float] = {}
     for stage in stages:
         if stage is not stages[0]:
-            if W_KEY in stage:
-                floor = done[sigma_key(searches)].result.bound
-                searches[W_KEY] = with_sigma_floor(searches[W_KEY], floor)
-            if RELAX_KEY in stage and isinstance(searches[RELAX_KEY].specs[0], PencilSpec):
-                # M_c ⪰ σ_c on the region: every cell starts from the per-cell product
-                floor = done[controller_min_key(searches)].result.bound
-                searches[RELAX_KEY] = with_pencil_floor(searches[RELAX_KEY], floor)
+            searches = with_floors(searches, done)  # σ's and σ_c's from the first stage
             if RELAX_KEY in stage:  # what the product bound already gives, for the schedule
                 product = derive(problem, models, done, gap)["kappa_relax"].bound
                 ceilings[RELAX_KEY] = product / models.f_up
@@ -183,10 +171,7 @@ def eta(run: BranchAndBound, *, by_time: bool) -> float:
     first = recent[0] if len(recent) > 1 else rows[max(0, len(rows) - 2)]
 
     def log_gap(row: tuple[float, float, float, int]) -> float:
-        bound, attained = row[1], row[2]
-        if run.ceiling is not None:
-            bound = min(bound, run.ceiling) if run.sign > 0 else max(bound, run.ceiling)
-        gap = run.sign * (bound - attained) / abs(attained) if attained else np.inf
+        gap = run.gap_of(row[1], row[2])
         return math.log1p(gap) if gap > -1 else -np.inf
 
     fall = log_gap(first) - log_gap(rows[-1])
@@ -426,7 +411,7 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
            "with t M_c − M_up ⪰ 0 at every vertex combination of the lifted "
            "trigonometric features (multi-affine in them, λ_min concave per joint), "
            "M_c certified positive definite there; times 1 + x."
-           if relax_pencil(models) is not None else
+           if models.pencil is not None else
            "B&B over q-cells of sup λmax(L⁻¹ M L⁻ᵀ), L Lᵀ = M_c(q) in SX (similar to "
            "M_c^-½ M M_c^-½), per payload corner, times 1 + x.")
     searched = _const("kappa_relax", "sup", scale_up(models.f_up, s.result.bound),

@@ -24,7 +24,7 @@ import numpy as np
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
 from rctcert.prove.ctargets import DC_KEY, velocity_specs
 from rctcert.prove.family import MatrixSpec
-from rctcert.prove.pencil import PencilSpec, liftable
+from rctcert.prove.pencil import PencilSpec
 from rctcert.prove.targets import Models, digest, relative
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
@@ -36,6 +36,8 @@ apply (no lifted joint), the largest dof for which κ_relax of a nominal control
 a payload is searched per cell as L⁻¹ M L⁻ᵀ with a symbolic Cholesky factor; beyond, its
 Hessian graph (52k instructions on ur5, 20 ms per cell) and the wide enclosures of L⁻¹
 over large cells made no progress in 30 s, and the product bound is used."""
+RELAX_KEY = "relax_max"
+"""κ_relax's search."""
 HISTORY_POINTS = 60
 """History points a certificate entry keeps (evenly thinned, last one kept)."""
 
@@ -102,38 +104,47 @@ def sigma_key(searches: Mapping[str, Any]) -> str:
     return "lower_min" if "lower_min" in searches else "nominal_min"
 
 
-def with_sigma_floor(search: Search, floor: float) -> Search:
-    """The ‖w‖ search with σ floored at ``floor`` (the σ search's proven bound, > 0).
-
-    A lower bound of inf λ_min over the whole region holds on every cell, so each ‖w‖
-    cell may use the larger of its own certified λ_min and this; the floor is part of the
-    spec, hence of the digest, and a re-check takes it from the σ search it re-checks.
-    """
-    (spec,) = search.specs
-    if not isinstance(spec, WSpec):
-        raise TypeError(f"search {search.key} is not the ‖w‖ search")
-    floor = float(floor) if np.isfinite(floor) and floor > 0 else 0.0
-    floored = dataclasses.replace(spec, sigma_floor=floor)
-    return Search(search.key, search.quantity, (floored,), digest([floored]))
-
-
 def controller_min_key(searches: Mapping[str, Any]) -> str:
     """The search whose bound is σ_c (``controller_min`` for a diagonal controller)."""
     return "controller_min" if "controller_min" in searches else "nominal_min"
 
 
-def with_pencil_floor(search: Search, floor: float) -> Search:
-    """κ_relax's search with its M_c floored at ``floor`` (σ_c's proven bound, > 0).
+FLOOR_FIELDS: dict[type, str] = {WSpec: "sigma_floor", PencilSpec: "floor"}
+"""The field of each spec kind that carries a floor proven by another search."""
 
-    As :func:`with_sigma_floor`: part of the spec and its digest; a re-check takes the
-    floor from the σ_c search it re-checks.
+
+def with_floor(search: Search, floor: float) -> Search:
+    """The ‖w‖ search with σ, or κ_relax's with M_c, floored at ``floor`` (> 0).
+
+    The floor is a proven lower bound of inf λ_min over the whole region (σ's search for
+    ‖w‖, σ_c's for κ_relax), so it holds on every cell, and each cell may use the larger
+    of its own certified λ_min and it. It is part of the spec, hence of the digest, and a
+    re-check takes it from the search it re-checks (:func:`with_floors`). A floor that is
+    not positive is none (0).
     """
     (spec,) = search.specs
-    if not isinstance(spec, PencilSpec):
-        raise TypeError(f"search {search.key} is not a generalised eigenvalue search")
+    field = FLOOR_FIELDS.get(type(spec))
+    if field is None:
+        raise TypeError(f"search {search.key} takes no floor")
     floor = float(floor) if np.isfinite(floor) and floor > 0 else 0.0
-    floored = dataclasses.replace(spec, floor=floor)
+    floored = dataclasses.replace(spec, **{field: floor})  # type: ignore[arg-type]
     return Search(search.key, search.quantity, (floored,), digest([floored]))
+
+
+def with_floors(searches: Mapping[str, Search], proven: Mapping[str, Search]
+                ) -> dict[str, Search]:
+    """``searches`` with ‖w‖'s and κ_relax's floors from σ's and σ_c's searches.
+
+    The floors are the bounds of those searches in ``proven`` that have a proof; the
+    other searches, and those without a floor field, are unchanged.
+    """
+    out = dict(searches)
+    for key, source in ((W_KEY, sigma_key(searches)), (RELAX_KEY, controller_min_key(searches))):
+        got = proven.get(source)
+        if (key in out and type(out[key].specs[0]) in FLOOR_FIELDS and got is not None
+                and got.proof is not None):
+            out[key] = with_floor(out[key], got.proof.bound)
+    return out
 
 
 @dataclass(frozen=True)
@@ -152,16 +163,6 @@ class Search:
         if self.proof is None:
             raise ValueError(f"search {self.key} has not run")
         return self.proof
-
-
-def relax_pencil(models: Models) -> PencilSpec | None:
-    """κ_relax's generalised eigenvalue problem λ_max(M_c⁻¹ M_up), if its graphs lift."""
-    mc = models.controller()
-    if mc is None:
-        return None
-    pencil = PencilSpec.of("M_c^-1 (M nominal + m+ M_p)", models.q, mc, models.upper(),
-                           models.revolute)
-    return pencil if liftable(pencil) else None
 
 
 def plan(models: Models) -> dict[str, Search]:
@@ -191,11 +192,11 @@ def plan(models: Models) -> dict[str, Search]:
         add("controller_max", LAMBDA_MAX, [("M_c diagonal", mc)])
         add("controller_min", LAMBDA_MIN, [("M_c diagonal", mc)])
     if mc is not None and (inertia == "diagonal" or models.m_plus > 0):
-        pencil = relax_pencil(models)
+        pencil = models.pencil
         if pencil is not None:  # the generalised eigenvalue at lifted vertices
-            out["relax_max"] = Search("relax_max", LAMBDA_MAX, (pencil,), digest([pencil]))
+            out[RELAX_KEY] = Search(RELAX_KEY, LAMBDA_MAX, (pencil,), digest([pencil]))
         elif inertia == "diagonal" or models.problem.robot.dof <= RELAX_MAX_DOF:
-            add("relax_max", LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
+            add(RELAX_KEY, LAMBDA_MAX, [(f"L^-1 (M nominal + m+ M_p) L^-T, corner {k}",
                                            relative(mc, e)) for k, e in enumerate(models.upper())])
     velocity = velocity_specs(models)
     for key, vs in velocity.items():  # the C family (rctcert.prove.ctargets)

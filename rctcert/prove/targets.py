@@ -22,6 +22,7 @@ by pinocchio's inertia sum, in floating point: model.py's caveat about constants
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections.abc import Sequence
 
@@ -34,7 +35,7 @@ from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import crba
-from rctcert.prove.pencil import PencilSpec
+from rctcert.prove.pencil import PencilSpec, liftable
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
 
@@ -156,6 +157,20 @@ class Models:
         if inertia == "diagonal":
             return ca.diag(ca.diag(self.nominal))
         return None
+
+    @functools.cached_property
+    def pencil(self) -> PencilSpec | None:
+        """κ_relax's generalised eigenvalue problem λ_max(M_c⁻¹ M_up), built once.
+
+        None for a constant controller, or where its graphs do not lift
+        (:mod:`rctcert.prove.pencil`).
+        """
+        mc = self.controller()
+        if mc is None:
+            return None
+        pencil = PencilSpec.of("M_c^-1 (M nominal + m+ M_p)", self.q, mc, self.upper(),
+                               self.revolute)
+        return pencil if liftable(pencil) else None
 
     def velocity_vertices(self) -> np.ndarray:
         """The velocity box's vertices up to sign (P, n; rad/s or m/s), as the engine's."""

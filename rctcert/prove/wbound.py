@@ -117,7 +117,7 @@ class WSpec:
         sigma_floor: A proven lower bound of the sigma members' worst λ_min over the whole
             region (kg·m², before ``sigma_factor``; 0 for none): each cell's certified
             λ_min is raised to it. The σ search's bound, once it has run
-            (:func:`rctcert.prove.proofset.with_sigma_floor`), so that the cells of ‖w‖
+            (:func:`rctcert.prove.proofset.with_floor`), so that the cells of ‖w‖
             need not each be small enough to prove σ positive on their own.
 
     """
