@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from rctcert.prove import intervals as iv
-from rctcert.prove.eig import U, lambda_min_point
+from rctcert.prove.eig import U, certified_psd, lambda_min_point
 
 CORIOLIS = "coriolis"
 """C(q, v) = Σ_k v_k Γ_k(q), Γ the Christoffel symbols of M (kg·m²/s)."""
@@ -145,6 +145,60 @@ def point_norm_upper(a: np.ndarray, *, symmetric: bool) -> np.ndarray:
     return -lambda_min_point(-big, guess=-sigma)
 
 
+GRAM_MARGINS = (1e-3, 4e-3, 1.6e-2, 6.4e-2, 0.25)
+"""Relative margins over the power-iteration estimate of λ_max(AᵀA) tried in turn by
+:func:`gram_norm_upper` (a matrix none certifies takes :func:`point_norm_upper`)."""
+GRAM_ITERATIONS = 12
+"""Power iterations on AᵀA for that estimate (only the tightness depends on it)."""
+
+
+def gram_norm_upper(a: np.ndarray) -> np.ndarray:
+    """Certified upper bound of ‖A‖₂ for float matrices ``a`` (..., n, n), cheaply.
+
+    With G = AᵀA and Ĝ its floating-point product (upper triangle mirrored),
+    ``|G − Ĝ| ≤ E = γ_n |A|ᵀ|A|`` entrywise (Higham §3.5), so ``G ⪯ Ĝ + diag(E·1)``
+    (Gershgorin on the symmetric G − Ĝ). A t with ``t² I − Ĝ − diag(E·1) ⪰ 0``, certified
+    by one Cholesky (:func:`~rctcert.prove.eig.certified_psd`, its diagonal rounded down),
+    gives ‖A‖₂ ≤ t. t² is a power-iteration estimate of λ_max(Ĝ) times 1 + m for each
+    margin m of :data:`GRAM_MARGINS`; where none certifies, the embedding bound of
+    :func:`point_norm_upper` (an SVD and a 2n × 2n eigenvalue bound, ~8× the cost).
+    """
+    a = np.asarray(a, dtype=float)
+    lead, n = a.shape[:-2], a.shape[-1]
+    flat = a.reshape(-1, n, n)
+    finite = np.isfinite(flat).all(axis=(-1, -2))
+    flat = np.where(finite[:, None, None], flat, 0.0)
+    at = np.swapaxes(flat, -1, -2)
+    g = at @ flat
+    g = np.triu(g) + np.swapaxes(np.triu(g, 1), -1, -2)
+    ab = np.abs(flat)
+    # γ_n (1 + 2γ_n): the product's own rounding is inside _gamma's 10 % margin
+    err = iv.up(iv.up(np.swapaxes(ab, -1, -2) @ ab) * (_gamma(n) * (1.0 + 2.0 * _gamma(n)))
+                + TINY)
+    erow = iv.up(iv.up(err.sum(axis=-1) * (1.0 + _gamma(n))) + TINY)
+    x = np.sqrt(np.einsum("kij,kij->kj", flat, flat)) + 1e-300  # column norms: a start
+    for _ in range(GRAM_ITERATIONS):
+        x = np.einsum("kij,kj->ki", g, x)
+        x = x / np.maximum(np.abs(x).max(axis=-1, keepdims=True), 1e-300)
+    est = np.einsum("ki,kij,kj->k", x, g, x) / np.maximum(np.einsum("ki,ki->k", x, x), 1e-300)
+    est = np.maximum(est, 0.0)
+    out = np.full(flat.shape[0], np.inf)
+    todo = np.flatnonzero(finite)
+    ii = np.arange(n)
+    for margin in GRAM_MARGINS:
+        if not todo.size:
+            break
+        t2 = iv.up(est[todo] * (1.0 + margin) + TINY)
+        b = -g[todo]
+        b[:, ii, ii] = iv.down(iv.down(t2[:, None] - g[todo][:, ii, ii]) - erow[todo])
+        ok = certified_psd(b)
+        out[todo[ok]] = iv.up(np.sqrt(t2[ok]))
+        todo = todo[~ok]
+    if todo.size:
+        out[todo] = point_norm_upper(flat[todo], symmetric=False)
+    return out.reshape(lead)
+
+
 def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray:
     """Upper bound of ‖A‖₂ over every A in the interval matrices ``[lo, hi]`` (..., n, n).
 
@@ -167,5 +221,6 @@ def float_norms(a: np.ndarray) -> np.ndarray:
     return np.linalg.svd(a, compute_uv=False)[..., 0]
 
 
-__all__ = ["CORIOLIS", "KINDS", "MDOT", "MDOT_DIAGONAL", "apply", "float_norms", "mag_apply",
+__all__ = ["CORIOLIS", "KINDS", "MDOT", "MDOT_DIAGONAL", "apply", "float_norms", "gram_norm_upper",
+           "mag_apply",
            "norm_upper", "point_norm_upper", "radius_norm_upper"]

@@ -513,6 +513,20 @@ class LiftBounder:
         intersected with its transpose (the exact matrix is symmetric).
         """
         size, n = centre.shape[0], self.n
+        a_lo, a_hi = self.values(options, centre, radius)
+        a_lo = a_lo.reshape(size, -1, n, n)
+        a_hi = a_hi.reshape(size, -1, n, n)
+        return (np.maximum(a_lo, np.swapaxes(a_lo, -1, -2)),
+                np.minimum(a_hi, np.swapaxes(a_hi, -1, -2)))
+
+    def values(self, options: list[tuple[iv.Pair, np.ndarray]], centre: np.ndarray,
+               radius: np.ndarray) -> iv.Pair:
+        """The function's output enclosures (N, C, m) at every vertex combination.
+
+        m the output's size (column-major, as :class:`IntervalFunction` gives it); the
+        combinations as in :meth:`matrices`. Any output shape (a vector: gravity).
+        """
+        size, n = centre.shape[0], self.n
         counts = [o[0][0].shape[1] for o in options]
         combos = np.indices(counts).reshape(len(counts), -1).T  # (C, d)
         c_n = len(combos)
@@ -527,10 +541,7 @@ class LiftBounder:
             q_hi[:, :, j] = iv.up(centre[:, k] + radius[:, k])[:, None]
         [(a_lo, a_hi)] = self._fn((u_lo.reshape(-1, 4 * n), u_hi.reshape(-1, 4 * n)),
                                   (q_lo.reshape(-1, n), q_hi.reshape(-1, n)))
-        a_lo = a_lo.reshape(size, c_n, n, n)
-        a_hi = a_hi.reshape(size, c_n, n, n)
-        return (np.maximum(a_lo, np.swapaxes(a_lo, -1, -2)),
-                np.minimum(a_hi, np.swapaxes(a_hi, -1, -2)))
+        return a_lo.reshape(size, c_n, -1), a_hi.reshape(size, c_n, -1)
 
     def at(self, centre: np.ndarray) -> np.ndarray:
         """The function at the points ``centre`` (N, d; other joints at 0), floating point."""

@@ -67,7 +67,9 @@ from rctcert.prove.cell import CellBounds
 from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
+from rctcert.prove.lift import R_MAX
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
+from rctcert.prove.wlift import Lifted, LiftedTerms
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:
@@ -223,6 +225,11 @@ def _matvec(lo: np.ndarray, hi: np.ndarray, a: np.ndarray) -> iv.Pair:
     return iv.matmul(lo, hi, a, a)
 
 
+LIFT_DC_RADIUS = 0.3
+"""Widest cell half-width (rad) on which ΔC's norms are lifted too (6× the cost of the
+rest of the lifted bound on ur5; on wider cells the mean-value form of D is kept)."""
+
+
 class WFamily:
     """Per-cell upper bounds of W(q) (see the module docstring); the CellFamily interface.
 
@@ -250,6 +257,14 @@ class WFamily:
         parts += [self.energy.active] if self.energy is not None else []
         self.active = tuple(sorted(set().union(*parts)))
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
+        # The torque sums and P's energy metric at lifted vertex combinations, where every
+        # graph lifts (tighter on wide cells; the mean-value forms stay, the smaller kept).
+        self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,
+                                         spec.accel_weights, spec.gravity,
+                                         spec.gravity_weights, self.vertices, self.active,
+                                         self.revolute, dc=spec.dc,
+                                         qd_dot_norm=spec.qd_dot_norm)
+                       if self.energy is not None else None)
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}
@@ -349,7 +364,15 @@ class WFamily:
             g_b, g_v = iv.up(g_b + b), g_v + v
             shares.append((ct, b - v, s))
             gvecs.append((w, enc, mid))
-        num = iv.up(iv.up(iv.up(acc_b + iv.up(dc_b * qn)) + g_b) + self.spec.friction)
+        lifted: tuple[Lifted, np.ndarray] | None = None
+        sums = iv.up(iv.up(acc_b + g_b) + iv.up(dc_b * qn))  # S + ‖q̇_d‖ D, two sound forms
+        if self.lifted is not None:
+            lf, tm = self._lifted(centre, radius)
+            lifted = (lf, tm)
+            sums = np.minimum.reduce([sums, lf.total, iv.up(lf.torque + iv.up(
+                np.minimum(dc_b, lf.coriolis) * qn)), iv.up(iv.up(acc_b + g_b) + iv.up(
+                    np.minimum(dc_b, lf.coriolis) * qn))])
+        num = iv.up(sums + self.spec.friction)
         num_v = acc_v + dc_v * qn + g_v + self.spec.friction
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(sigma > 0, iv.up(num / np.where(sigma > 0, sigma, 1.0)), np.inf)
@@ -357,7 +380,7 @@ class WFamily:
             value = np.where(sigma_c > 0, num_v / sigma_c, -np.inf)
         if self.energy is not None:
             e_bound, e_value = self._energy(next(cols), centre, radius, sigma, dc_b, dc_v,
-                                            vecs, gvecs, dc_encs)
+                                            vecs, gvecs, dc_encs, lifted)
             bound, value = np.minimum(bound, e_bound), np.minimum(value, e_value)
         # Split heuristic: each factor's relative looseness spread over its joints' shares.
         loss_sigma = np.where(sigma > 0, (sigma_c - sigma) / np.maximum(sigma_c, 1e-300), 1.0)
@@ -371,17 +394,44 @@ class WFamily:
                           centre_min=np.full(size, -np.inf), centre_max=value,
                           rho=np.full(size, np.inf), split=split)
 
+    def _lifted(self, centre: np.ndarray, radius: np.ndarray) -> tuple[Lifted, np.ndarray]:
+        """The lifted bounds on the cells where they can pay, and the cells' T.
+
+        Cells whose every joint is wider than :data:`~rctcert.prove.lift.R_MAX` (no arc
+        gets a polytope, only its features' hull) get none (+inf / −inf: the mean-value
+        forms decide there); ΔC is lifted only on cells no wider than
+        :data:`LIFT_DC_RADIUS`.
+        """
+        assert self.lifted is not None
+        size = centre.shape[0]
+        tm = _congruence(self.lifted.energy.bounder.at(centre[:, self.lifted.energy.cols]))
+        inf = np.full(size, np.inf)
+        out = Lifted(inf, inf.copy(), inf.copy(), inf.copy(), inf.copy(), inf.copy(), -inf)
+        widest = radius.max(axis=1)
+        some = radius.min(axis=1) <= R_MAX  # at least one arc gets a polytope
+        for rows, dc in ((np.flatnonzero(widest <= LIFT_DC_RADIUS), True),
+                         (np.flatnonzero((widest > LIFT_DC_RADIUS) & some), False)):
+            if rows.size:
+                part = self.lifted(centre[rows], radius[rows], tm[rows], coriolis=dc)
+                for f in Lifted.__dataclass_fields__:
+                    getattr(out, f)[rows] = getattr(part, f)
+        return out, tm
+
     def _energy(self, ce: np.ndarray, centre: np.ndarray, radius: np.ndarray,
                 sigma: np.ndarray, dc_b: np.ndarray, dc_v: np.ndarray,
                 vecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
                 gvecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
-                dc_encs: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray]]
+                dc_encs: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray]],
+                lifted: tuple[Lifted, np.ndarray] | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The energy form's bound and centre value per cell (module docstring, form 2).
 
         ``sigma`` is the cell's certified σ (≤ f λmin P), ``dc_b``/``dc_v`` D's bound and
         centre value, ``vecs``/``gvecs`` per ΔM/Δg term its weight, enclosure and centre
-        value (from :meth:`_accel`, :meth:`_gravity`), ``dc_encs`` ΔC's (:meth:`_dc`).
+        value (from :meth:`_accel`, :meth:`_gravity`), ``dc_encs`` ΔC's (:meth:`_dc`),
+        ``lifted`` the :class:`~rctcert.prove.wlift.LiftedTerms` bounds and their T (then
+        the same T is used here, and of the two forms the smaller sums and the larger μ
+        are kept).
         """
         assert self.energy is not None
         n, size, f_down = self.n, centre.shape[0], self.spec.sigma_factor
@@ -400,11 +450,14 @@ class WFamily:
         p_c = mat(0.5 * c_lo + 0.5 * c_hi)
         lam, vec = np.linalg.eigh(0.5 * (p_c + np.swapaxes(p_c, 1, 2)))
         ok = lam[:, 0] > 0
-        tm = np.swapaxes(vec, 1, 2) / np.sqrt(np.where(lam > 0, lam, 1.0))[:, :, None]
+        tm = (np.swapaxes(vec, 1, 2) / np.sqrt(np.where(lam > 0, lam, 1.0))[:, :, None]
+              if lifted is None else lifted[1])
         tt = np.ascontiguousarray(np.swapaxes(tm, 1, 2))
         # μ ≤ λmin(T P(q) Tᵀ) over the cell, ‖T‖₂ ≤ tn (both certified).
         tp = iv.matmul(tm, tm, p_lo, p_hi)
         mu = lambda_min_lower(*iv.matmul(*tp, tt, tt))
+        if lifted is not None:
+            mu = np.maximum(np.where(np.isnan(mu), -np.inf, mu), lifted[0].mu)
         tn = iv.up(np.sqrt(np.maximum(lambda_max_upper(*iv.matmul(tt, tt, tm, tm)), 0.0)))
 
         def tnorm(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -427,8 +480,14 @@ class WFamily:
         f_v = np.linalg.norm(np.einsum("nij,jf->nif", tm, fv), axis=1).max(axis=1)
         qn, d = self.spec.qd_dot_norm, self.spec.disturbance
         dq = np.minimum(iv.up(tn * dc_b), dp_b)  # ≥ √μ sup‖ΔC‖ in P's energy norm
-        total = iv.up(iv.up(iv.up(a_b.max(axis=1) + iv.up(dq * qn)) + g_b)
-                      + iv.up(f_b + iv.up(tn * d)))
+        torque = iv.up(a_b.max(axis=1) + g_b)
+        sums = iv.up(torque + iv.up(dq * qn))  # S_T + ‖q̇_d‖ min(‖T‖ D, D_T)
+        if lifted is not None:
+            lf = lifted[0]
+            dq = np.minimum.reduce([dq, iv.up(tn * lf.coriolis), lf.coriolis_t])
+            sums = np.minimum.reduce([sums, lf.total_t,
+                                      iv.up(np.minimum(torque, lf.torque_t) + iv.up(dq * qn))])
+        total = iv.up(sums + iv.up(f_b + iv.up(tn * d)))
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             good = ok & (sigma > 0) & (mu > 0)
             prod = iv.down(iv.down(sigma * f_down) * np.where(good, mu, 1.0))
@@ -548,6 +607,19 @@ class WFamily:
     def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
         """``(−inf, W(q))``: the family interface's (inf side, sup side) at q."""
         return -np.inf, self.value(q)
+
+
+def _congruence(p: np.ndarray) -> np.ndarray:
+    """A float T (N, n, n) with T P Tᵀ ≈ I for symmetric P (N, n, n) (any T is sound).
+
+    From P's eigendecomposition where P ≻ 0 in floating point, eigenvalues below a
+    positive floor raised to it (the identity where P is not positive).
+    """
+    lam, vec = np.linalg.eigh(0.5 * (p + np.swapaxes(p, -1, -2)))
+    ok = lam[:, :1] > 0
+    lam = np.where(ok, np.maximum(lam, 1e-300), 1.0)
+    tm = np.swapaxes(vec, -1, -2) / np.sqrt(lam)[:, :, None]
+    return np.where(ok[:, :, None], tm, np.eye(p.shape[-1]))
 
 
 def _normalised(s: np.ndarray) -> np.ndarray:
