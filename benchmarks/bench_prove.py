@@ -2,7 +2,7 @@
 
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
                                      [--velocity-only | --w-only | --only SEARCH]
-                                     [--region-radius R]
+                                     [--region-radius R] [--floor S]
                                      [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
@@ -20,9 +20,10 @@ dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measur
 apart from the M family with which they share the budget in a full proof.
 
 ``--w-only`` runs only the ‖w‖ search (rctcert.prove.wtargets: the norm inequality with
-every factor on the same cell) with the whole budget; ``--only SEARCH`` any one search of
-the plan (``nominal_min`` is σ's, ``nominal_max`` ‖M‖'s, ...), also printing the time
-to a 20 % gap. ``--region-radius R`` replaces the
+every factor on the same cell) with the whole budget (``--floor S``: σ floored at S kg·m²,
+what σ's search proves first in a full proof; without it ur5's ‖w‖ stays unbounded);
+``--only SEARCH`` any one search of the plan (``nominal_min`` is σ's, ``nominal_max``
+‖M‖'s, ...), also printing the time to a 20 % gap. ``--region-radius R`` replaces the
 spec's region by q_centre ± R rad (a spec copy with ``[region] q_min, q_max``; the
 centre is the region's, the home pose 0 on ur5) to measure a smaller region.
 """
@@ -41,7 +42,7 @@ from rctcert.prove.constants import prove_constants
 from rctcert.prove.ctargets import velocity_specs
 from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.proofset import ConstantProof, plan
+from rctcert.prove.proofset import ConstantProof, plan, with_floor
 from rctcert.prove.targets import Models
 from rctcert.prove.velocity import VelocityFamily
 from rctcert.prove.wtargets import W_KEY
@@ -87,8 +88,13 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
                   + " / ".join(gap_at(p, c) for c in MILESTONES))
 
 
-def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None) -> None:
-    """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget."""
+def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None,
+         floor: float = 0.0) -> None:
+    """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget.
+
+    ``floor`` > 0: the ‖w‖ or κ_relax search floored at it (σ's or σ_c's proven bound, as
+    the full proof gives them; :func:`rctcert.prove.proofset.with_floor`).
+    """
     searches = plan(Models(problem))
     if key not in searches:
         why = (" (payload offset cube or too many q̈_d vertices: it stays sampled)"
@@ -96,7 +102,8 @@ def only(problem: Problem, key: str, budget: float, gap: float, workers: int | N
         print(f"  {key} is not searched for this spec{why}; the searches: "
               + ", ".join(searches))
         return
-    fam = build_family(searches[key].specs)
+    search = with_floor(searches[key], floor) if floor > 0 else searches[key]
+    fam = build_family(search.specs)
     with Evaluator({key: fam}, workers=workers) as ev:
         p = prove(fam, problem.q_min, problem.q_max, searches[key].quantity, gap=gap,
                   seconds=budget, mapper=ev.mapper(key))
@@ -132,6 +139,8 @@ def main() -> None:
     ap.add_argument("--only", default=None, metavar="SEARCH",
                     help="one search of the plan alone, e.g. nominal_min (σ)")
     ap.add_argument("--region-radius", type=float, default=None)
+    ap.add_argument("--floor", type=float, default=0.0,
+                    help="with --w-only or --only kappa_relax's key: its floor (kg·m²)")
     args = ap.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="bench_prove_"))
     for name in args.robots:
@@ -143,7 +152,7 @@ def main() -> None:
         if args.w_only or args.only:
             key = args.only or W_KEY
             print(f"{name}: the {key} search only, budget {args.budget:g} s")
-            only(problem, key, args.budget, args.gap, args.workers)
+            only(problem, key, args.budget, args.gap, args.workers, args.floor)
             continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
