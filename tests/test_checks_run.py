@@ -181,3 +181,18 @@ def test_refined_witnesses_are_checked(result: Result) -> None:
     assert rep.states is not None
     i = rep.states.origin.index("refined:kappa_life")
     np.testing.assert_array_equal(rep.states.q[i], [0.123, -0.456])
+
+
+def test_an_infinite_k1_is_reported_without_a_solve(result: Result) -> None:
+    """No finite k_1 (σ not proven positive): the frozen check says so, and solves nothing.
+
+    Solving at k_v = inf filled the run with numpy's invalid-value warnings.
+    """
+    inputs = result.check_inputs
+    k1 = replace(inputs.thresholds["k_1"], terms={"σ has no positive bound": float("inf")})
+    inf_inputs = replace(inputs, thresholds={**inputs.thresholds, "k_1": k1})
+    with np.errstate(all="raise"):  # any inf·0 or inf − inf in a solve would raise here
+        rep = run_checks(inf_inputs, kv=None, states=8, sdp=False)
+    at = rep.to_dict()["riccati_frozen"]["at_k_1"]
+    assert at["below_one"] is None and at["max_ratio"] is None
+    assert "not finite" in at["reason"]

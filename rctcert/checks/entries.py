@@ -167,7 +167,14 @@ def riccati_frozen_entry(st: States, mu: float, kv: float | None, names: tuple[s
     data = riccati.FrozenData.from_matrices(st.M, st.Mc, st.C, st.Cc, mu)
     k1 = float(result.thresholds["k_1"].value)
     k_frozen = float(result.thresholds["k_1_frozen"].value)
-    at_k1 = riccati.solve_frozen(data, k1)
+    if np.isfinite(k1):
+        at_k1 = riccati.solve_frozen(data, k1)
+        at_k_1: dict[str, Any] = {"max_ratio": _num(at_k1.ratio.max()),
+                                  "without_solution": int((~at_k1.exists).sum()),
+                                  "below_one": bool(np.all(at_k1.ratio < 1))}
+    else:  # no finite k_1 (σ or σ_c has no positive bound): no gain to solve at
+        at_k_1 = {"max_ratio": None, "without_solution": None, "below_one": None,
+                  "reason": "k_1 is not finite: there is no gain to solve at"}
     entry: dict[str, Any] = {
         "status": CheckStatus.INCONCLUSIVE,
         "role": ("evidence: with frozen coefficients Ṁ = 0, so Lemma 1's passivity step does "
@@ -183,9 +190,7 @@ def riccati_frozen_entry(st: States, mu: float, kv: float | None, names: tuple[s
         "residual_tol": riccati.RESIDUAL_TOL,
         "k_1": k1,
         "k_1_frozen": k_frozen,
-        "at_k_1": {"max_ratio": _num(at_k1.ratio.max()),
-                   "without_solution": int((~at_k1.exists).sum()),
-                   "below_one": bool(np.all(at_k1.ratio < 1))},
+        "at_k_1": at_k_1,
     }
     if kv is None:
         entry["reason"] = "no gain given (the ratio at k_1 is reported under at_k_1)"
