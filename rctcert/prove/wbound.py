@@ -365,13 +365,13 @@ class WFamily:
             shares.append((ct, b - v, s))
             gvecs.append((w, enc, mid))
         lifted: tuple[Lifted, np.ndarray] | None = None
-        sums = iv.up(iv.up(acc_b + g_b) + iv.up(dc_b * qn))  # S + ‖q̇_d‖ D, two sound forms
-        if self.lifted is not None:
+        torque = iv.up(acc_b + g_b)
+        sums = iv.up(torque + iv.up(dc_b * qn))  # S + ‖q̇_d‖ D
+        if self.lifted is not None:  # each piece the smaller of the two sound forms
             lf, tm = self._lifted(centre, radius)
             lifted = (lf, tm)
-            sums = np.minimum.reduce([sums, lf.total, iv.up(lf.torque + iv.up(
-                np.minimum(dc_b, lf.coriolis) * qn)), iv.up(iv.up(acc_b + g_b) + iv.up(
-                    np.minimum(dc_b, lf.coriolis) * qn))])
+            sums = np.minimum(lf.total, iv.up(np.minimum(torque, lf.torque) + iv.up(
+                np.minimum(dc_b, lf.coriolis) * qn)))
         num = iv.up(sums + self.spec.friction)
         num_v = acc_v + dc_v * qn + g_v + self.spec.friction
         with np.errstate(divide="ignore", invalid="ignore"):

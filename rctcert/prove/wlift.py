@@ -103,12 +103,16 @@ def float_times(a: np.ndarray, mid: np.ndarray, rad: np.ndarray) -> iv.Pair:
     return a @ mid, _radius_product(np.abs(a), inner, k)
 
 
-def norm_up(mid: np.ndarray, rad: np.ndarray, axis: int) -> np.ndarray:
-    """A float ≥ the largest Euclidean norm (along ``axis``) of a vector in ``mid ± rad``."""
-    z = _up(np.abs(mid) + rad)
-    k = z.shape[axis]
+def _root_sum_squares_up(z: np.ndarray, axis: int | tuple[int, ...]) -> np.ndarray:
+    """A float ≥ ``sqrt(Σ z²)`` over ``axis`` for nonnegative z (every operation rounded up)."""
+    k = int(np.prod([z.shape[a] for a in np.atleast_1d(axis)]))
     total = _up(np.sum(_up(z * z), axis=axis) * (1.0 + 2.0 * _gamma(k)) + k * _ETA)
     return _up(np.sqrt(total))
+
+
+def norm_up(mid: np.ndarray, rad: np.ndarray, axis: int) -> np.ndarray:
+    """A float ≥ the largest Euclidean norm (along ``axis``) of a vector in ``mid ± rad``."""
+    return _root_sum_squares_up(_up(np.abs(mid) + rad), axis)
 
 
 def _lift(fn: ca.Function) -> Lift | None:
@@ -376,9 +380,7 @@ class LiftedTerms:
 
 def _frobenius_up(a: np.ndarray) -> np.ndarray:
     """A float ≥ ‖A‖_F ≥ ‖A‖₂ of matrices (…, n, k) (a radius: the cheap bound suffices)."""
-    k = a.shape[-1] * a.shape[-2]
-    return _up(np.sqrt(_up(np.sum(_up(a * a), axis=(-1, -2)) * (1.0 + 2.0 * _gamma(k))
-                           + k * _ETA)))
+    return _root_sum_squares_up(np.abs(a), (-1, -2))
 
 
 def _norm_estimate(a: np.ndarray) -> np.ndarray:
