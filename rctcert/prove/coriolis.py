@@ -222,5 +222,4 @@ def float_norms(a: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["CORIOLIS", "KINDS", "MDOT", "MDOT_DIAGONAL", "apply", "float_norms", "gram_norm_upper",
-           "mag_apply",
-           "norm_upper", "point_norm_upper", "radius_norm_upper"]
+           "mag_apply", "norm_upper", "point_norm_upper", "radius_norm_upper"]

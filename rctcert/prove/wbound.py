@@ -69,7 +69,7 @@ from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.lift import R_MAX
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
-from rctcert.prove.wlift import Lifted, LiftedTerms
+from rctcert.prove.wlift import Lifted, LiftedTerms, depends
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:
@@ -187,8 +187,7 @@ class VectorEnclosure:
         n = int(fn.nnz_in(0))
         q = ca.SX.sym("q", n)
         y = ca.reshape(fn(q), -1, 1)
-        dep = ca.Function("rct_dep", [q], [y]).which_depends("i0", ["o0"], 1, False)
-        self.active = tuple(i for i, d in enumerate(dep) if d)
+        self.active = depends(fn)
         self.n, self.size = n, int(y.shape[0])
         qa = ca.vertcat(*[q[i] for i in self.active]) if self.active else ca.SX(0, 1)
         value = ca.Function("rct_vec", [q], [y, ca.jacobian(y, qa)])
@@ -257,8 +256,8 @@ class WFamily:
         parts += [self.energy.active] if self.energy is not None else []
         self.active = tuple(sorted(set().union(*parts)))
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
-        # The torque sums and P's energy metric at lifted vertex combinations, where every
-        # graph lifts (tighter on wide cells; the mean-value forms stay, the smaller kept).
+        # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
+        # where every graph lifts (the mean-value forms stay, the smaller of each kept).
         self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,
                                          spec.accel_weights, spec.gravity,
                                          spec.gravity_weights, self.vertices, self.active,

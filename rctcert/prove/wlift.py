@@ -49,6 +49,7 @@ import numpy as np
 
 from rctcert.prove import coriolis as co
 from rctcert.prove import intervals as iv
+from rctcert.prove.eig import U
 from rctcert.prove.lift import LOWER_ALPHAS, Lift, LiftBounder, charged, lift_function
 from rctcert.prove.velocity import VelocitySpec
 
@@ -59,7 +60,6 @@ STEPS = 1
 """Power steps of the floating-point lower estimates of ‖A‖₂ that choose which ΔC norms are
 certified (ur5, 0.2 rad cells: one step leaves 5 % of the norms to certify, two 3.6 %,
 the largest column alone 35 %)."""
-_U = 2.0 ** -53
 _ETA = 2.0 ** -1074
 
 
@@ -78,7 +78,7 @@ def _up(x: np.ndarray) -> np.ndarray:
 
 def _gamma(k: int) -> float:
     """A float ≥ γ_k = k u / (1 − k u), with margin."""
-    return 1.01 * k * _U / (1.0 - k * _U)
+    return 1.01 * k * U / (1.0 - k * U)
 
 
 def _radius_product(x: np.ndarray, a: np.ndarray, k: int) -> np.ndarray:
@@ -118,15 +118,15 @@ def norm_up(mid: np.ndarray, rad: np.ndarray, axis: int) -> np.ndarray:
 def _lift(fn: ca.Function) -> Lift | None:
     """:func:`lift_function`, or for a graph of no joint (a constant term) itself on (u, q)."""
     lf = lift_function(fn)
-    if lf is not None or _depends(fn) or not fn.is_a("SXFunction"):
+    if lf is not None or depends(fn) or not fn.is_a("SXFunction"):
         return lf
     n = int(fn.nnz_in(0))
     q, u = ca.SX.sym("q", n), ca.SX.sym("u", 4 * n)
     return Lift(ca.Function(fn.name() + "_lifted", [u, q], [fn(q)]), (False,) * n, (False,) * n)
 
 
-def _depends(fn: ca.Function) -> tuple[int, ...]:
-    """The joints an SX function of q structurally depends on."""
+def depends(fn: ca.Function) -> tuple[int, ...]:
+    """The joints a function of q (one input, one output) structurally depends on."""
     return tuple(i for i, d in enumerate(fn.which_depends("i0", ["o0"], 1, False)) if d)
 
 
@@ -199,12 +199,12 @@ class LiftedTerms:
         n = int(energy.nnz_in(0))
         dc_fns = [m.function() for m in dc.models()] if dc is not None else []
         dc_w = list(dc.weights) if dc is not None else []
-        live = [k for k, f in enumerate(dc_fns) if _depends(f)]  # a constant M_m: ΔC_m = 0
+        live = [k for k, f in enumerate(dc_fns) if depends(f)]  # a constant M_m: ΔC_m = 0
         fns = [energy, *accel, *gravity, *(_derivatives(dc_fns[k], n) for k in live)]
         lifts = [_lift(f) for f in fns]
         if any(lf is None for lf in lifts):
             raise ValueError("a member of the ‖w‖ bound does not lift")
-        deps = [_depends(f) for f in fns]
+        deps = [depends(f) for f in fns]
         # A joint gets vertices only where every member that reaches it is affine in it.
         vertex = tuple(revolute[j] and all(lf.lifted[j] or j not in dep
                                            for lf, dep in zip(lifts, deps, strict=True)
@@ -409,4 +409,4 @@ def _square(flat: np.ndarray, n: int) -> np.ndarray:
     return np.swapaxes(flat.reshape(*flat.shape[:-1], n, n), -1, -2)
 
 
-__all__ = ["Lifted", "LiftedTerms", "float_times", "norm_up", "times_float"]
+__all__ = ["Lifted", "LiftedTerms", "depends", "float_times", "norm_up", "times_float"]
