@@ -86,15 +86,29 @@ def test_structural_reduction_and_periods() -> None:
             moved[j] += 0.7
             change = np.abs(pin.crba(robot.model, data, moved) - base).max()
             assert (change > 1e-6) if j in mm.active else (change < 1e-12)
+    # Half a turn: pinocchio's M repeats after π in the last joint only (its link's centre
+    # of mass is on the axis), and the graph says so (structurally).
+    for q in rng.uniform(lo, hi, (5, 6)):
+        base = pin.crba(robot.model, data, q).copy()
+        for j in mm.active:
+            moved = q.copy()
+            moved[j] += np.pi
+            change = np.abs(pin.crba(robot.model, data, moved) - base).max()
+            assert (change < 1e-12) if mm.half_turn[j] else (change > 1e-3)
+    assert [j for j in mm.active if mm.half_turn[j]] == [5]
     box_lo, box_hi = search_box(mm, lo, hi)
+    whole = search_box(mm, lo, hi, half_turns=False)
     flint = pytest.importorskip("flint")
     full = [j for j in mm.active  # the range covers a full turn, decided exactly
             if bool(flint.arb(float(hi[j])) - flint.arb(float(lo[j])) >= 2 * flint.arb.pi())]
     for k, j in enumerate(mm.active):
         if j in full:
-            assert (box_lo[k], box_hi[k]) == (-iv.PI_HI, iv.PI_HI)
+            assert (whole[0][k], whole[1][k]) == (-iv.PI_HI, iv.PI_HI)
+            half = (-iv.PI_HI / 2, iv.PI_HI / 2)
+            assert (box_lo[k], box_hi[k]) == (half if mm.half_turn[j] else (-iv.PI_HI, iv.PI_HI))
+            assert flint.arb(float(half[1])) - flint.arb(float(half[0])) >= flint.arb.pi()
         else:
-            assert (box_lo[k], box_hi[k]) == (lo[j], hi[j])
+            assert (box_lo[k], box_hi[k]) == (lo[j], hi[j]) == (whole[0][k], whole[1][k])
     assert full  # ur5's wrists turn ±2π
     _, planar, p_lo, p_hi = loaded("planar_2link")
     assert np.array_equal(search_box(planar, p_lo, p_hi)[0], p_lo[[1]])

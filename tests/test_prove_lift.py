@@ -53,6 +53,33 @@ def test_lift_refuses_what_is_not_affine_in_a_block() -> None:
     assert mixed is not None and mixed.raw[0] and not mixed.lifted[0] and mixed.lifted[1]
 
 
+def test_half_turns_are_read_from_the_graph() -> None:
+    """π-periodic exactly where the graph reaches a joint through its double angle only.
+
+    The claim is checked numerically too (f(q + π e_j) = f(q) in floating point); a
+    function that is π-periodic only by an identity (sin² q) is not claimed (the test is
+    structural, so it may miss one, never invent one).
+    """
+    q = ca.SX.sym("q", 4)
+    expr = ca.vertcat(ca.cos(2 * q[0]) * ca.sin(q[1]) + ca.sin(q[2] + q[2]),
+                      q[3] * ca.cos(2 * q[3]))
+    fn = ca.Function("f", [q], [expr])
+    assert lift.half_turns([fn], 4) == (True, False, True, False)  # q3 enters raw
+    rng = np.random.default_rng(3)
+    for x in rng.uniform(-3, 3, (20, 4)):
+        for j, claimed in enumerate(lift.half_turns([fn], 4)):
+            moved = x.copy()
+            moved[j] += np.pi
+            same = np.allclose(fn(moved).full(), fn(x).full(), rtol=0, atol=1e-12)
+            assert same or not claimed
+    square = ca.Function("g", [q], [ca.sin(q[0]) ** 2 + ca.cos(2 * q[1])])
+    assert lift.half_turns([square], 4) == (False, True, True, True)  # q2, q3: not reached
+    assert lift.half_turns([fn, square], 4) == (False, False, True, False)  # every function
+    not_lifted = ca.Function("h", [q], [ca.sin(q[0] + q[1]) + q[2]])  # no per-joint feature
+    assert lift.lift_function(not_lifted) is None
+    assert lift.half_turns([not_lifted], 4) == (False, False, False, True)
+
+
 def _in_hull_of_boxes(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Largest margin s with ``Σλ_j lo_j + s ≤ x ≤ Σλ_j hi_j − s`` (λ in the simplex).
 

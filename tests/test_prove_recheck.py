@@ -91,3 +91,25 @@ def test_inherited_bounds_are_rechecked_through_their_witness() -> None:
     shrunk[k] = leaf_hi[k] - 1e-6 * (leaf_hi[k] - leaf_lo[k])
     bad = recheck(mm, dataclasses.replace(p, witnesses=(w_lo, shrunk)), lo, hi)
     assert not bad.ok and f"leaf {k}: its witness cell" in " ".join(bad.problems)
+
+
+def test_a_proof_over_a_whole_turn_of_a_half_turn_joint_still_passes() -> None:
+    """ur5's M is π-periodic in q6: the search covers half a turn of it. A proof over the
+    whole turn (as written before that reduction) passes too; the half box with the
+    leaves of the whole one, or the whole box with the leaves of the half, does not."""
+    from rctcert.prove.model import mass_model
+
+    robot, mm, lo, hi = loaded("ur5")
+    half = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
+    assert half.domain[1][-1] < 1.6  # q6 over half a turn
+    old = mass_model(robot.model)
+    old.__dict__["half_turn"] = (False,) * old.n  # a model that does not know it
+    whole = prove(old, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
+    assert whole.domain[1][-1] > 3.1
+    for p in (half, whole):
+        r = recheck(mm, p, lo, hi)
+        assert r.ok, r.problems
+    mixed = dataclasses.replace(whole, domain=half.domain)
+    assert not recheck(mm, mixed, lo, hi).ok
+    mixed = dataclasses.replace(half, domain=whole.domain)
+    assert not recheck(mm, mixed, lo, hi).ok

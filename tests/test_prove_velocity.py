@@ -224,7 +224,8 @@ def test_a_tampered_velocity_leaf_fails_the_recheck(tmp_path) -> None:
 @pytest.mark.parametrize("key", [CC_KEY, MCDOT_KEY])
 def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key: str) -> None:
     """A budget-limited ur5 search: 2000 configurations drawn over the whole region (±2π:
-    the search covers one period), each moved into the searched box by whole turns, are
+    the search covers one period, half a turn in q6), each moved into the searched box by
+    whole periods, are
     never beyond their leaf's bound (the world-frame mirror, at every velocity vertex)."""
     from rctcert.prove.bnb import LAMBDA_MAX, prove
 
@@ -240,7 +241,8 @@ def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key
     act = list(proof.joints)
     x = q[:, act].copy()
     d_lo, d_hi = proof.domain
-    turn = 2 * np.pi
+    turn = np.where(np.array(fam.half_turn)[act], np.pi, 2 * np.pi)  # ur5's q6: half a turn
+    assert turn[-1] == np.pi and np.all(turn[:-1] == 2 * np.pi)
     x = np.where(x < d_lo, x + turn * np.ceil((d_lo - x) / turn), x)
     x = np.where(x > d_hi, x - turn * np.ceil((x - d_hi) / turn), x)
     assert np.all((x >= d_lo) & (x <= d_hi))

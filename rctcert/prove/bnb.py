@@ -3,7 +3,10 @@
 The search lives in the joints M depends on structurally (:attr:`MassModel.active`, read
 from the graph by CasADi's ``which_depends``); a revolute joint whose range covers a full
 turn is searched over one period only, since the model depends on it through sin and cos
-of q and 2q alone. Everything else is the certified per-cell bound of
+of q and 2q alone, and over half a turn where the graphs reach it through cos 2q and
+sin 2q only (:func:`~rctcert.prove.lift.half_turns`: ur5's last joint, whose link has its
+centre of mass on the axis; half the cells of every ur5 search, σ's to 5 % in 26 s
+instead of 47 s). Everything else is the certified per-cell bound of
 :mod:`rctcert.prove.cell`.
 
 At any time the search holds a partition of the box into leaf cells, each with a proven
@@ -98,19 +101,26 @@ class Proof:
     witnesses: tuple[np.ndarray, np.ndarray] | None = None
 
 
-def search_box(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray]:
+def search_box(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, *,
+               half_turns: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The box the search covers, in the active joints, with periods reduced.
 
     A revolute joint's range ``[lo, hi]`` with ``hi − lo ≥ 2π`` (checked with rounding
     against the float above π) becomes ``[−π⁺, π⁺]``, π⁺ the float above π: one full
-    period, which M repeats.
+    period, which M repeats. Where the searched functions are π-periodic in the joint
+    (``model.half_turn``, read from their graphs: :func:`~rctcert.prove.lift.half_turns`),
+    a range ``hi − lo ≥ π`` becomes ``[−π⁺/2, π⁺/2]``: half a turn, its period
+    (``half_turns`` False: not, the box of proofs written before rctcert used it).
     """
     act = list(model.active)
     lo = np.asarray(q_min, float)[act].copy()
     hi = np.asarray(q_max, float)[act].copy()
+    half = model.half_turn if half_turns else (False,) * len(model.revolute)
     for k, j in enumerate(act):
-        if model.revolute[j] and float(iv.down(np.array(hi[k] - lo[k]))) >= 2 * iv.PI_HI:
+        width = float(iv.down(np.array(hi[k] - lo[k])))
+        if model.revolute[j] and half[j] and width >= iv.PI_HI:
+            lo[k], hi[k] = -0.5 * iv.PI_HI, 0.5 * iv.PI_HI  # halving is exact
+        elif model.revolute[j] and width >= 2 * iv.PI_HI:
             lo[k], hi[k] = -iv.PI_HI, iv.PI_HI
     return lo, hi
 
@@ -362,11 +372,15 @@ def _value(family: CellFamily, sign: float, q: np.ndarray) -> float:
 
 def _into_region(model: CellFamily, point: np.ndarray, q_min: np.ndarray, q_max: np.ndarray
                  ) -> np.ndarray:
-    """The full configuration of an active-joint point, moved into [q_min, q_max]."""
+    """The full configuration of an active-joint point, moved into [q_min, q_max].
+
+    By whole turns (half turns in a joint the functions are π-periodic in), which leave
+    the value the same.
+    """
     q = np.array(q_min, dtype=float)
     q[list(model.active)] = point
-    turn = 2 * math.pi
     for j in model.active:
+        turn = math.pi if model.half_turn[j] else 2 * math.pi
         while q[j] < q_min[j]:
             q[j] += turn
         while q[j] > q_max[j]:

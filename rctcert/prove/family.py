@@ -40,6 +40,8 @@ class CellFamily(Protocol):
     n: int
     revolute: tuple[bool, ...]
     active: tuple[int, ...]
+    half_turn: tuple[bool, ...]
+    """Per joint, the quantity is π-periodic in it (:func:`~rctcert.prove.lift.half_turns`)."""
 
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
                  upper: bool = True) -> CellBounds:
@@ -108,6 +110,7 @@ class Family:
         self._cols = [np.array([self.active.index(j) for j in m.active], dtype=int)
                       for m in models]
         self._fns = [m.function() for m in models]
+        self.half_turn = tuple(all(m.half_turn[j] for m in models) for j in range(self.n))
 
     @classmethod
     def of(cls, specs: Sequence[MatrixSpec]) -> Family:

@@ -47,7 +47,7 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -126,12 +126,16 @@ class Lift:
         lifted: Per joint, A is affine in its feature block, which it reaches (and
             does not reach q_j itself): the joints whose arcs get a polytope.
         raw: Per joint, A reaches q_j itself (enters as an interval box).
+        half_turn: Per joint, A reaches neither q_j itself nor ``cos q_j, sin q_j``
+            (only ``cos 2q_j, sin 2q_j``, or nothing of joint j): then f is π-periodic in
+            q_j, exactly, since ``u_j(q_j + π)`` has the same double-angle entries.
 
     """
 
     function: ca.Function
     lifted: tuple[bool, ...]
     raw: tuple[bool, ...]
+    half_turn: tuple[bool, ...]
 
 
 _SX_UNARY: dict[int, Callable[[ca.SX], ca.SX]] = {
@@ -219,8 +223,32 @@ def lift_function(fn: ca.Function) -> Lift | None:
         lifted.append(bool(affine))
     if not any(lifted):
         return None
+    half = tuple(not (raw[j] or feat[4 * j] or feat[4 * j + 1]) for j in range(n))
     return Lift(ca.Function(fn.name() + "_lifted", [u, q], [out], {"cse": True}),
-                tuple(lifted), raw)
+                tuple(lifted), raw, half)
+
+
+def half_turns(functions: Sequence[ca.Function], n: int) -> tuple[bool, ...]:
+    """Per joint, whether every function of q (n) is π-periodic in it, read from its graph.
+
+    A function π-periodic in q_j: its lifted graph reaches q_j only through ``cos 2q_j,
+    sin 2q_j`` (:attr:`Lift.half_turn`: a body whose centre of mass is on the joint axis
+    and whose inertia is rotated by it enters M so, e.g. ur5's last link), or not at
+    all. A structural fact of the graph, never a numerical one; a function that does not
+    lift is π-periodic only in the joints it does not reach. The search covers half a
+    turn of such a joint (:func:`~rctcert.prove.bnb.search_box`); so do the velocity
+    constants (linear in ∂M, π-periodic with M) and ‖w‖ (its pieces each are).
+    """
+    out = (True,) * n
+    for fn in functions:
+        lf = lift_function(fn)
+        if lf is not None:
+            half = lf.half_turn
+        else:  # π-periodic where it does not reach the joint at all
+            reached = fn.which_depends(fn.name_in(0), [fn.name_out(0)], 1, False)
+            half = tuple(not r for r in reached)
+        out = tuple(a and b for a, b in zip(out, half, strict=True))
+    return out
 
 
 def features(q: np.ndarray) -> np.ndarray:

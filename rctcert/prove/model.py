@@ -28,6 +28,7 @@ graph is built. The result is checked against pinocchio's ``crba``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -36,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.dynamics.symbolic import _joints  # the mirror's reading of the pinocchio joints
+from rctcert.prove.lift import half_turns
 
 Vec = list[ca.SX]  # three SX scalars
 Sym = dict[tuple[int, int], ca.SX]  # a symmetric 3x3 matrix by (row, col), row <= col
@@ -257,6 +259,11 @@ class MassModel:
     def active(self) -> tuple[int, ...]:
         """Indices of the joints M depends on."""
         return tuple(i for i, d in enumerate(self.depends) if d)
+
+    @functools.cached_property
+    def half_turn(self) -> tuple[bool, ...]:
+        """Per joint, M is π-periodic in it (read from the graph: :func:`half_turns`)."""
+        return half_turns([self.function()], self.n)
 
     def upper(self) -> ca.SX:
         """The upper triangle of M, row by row, as a column of n(n+1)/2 entries."""

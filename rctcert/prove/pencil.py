@@ -48,7 +48,14 @@ from rctcert.prove.cell import CellBounds
 from rctcert.prove.corners import diagonal_charge
 from rctcert.prove.eig import certified_psd, lambda_min_lower
 from rctcert.prove.family import MatrixSpec
-from rctcert.prove.lift import LOWER_ALPHAS, UPPER_ALPHAS, LiftBounder, charged, lift_function
+from rctcert.prove.lift import (
+    LOWER_ALPHAS,
+    UPPER_ALPHAS,
+    LiftBounder,
+    charged,
+    half_turns,
+    lift_function,
+)
 from rctcert.prove.model import MassModel
 
 TOP = 8
@@ -150,6 +157,7 @@ class PencilFamily:
         self._bounders = [LiftBounder(lf, self.active, self.revolute, vertex=vertex)
                           for lf in lifts if lf is not None]
         self._fns = [m.function() for m in models]
+        self.half_turn = half_turns(self._fns, self.n)
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}

@@ -5,7 +5,9 @@ A :class:`~rctcert.prove.bnb.Proof` keeps its final partition of the searched bo
 
 1. the joints and the box: the model's structurally active joints (recomputed from the
    graph) are the proof's, and the box is the one :func:`~rctcert.prove.bnb.search_box`
-   derives from the region (period reduction included);
+   derives from the region (period reduction included: a whole turn of a revolute joint
+   whose range covers one, half a turn where the graphs prove M π-periodic in it; a
+   whole turn there, as proofs written before that reduction have it, passes too);
 2. the tiling: the leaves tile the box exactly. Every split of the search cuts a box at
    the float ``½lo + ½hi`` of one joint, so the box is either a single leaf, equal to it,
    or is cut at that float on some joint with no leaf straddling the cut, and both halves
@@ -125,7 +127,12 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     if tuple(family.active) != tuple(proof.joints):
         problems.append(f"the proof is over joints {list(proof.joints)} but M depends on "
                         f"joints {list(family.active)}")
-    lo, hi = search_box(family, q_min, q_max)
+    # The box the search covers, or the one it covered before half turns were reduced
+    # (that proof's leaves cover a whole turn of such a joint, which holds as well).
+    searched = [search_box(family, q_min, q_max, half_turns=h) for h in (True, False)]
+    lo, hi = next(((a, b) for a, b in searched if len(a) == len(proof.domain[0])
+                   and np.array_equal(a, proof.domain[0]) and np.array_equal(b, proof.domain[1])),
+                  searched[0])
     if len(lo) != len(proof.domain[0]) or not (
             np.array_equal(lo, proof.domain[0]) and np.array_equal(hi, proof.domain[1])):
         problems.append(f"the proof's box {proof.domain[0].tolist()} .. "

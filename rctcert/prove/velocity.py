@@ -40,6 +40,7 @@ from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounds
 from rctcert.prove.derivs import Pieces, TermEnclosure
 from rctcert.prove.family import MatrixSpec
+from rctcert.prove.lift import half_turns
 from rctcert.prove.model import MassModel
 from rctcert.prove.vcorners import CORNER_RADIUS, TOP_VERTICES, corner_bound
 
@@ -125,6 +126,8 @@ class VelocityFamily:
         self._cols = [np.array([self.active.index(j) for j in t.active], dtype=int)
                       for t in self.terms]
         self._signs = [sign_patterns(t.d) for t in self.terms]
+        # ∂M_m of a π-periodic M_m is π-periodic, and so is F.
+        self.half_turn = half_turns(spec.functions, self.n)
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}

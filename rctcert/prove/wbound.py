@@ -67,7 +67,7 @@ from rctcert.prove.cell import CellBounds
 from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
-from rctcert.prove.lift import R_MAX
+from rctcert.prove.lift import R_MAX, half_turns
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
 from rctcert.prove.wlift import Lifted, LiftedTerms, depends
 
@@ -256,6 +256,10 @@ class WFamily:
         parts += [self.energy.active] if self.energy is not None else []
         self.active = tuple(sorted(set().union(*parts)))
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
+        # W(q) reaches q only through these graphs (and ∂M_m of the ΔC terms).
+        self.half_turn = half_turns([s.function for s in spec.sigma] + list(
+            spec.dc.functions if spec.dc is not None else ()) + [*spec.accel, *spec.gravity],
+            self.n)
         # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
         # where every graph lifts (the mean-value forms stay, the smaller of each kept).
         self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,

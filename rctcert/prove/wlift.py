@@ -122,7 +122,8 @@ def _lift(fn: ca.Function) -> Lift | None:
         return lf
     n = int(fn.nnz_in(0))
     q, u = ca.SX.sym("q", n), ca.SX.sym("u", 4 * n)
-    return Lift(ca.Function(fn.name() + "_lifted", [u, q], [fn(q)]), (False,) * n, (False,) * n)
+    return Lift(ca.Function(fn.name() + "_lifted", [u, q], [fn(q)]), (False,) * n, (False,) * n,
+                (True,) * n)
 
 
 def depends(fn: ca.Function) -> tuple[int, ...]:
