@@ -15,7 +15,7 @@ import pytest
 from rctcert.problem import resolve
 from rctcert.prove.artefact import recheck
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, PROVEN, BranchAndBound
-from rctcert.prove.constants import Budget, eta, need, prove_constants, schedule
+from rctcert.prove.constants import INF_WEIGHT, Budget, eta, need, prove_constants, schedule
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY
 from rctcert.prove.families import build_family
 from rctcert.prove.proofset import ProofSet, ProofStatus, plan
@@ -195,6 +195,18 @@ def test_schedule_gives_a_finished_share_to_the_open_search() -> None:
     assert easy.status == PROVEN and not easy.open and hard.open
     assert easy.cells + hard.cells >= 1500 and hard.cells > 1500 - easy.cells - 64
     assert hard.cells > 2 * easy.cells  # it had the larger gap all along
+
+
+def test_schedule_serves_in_proportion_to_the_weights() -> None:
+    """Two open searches on their plateaus: the one of weight 2 gets twice the cells
+    (within a slice: 2·batch cells), and an inf search has that weight in a proof."""
+    a, b = run("coriolis_max"), run("mcdot_max")
+    schedule({"a": a, "b": b}, Budget(seconds=None, cells=3000), by_time=False,
+             weights={"a": 2.0})
+    assert a.open and b.open
+    assert abs(a.cells - 2 * b.cells) <= 2 * 64 + 2
+    assert need(a, by_time=False, weight=2.0)[1] == -a.cells / 2.0
+    assert INF_WEIGHT > 1.0
 
 
 def same(a: ProofSet, b: ProofSet) -> None:

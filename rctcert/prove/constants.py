@@ -74,10 +74,18 @@ generalised eigenvalue (its M_c is floored at σ_c's proven bound, and it only h
 improve on the product ‖M‖·‖M_c⁻¹‖ of the first searches, its ceiling) and ‖w‖ (its σ
 floor)."""
 WEIGHTS = {RELAX_KEY: 2.0}
-"""Budget weights (1 for the others): a stage gets its searches' weighted share of what
-is left, and what it leaves goes to the next. κ_relax multiplies every term of k_relax,
-and on ur5 its search falls from the product (459) to 6.7 in 100 s, most of it in the
-last 15 s; an even share (75 s of 600 s) left the product."""
+"""Budget weights (1 for the others, :data:`INF_WEIGHT` for a search of an inf): a stage
+gets its searches' weighted share of what is left, and what it leaves goes to the next;
+within a stage a search is served in proportion to its weight (:func:`need`). κ_relax
+multiplies every term of k_relax, and on ur5 its search falls from the product (459) to
+6.7 in 100 s, most of it in the last 15 s; an even share (75 s of 600 s) left the
+product."""
+INF_WEIGHT = 2.0
+"""The weight of a search of an inf (σ, σ_c): its bound enters every threshold as 1/σ and
+floors κ_relax's and ‖w‖'s searches, and it falls off a cliff at the end (every cell
+must be fine; ur5's stays at 62 % from 16 000 to 21 000 cells, then reaches 5 % at
+26 600), so the recent-rate rule does not see it coming. On ur5 it needs 26 s of its
+own to reach 5 %; with an even share of 120 s it had 15 s and stayed at 62 %."""
 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
@@ -102,7 +110,8 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     done: dict[str, Search] = {}
     late = [k for k in LATE if k in searches]
     stages = [[k for k in searches if k not in late]] + [[k] for k in late]
-    weight = {k: WEIGHTS.get(k, 1.0) for k in searches}
+    weight = {k: WEIGHTS.get(k, INF_WEIGHT if s.quantity == LAMBDA_MIN else 1.0)
+              for k, s in searches.items()}
     where = ""
     spent_cells = 0
     ceilings: dict[str, float] = {}
@@ -126,7 +135,8 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
                                       searches[k].quantity, gap=gap, mapper=ev.mapper(k),
                                       ceiling=ceilings.get(k))
                     for k in stage}
-            schedule(runs, budget, by_time=seconds is not None, progress=progress)
+            schedule(runs, budget, by_time=seconds is not None, progress=progress,
+                     weights=weight)
         for k in stage:
             s = searches[k]
             done[k] = Search(k, s.quantity, s.specs, s.digest, runs[k].result())
@@ -135,25 +145,25 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
                     meta=_meta(problem, models, gap, where))
 
 
-def need(run: BranchAndBound, *, by_time: bool) -> tuple[int, float]:
+def need(run: BranchAndBound, *, by_time: bool, weight: float = 1.0) -> tuple[int, float]:
     """How much a search needs the next slice; the scheduler takes the max.
 
-    * ``(2, −spent)`` while its bound leaves the constant unbounded (an inf at or below
-      0, a gap that is not finite even under its ceiling);
+    * ``(2, −spent/weight)`` while its bound leaves the constant unbounded (an inf at or
+      below 0, a gap that is not finite even under its ceiling);
     * ``(1, −eta)`` while it is about to finish: at the rate at which log(1 + gap) fell
       over its last :data:`WINDOW` of its time, it reaches its target within
       :data:`FINISH` of the time it has had (:func:`eta`);
-    * otherwise ``(0, −spent)``: the least served first.
+    * otherwise ``(0, −spent/weight)``: the least served for its weight first.
 
     ``spent`` and ``eta`` are in its own seconds (``by_time``) or cells.
     """
     spent = max(run.seconds if by_time else float(run.cells), 1e-9)
     if not np.isfinite(run.gap) or (run.quantity == LAMBDA_MIN and run.upper >= 0):
-        return 2, -spent
+        return 2, -spent / weight
     left = eta(run, by_time=by_time)
     if left <= FINISH * spent:
         return 1, -left
-    return 0, -spent
+    return 0, -spent / weight
 
 
 WINDOW = 0.25
@@ -197,15 +207,17 @@ class Budget:
 
 
 def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: bool,
-              progress: ProgressFn | None = None) -> None:
+              progress: ProgressFn | None = None,
+              weights: Mapping[str, float] | None = None) -> None:
     """Run the searches of a stage in slices, each slice to the one that needs it most.
 
     A search whose bound leaves a constant unbounded (an inf at or below 0, which makes
     1/σ and every threshold built on it infinite; a gap not finite even under its
     ceiling) goes first, the least served of them first. Then a search about to reach its
     target at its recent rate (:func:`need`), so that it finishes and leaves the rest
-    to the others; otherwise the least served one: the open searches share the time
-    evenly, and what a finished one leaves goes to all the others. Two rules measured
+    to the others; otherwise the least served one for its weight (``weights``, 1 by
+    default): the open searches share the time in proportion to their weights, and what
+    a finished one leaves goes to all the others. Two rules measured
     against it on ur5 (8 searches): the largest gap first (time in proportion to
     log(1 + gap)) left σ at 14 % and ‖M‖ at 7.5 % after 600 s, with 202 s on ‖ΔC‖ at
     56 %; the soonest to finish first, with a floor of half an even share, left ‖M_c‖ on
@@ -227,7 +239,9 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
         if not live or (budget.seconds is not None and used() >= budget.seconds) or (
                 budget.cells is not None and sum(r.cells for r in runs.values()) >= budget.cells):
             return
-        key = max(live, key=lambda k: (*need(runs[k], by_time=by_time), -order.index(k)))
+        key = max(live, key=lambda k: (*need(runs[k], by_time=by_time,
+                                             weight=weights.get(k, 1.0) if weights else 1.0),
+                                        -order.index(k)))
         runs[key].run(batches=SLICE_BATCHES)
         if progress is not None:
             closed = sum(not r.open for r in runs.values())
