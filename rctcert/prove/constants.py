@@ -74,18 +74,20 @@ generalised eigenvalue (its M_c is floored at σ_c's proven bound, and it only h
 improve on the product ‖M‖·‖M_c⁻¹‖ of the first searches, its ceiling) and ‖w‖ (its σ
 floor)."""
 WEIGHTS = {RELAX_KEY: 2.0}
-"""Budget weights (1 for the others, :data:`INF_WEIGHT` for a search of an inf): a stage
-gets its searches' weighted share of what is left, and what it leaves goes to the next;
-within a stage a search is served in proportion to its weight (:func:`need`). κ_relax
-multiplies every term of k_relax, and on ur5 its search falls from the product (459) to
-6.7 in 100 s, most of it in the last 15 s; an even share (75 s of 600 s) left the
-product."""
+"""Budget weights (1 for the others): a stage gets its searches' weighted share of what
+is left, and what it leaves goes to the next. κ_relax multiplies every term of k_relax,
+and on ur5 its search falls from the product (459) to 6.7 in 100 s, most of it in the
+last 15 s; an even share (75 s of 600 s) left the product."""
 INF_WEIGHT = 2.0
-"""The weight of a search of an inf (σ, σ_c): its bound enters every threshold as 1/σ and
-floors κ_relax's and ‖w‖'s searches, and it falls off a cliff at the end (every cell
-must be fine; ur5's stays at 62 % from 16 000 to 21 000 cells, then reaches 5 % at
-26 600), so the recent-rate rule does not see it coming. On ur5 it needs 26 s of its
-own to reach 5 %; with an even share of 120 s it had 15 s and stayed at 62 %."""
+"""Within its stage, a search of an inf (σ, σ_c) is served in proportion to this weight
+(the others to 1, :func:`need`): its bound enters every threshold as 1/σ and floors
+κ_relax's and ‖w‖'s searches, and it falls off a cliff at the end (every cell must be
+fine; ur5's stays at 62 % from 16 000 to 21 000 cells, then reaches 5 % at 26 600), so
+the recent-rate rule does not see it coming. On ur5 it needs 26 s of its own to reach
+5 %; with an even share of 120 s it had 15 s and stayed at 62 %. It does not weigh in
+the stages' budgets: counted there too, it gave the first stage's velocity searches 20 s
+more of a 600 s proof, taken from ‖w‖'s (50 s instead of 65: ‖w‖ 10 490 instead of
+8 464, k_relax 4.2e6 instead of 3.4e6)."""
 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
@@ -110,8 +112,9 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
     done: dict[str, Search] = {}
     late = [k for k in LATE if k in searches]
     stages = [[k for k in searches if k not in late]] + [[k] for k in late]
-    weight = {k: WEIGHTS.get(k, INF_WEIGHT if s.quantity == LAMBDA_MIN else 1.0)
-              for k, s in searches.items()}
+    weight = {k: WEIGHTS.get(k, 1.0) for k in searches}  # of the stages' budgets
+    serve = {k: INF_WEIGHT if s.quantity == LAMBDA_MIN else weight[k]  # within a stage
+             for k, s in searches.items()}
     where = ""
     spent_cells = 0
     ceilings: dict[str, float] = {}
@@ -136,7 +139,7 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
                                       ceiling=ceilings.get(k))
                     for k in stage}
             schedule(runs, budget, by_time=seconds is not None, progress=progress,
-                     weights=weight)
+                     weights=serve)
         for k in stage:
             s = searches[k]
             done[k] = Search(k, s.quantity, s.specs, s.digest, runs[k].result())
