@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+import math
 
 import closed_form as cf
 import numpy as np
@@ -179,6 +180,11 @@ def test_norm_bounds_against_brute_force_on_random_interval_matrices() -> None:
         pt = co.point_norm_upper(mid, symmetric=symmetric)
         ref = np.linalg.norm(mid, ord=2, axis=(1, 2))
         assert np.all(pt >= ref) and np.all(pt <= ref * (1 + 1e-12))
+        # norm_upper's point part certifies √(1 + m) above an estimate ≤ the norm, m at
+        # most NORM_MARGINS' last (then the embedding): within 0.8 % of the float norm
+        point = co.norm_upper(mid, mid, symmetric=symmetric)
+        top = math.sqrt(1 + co.NORM_MARGINS[-1]) * (1 + 1e-12)
+        assert np.all(point >= ref) and np.all(point <= ref * top)
 
 
 def test_velocity_specs_follow_the_controller(tmp_path) -> None:

@@ -152,7 +152,7 @@ GRAM_ITERATIONS = 12
 """Power iterations on AᵀA for that estimate (only the tightness depends on it)."""
 
 
-def gram_norm_upper(a: np.ndarray) -> np.ndarray:
+def gram_norm_upper(a: np.ndarray, margins: tuple[float, ...] = GRAM_MARGINS) -> np.ndarray:
     """Certified upper bound of ‖A‖₂ for float matrices ``a`` (..., n, n), cheaply.
 
     With G = AᵀA and Ĝ its floating-point product (upper triangle mirrored),
@@ -160,8 +160,9 @@ def gram_norm_upper(a: np.ndarray) -> np.ndarray:
     (Gershgorin on the symmetric G − Ĝ). A t with ``t² I − Ĝ − diag(E·1) ⪰ 0``, certified
     by one Cholesky (:func:`~rctcert.prove.eig.certified_psd`, its diagonal rounded down),
     gives ‖A‖₂ ≤ t. t² is a power-iteration estimate of λ_max(Ĝ) times 1 + m for each
-    margin m of :data:`GRAM_MARGINS`; where none certifies, the embedding bound of
-    :func:`point_norm_upper` (an SVD and a 2n × 2n eigenvalue bound, ~8× the cost).
+    margin m of ``margins`` (default :data:`GRAM_MARGINS`); where none certifies, the
+    embedding bound of :func:`point_norm_upper` (an SVD and a 2n × 2n eigenvalue bound,
+    ~8× the cost).
     """
     a = np.asarray(a, dtype=float)
     lead, n = a.shape[:-2], a.shape[-1]
@@ -185,7 +186,7 @@ def gram_norm_upper(a: np.ndarray) -> np.ndarray:
     out = np.full(flat.shape[0], np.inf)
     todo = np.flatnonzero(finite)
     ii = np.arange(n)
-    for margin in GRAM_MARGINS:
+    for margin in margins:
         if not todo.size:
             break
         t2 = iv.up(est[todo] * (1.0 + margin) + TINY)
@@ -197,6 +198,13 @@ def gram_norm_upper(a: np.ndarray) -> np.ndarray:
     if todo.size:
         out[todo] = point_norm_upper(flat[todo], symmetric=False)
     return out.reshape(lead)
+
+
+NORM_MARGINS = GRAM_MARGINS[:3]
+"""The margins :func:`norm_upper` tries before the embedding bound: at most 0.8 % above
+the norm (:data:`GRAM_MARGINS`' last two allow 3 % and 12 %). On 1 024 random ur5 cells
+(0.02–0.8 rad) the velocity bounds are at most 0.27 % above the embedding's, and 1.1×
+(‖Ṁ_c‖) to 1.45× (‖ΔC‖) cheaper a cell."""
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray:
@@ -212,8 +220,9 @@ def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray
         rad = iv.up(np.maximum(rad, np.swapaxes(rad, -1, -2)) + np.spacing(np.abs(mid_s)))
         mid = mid_s
     with np.errstate(invalid="ignore", over="ignore"):
-        out = iv.up(point_norm_upper(mid, symmetric=symmetric) + radius_norm_upper(rad))
+        out = iv.up(gram_norm_upper(mid, NORM_MARGINS) + radius_norm_upper(rad))
     return np.where(np.isnan(out), np.inf, out)
+
 
 
 def float_norms(a: np.ndarray) -> np.ndarray:
