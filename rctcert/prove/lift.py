@@ -514,15 +514,16 @@ class LiftBounder:
         out_lo, out_hi = np.empty((size, ell, 4)), np.empty((size, ell, 4))
         grid = np.array([grid_radius(float(x)) if x > 0 else 0.0 for x in r])
         done = np.zeros(size, dtype=bool)
-        for rg in np.unique(grid):
+        local_lo, local_hi = np.empty((size, ell, 4)), np.empty((size, ell, 4))
+        for rg in np.unique(grid):  # each cell's local polytope, then one rotation for all
             rows = grid == rg
             poly = arc_polytope(float(rg), self.tangents) if rg > 0 else None
             if poly is None:
                 continue
-            local = (np.broadcast_to(poly[0], (int(rows.sum()), ell, 4)),
-                     np.broadcast_to(poly[1], (int(rows.sum()), ell, 4)))
-            out_lo[rows], out_hi[rows] = _rotate(c[rows], local)
+            local_lo[rows], local_hi[rows] = poly
             done[rows] = True
+        if done.any():
+            out_lo[done], out_hi[done] = _rotate(c[done], (local_lo[done], local_hi[done]))
         if not done.all():  # too wide an arc: the hull, as every option
             h = _hull(lo[~done], hi[~done])
             out_lo[~done], out_hi[~done] = h[0][:, None], h[1][:, None]
