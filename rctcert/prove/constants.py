@@ -18,9 +18,8 @@ distinct search and derives every constant from the searches with outward roundi
 
 The budget (seconds and/or cells) is shared by a scheduler (:func:`schedule`): the
 searches run in slices of a batch: a search that leaves a constant unbounded (σ not yet
-positive) first, then one about to reach its target, otherwise the least served for
-its weight (a search of an inf counts double, :data:`INF_WEIGHT`), so what a finished
-search leaves goes to the ones still open. κ_relax's and ‖w‖'s searches
+positive) first, then one about to reach its target, otherwise the least served, so
+what a finished search leaves goes to the ones still open. κ_relax's and ‖w‖'s searches
 run after them, each in its own stage (:data:`LATE`, :data:`WEIGHTS`): their specs carry
 the proven σ_c and σ of the first stage as floors
 (:func:`~rctcert.prove.proofset.with_floors`), so their workers start after those
@@ -74,13 +73,11 @@ LATE = (RELAX_KEY, W_KEY)
 generalised eigenvalue (its M_c is floored at σ_c's proven bound, and it only has to
 improve on the product ‖M‖·‖M_c⁻¹‖ of the first searches, its ceiling) and ‖w‖ (its σ
 floor)."""
-WEIGHTS = {RELAX_KEY: 2.0, W_KEY: 2.0}
+WEIGHTS = {RELAX_KEY: 2.0}
 """Budget weights (1 for the others): a stage gets its searches' weighted share of what
 is left, and what it leaves goes to the next. κ_relax multiplies every term of k_relax,
 and on ur5 its search falls from the product (459) to 6.7 in 100 s, most of it in the
-last 15 s; an even share (75 s of 600 s) left the product. ‖w‖ is the other factor of
-k_relax's largest term (κ_relax α‖w‖√‖M_c‖), still falling when its 63 s of 600 ended
-(8 158 against 684 attained) while the M family was done in 40 s."""
+last 15 s; an even share (75 s of 600 s) left the product."""
 INF_WEIGHT = 2.0
 """Within its stage, a search of an inf (σ, σ_c) is served in proportion to this weight
 (the others to 1, :func:`need`): its bound enters every threshold as 1/σ and floors

@@ -224,6 +224,7 @@ def norm_upper(lo: np.ndarray, hi: np.ndarray, *, symmetric: bool) -> np.ndarray
     return np.where(np.isnan(out), np.inf, out)
 
 
+
 def float_norms(a: np.ndarray) -> np.ndarray:
     """‖A‖₂ in floating point (largest singular value) of (..., n, n); not a bound."""
     return np.linalg.svd(a, compute_uv=False)[..., 0]
