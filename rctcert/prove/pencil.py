@@ -53,7 +53,6 @@ from rctcert.prove.lift import (
     UPPER_ALPHAS,
     LiftBounder,
     charged,
-    half_turns,
     lift_function,
 )
 from rctcert.prove.model import MassModel
@@ -157,7 +156,8 @@ class PencilFamily:
         self._bounders = [LiftBounder(lf, self.active, self.revolute, vertex=vertex)
                           for lf in lifts if lf is not None]
         self._fns = [m.function() for m in models]
-        self.half_turn = half_turns(self._fns, self.n)
+        self.half_turn = tuple(all(lf.half_turn[j] for lf in lifts if lf is not None)
+                               for j in range(self.n))
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}

@@ -257,9 +257,9 @@ class WFamily:
         self.active = tuple(sorted(set().union(*parts)))
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
         # W(q) reaches q only through these graphs (and ∂M_m of the ΔC terms).
-        self.half_turn = half_turns([s.function for s in spec.sigma] + list(
-            spec.dc.functions if spec.dc is not None else ()) + [*spec.accel, *spec.gravity],
-            self.n)
+        halves = [self.sigma.half_turn, half_turns([*spec.accel, *spec.gravity], self.n)]
+        halves += [self.dc.half_turn] if self.dc is not None else []
+        self.half_turn = tuple(all(h[j] for h in halves) for j in range(self.n))
         # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
         # where every graph lifts (the mean-value forms stay, the smaller of each kept).
         self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,
