@@ -228,6 +228,12 @@ def lift_function(fn: ca.Function) -> Lift | None:
                 tuple(lifted), raw, half)
 
 
+def depends(fn: ca.Function) -> tuple[int, ...]:
+    """The joints a function of q (one input, one output) structurally depends on."""
+    reached = fn.which_depends(fn.name_in(0), [fn.name_out(0)], 1, False)
+    return tuple(i for i, d in enumerate(reached) if d)
+
+
 def half_turns(functions: Sequence[ca.Function], n: int) -> tuple[bool, ...]:
     """Per joint, whether every function of q (n) is π-periodic in it, read from its graph.
 
@@ -245,8 +251,8 @@ def half_turns(functions: Sequence[ca.Function], n: int) -> tuple[bool, ...]:
         if lf is not None:
             half = lf.half_turn
         else:  # π-periodic where it does not reach the joint at all
-            reached = fn.which_depends(fn.name_in(0), [fn.name_out(0)], 1, False)
-            half = tuple(not r for r in reached)
+            reached = depends(fn)
+            half = tuple(j not in reached for j in range(n))
         out = tuple(a and b for a, b in zip(out, half, strict=True))
     return out
 

@@ -130,11 +130,10 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     # The box the search covers, or the one it covered before half turns were reduced
     # (that proof's leaves cover a whole turn of such a joint, which holds as well).
     searched = [search_box(family, q_min, q_max, half_turns=h) for h in (True, False)]
-    lo, hi = next(((a, b) for a, b in searched if len(a) == len(proof.domain[0])
-                   and np.array_equal(a, proof.domain[0]) and np.array_equal(b, proof.domain[1])),
-                  searched[0])
-    if len(lo) != len(proof.domain[0]) or not (
-            np.array_equal(lo, proof.domain[0]) and np.array_equal(hi, proof.domain[1])):
+    same = [(a, b) for a, b in searched if len(a) == len(proof.domain[0])
+            and np.array_equal(a, proof.domain[0]) and np.array_equal(b, proof.domain[1])]
+    lo, hi = same[0] if same else searched[0]
+    if not same:
         problems.append(f"the proof's box {proof.domain[0].tolist()} .. "
                         f"{proof.domain[1].tolist()} is not the region's {lo.tolist()} .. "
                         f"{hi.tolist()}")

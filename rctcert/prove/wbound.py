@@ -67,9 +67,9 @@ from rctcert.prove.cell import CellBounds
 from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
-from rctcert.prove.lift import R_MAX, half_turns
+from rctcert.prove.lift import R_MAX, depends, half_turns
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
-from rctcert.prove.wlift import Lifted, LiftedTerms, depends
+from rctcert.prove.wlift import Lifted, LiftedTerms
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:

@@ -50,7 +50,14 @@ import numpy as np
 from rctcert.prove import coriolis as co
 from rctcert.prove import intervals as iv
 from rctcert.prove.eig import U
-from rctcert.prove.lift import LOWER_ALPHAS, Lift, LiftBounder, charged, lift_function
+from rctcert.prove.lift import (
+    LOWER_ALPHAS,
+    Lift,
+    LiftBounder,
+    charged,
+    depends,
+    lift_function,
+)
 from rctcert.prove.velocity import VelocitySpec
 
 CHUNK_VALUES = 2_000_000
@@ -124,11 +131,6 @@ def _lift(fn: ca.Function) -> Lift | None:
     q, u = ca.SX.sym("q", n), ca.SX.sym("u", 4 * n)
     return Lift(ca.Function(fn.name() + "_lifted", [u, q], [fn(q)]), (False,) * n, (False,) * n,
                 (True,) * n)
-
-
-def depends(fn: ca.Function) -> tuple[int, ...]:
-    """The joints a function of q (one input, one output) structurally depends on."""
-    return tuple(i for i, d in enumerate(fn.which_depends("i0", ["o0"], 1, False)) if d)
 
 
 @dataclass(frozen=True)
@@ -410,4 +412,4 @@ def _square(flat: np.ndarray, n: int) -> np.ndarray:
     return np.swapaxes(flat.reshape(*flat.shape[:-1], n, n), -1, -2)
 
 
-__all__ = ["Lifted", "LiftedTerms", "depends", "float_times", "norm_up", "times_float"]
+__all__ = ["Lifted", "LiftedTerms", "float_times", "norm_up", "times_float"]
