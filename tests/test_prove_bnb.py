@@ -96,8 +96,8 @@ def test_structural_reduction_and_periods() -> None:
             change = np.abs(pin.crba(robot.model, data, moved) - base).max()
             assert (change < 1e-12) if mm.half_turn[j] else (change > 1e-3)
     assert [j for j in mm.active if mm.half_turn[j]] == [5]
-    box_lo, box_hi = search_box(mm, lo, hi)
-    whole = search_box(mm, lo, hi, half_turns=False)
+    box_lo, box_hi = search_box(mm, lo, hi, symmetries=False)
+    whole = search_box(mm, lo, hi, half_turns=False, symmetries=False)
     flint = pytest.importorskip("flint")
     full = [j for j in mm.active  # the range covers a full turn, decided exactly
             if bool(flint.arb(float(hi[j])) - flint.arb(float(lo[j])) >= 2 * flint.arb.pi())]
@@ -111,7 +111,10 @@ def test_structural_reduction_and_periods() -> None:
             assert (box_lo[k], box_hi[k]) == (lo[j], hi[j]) == (whole[0][k], whole[1][k])
     assert full  # ur5's wrists turn ±2π
     _, planar, p_lo, p_hi = loaded("planar_2link")
-    assert np.array_equal(search_box(planar, p_lo, p_hi)[0], p_lo[[1]])
+    assert np.array_equal(search_box(planar, p_lo, p_hi, symmetries=False)[0], p_lo[[1]])
+    # M depends on q2 through cos q2 alone, and the range is ±2.5: q2 ↦ −q2 halves it
+    assert p_lo[1] == -p_hi[1]
+    assert np.array_equal(search_box(planar, p_lo, p_hi), (np.array([0.0]), p_hi[[1]]))
 
 
 def test_ur5_partial_proof_is_sound_and_leaves_cover() -> None:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
 from prove_support import loaded
 
-from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof, prove
+from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof, as_family, prove
 from rctcert.prove.recheck import recheck
 
 
@@ -71,7 +72,9 @@ def test_alterations_fail(ur5_proofs) -> None:
 def test_inherited_bounds_are_rechecked_through_their_witness() -> None:
     """Over ur5's whole box, wide children are often looser than their parent and keep the
     parent's bound: the recheck evaluates the parent, and a leaf cannot swap it away."""
-    _, mm, lo, hi = loaded("ur5")
+    _, model, lo, hi = loaded("ur5")
+    mm = as_family(model)
+    mm.__dict__["symmetries"] = ()  # the whole box (the symmetric domain's cells are smaller)
     p = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=700, batch=32)
     leaf_lo, leaf_hi, bound = p.leaves
     assert p.witnesses is not None
@@ -100,16 +103,25 @@ def test_a_proof_over_a_whole_turn_of_a_half_turn_joint_still_passes() -> None:
     from rctcert.prove.model import mass_model
 
     robot, mm, lo, hi = loaded("ur5")
-    half = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
+    reduced = prove(mm, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
+    assert reduced.symmetry and reduced.defect > 0  # ur5's symmetries (test_prove_symmetry)
+    plain = as_family(mass_model(robot.model))
+    plain.__dict__["symmetries"] = ()  # a family that does not know them
+    half = prove(plain, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
     assert half.domain[1][-1] < 1.6  # q6 over half a turn
+    assert not half.symmetry and half.defect == 0
     old = mass_model(robot.model)
-    old.__dict__["half_turn"] = (False,) * old.n  # a model that does not know it
-    whole = prove(old, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
+    old.__dict__["half_turn"] = (False,) * old.n  # nor the half turn
+    old_family = as_family(old)
+    old_family.__dict__["symmetries"] = ()
+    whole = prove(old_family, lo, hi, LAMBDA_MAX, gap=1e-3, max_cells=300, batch=32)
     assert whole.domain[1][-1] > 3.1
-    for p in (half, whole):
+    for p in (reduced, half, whole):
         r = recheck(mm, p, lo, hi)
         assert r.ok, r.problems
-    mixed = dataclasses.replace(whole, domain=half.domain)
-    assert not recheck(mm, mixed, lo, hi).ok
-    mixed = dataclasses.replace(half, domain=whole.domain)
-    assert not recheck(mm, mixed, lo, hi).ok
+    for a, b in itertools.permutations((reduced, half, whole), 2):
+        assert not recheck(mm, dataclasses.replace(a, domain=b.domain), lo, hi).ok
+    # the symmetries' defect is part of the bound: a proof that drops it fails
+    dropped = dataclasses.replace(reduced, bound=float(reduced.leaves[2].max()))
+    problems = recheck(mm, dropped, lo, hi).problems
+    assert any("defect" in m for m in problems), problems

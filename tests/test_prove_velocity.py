@@ -230,10 +230,11 @@ def test_a_tampered_velocity_leaf_fails_the_recheck(tmp_path) -> None:
 @pytest.mark.parametrize("key", [CC_KEY, MCDOT_KEY])
 def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key: str) -> None:
     """A budget-limited ur5 search: 2000 configurations drawn over the whole region (±2π:
-    the search covers one period, half a turn in q6), each moved into the searched box by
-    whole periods, are
-    never beyond their leaf's bound (the world-frame mirror, at every velocity vertex)."""
-    from rctcert.prove.bnb import LAMBDA_MAX, prove
+    the search covers one period, half a turn in q6, halved 8× by the symmetries), each
+    moved into the searched box by the symmetries and whole periods, are never beyond
+    their leaf's bound plus the symmetries' defect (the world-frame mirror, at every
+    velocity vertex, at the configuration drawn)."""
+    from rctcert.prove.bnb import LAMBDA_MAX, prove, search_domain
 
     p = problem("ur5")
     m = Models(p)
@@ -245,13 +246,13 @@ def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key
     rng = np.random.default_rng(11)
     q = rng.uniform(p.q_min, p.q_max, (2000, p.robot.dof))
     act = list(proof.joints)
-    x = q[:, act].copy()
+    reduction = search_domain(fam, p.q_min, p.q_max)
+    assert len(reduction.steps) == 3 and np.array_equal(reduction.lo, proof.domain[0])
+    assert reduction.periods[-1] == np.pi  # ur5's q6: half a turn
+    x = reduction.fold(q)[:, act]
     d_lo, d_hi = proof.domain
-    turn = np.where(np.array(fam.half_turn)[act], np.pi, 2 * np.pi)  # ur5's q6: half a turn
-    assert turn[-1] == np.pi and np.all(turn[:-1] == 2 * np.pi)
-    x = np.where(x < d_lo, x + turn * np.ceil((d_lo - x) / turn), x)
-    x = np.where(x > d_hi, x - turn * np.ceil((x - d_hi) / turn), x)
-    assert np.all((x >= d_lo) & (x <= d_hi))
+    assert np.all((x >= d_lo - 1e-12) & (x <= d_hi + 1e-12))
+    x = np.clip(x, d_lo, d_hi)
     inside = np.all((lo[None] <= x[:, None]) & (x[:, None] <= hi[None]), axis=2)
     leaf = np.argmax(inside, axis=1)
     assert inside[np.arange(len(x)), leaf].all()
@@ -260,5 +261,5 @@ def test_ur5_search_leaves_hold_at_random_configurations_of_the_whole_region(key
     tensor = christoffel(dm) if key == CC_KEY else dm
     a = np.einsum("bijk,pk->bpij", tensor, m.velocity_vertices())
     norms = np.linalg.norm(a, ord=2, axis=(-1, -2)).max(axis=1)
-    assert np.all(norms <= bound[leaf] * (1 + MIRROR_TOL))
+    assert np.all(norms <= (bound[leaf] + proof.defect) * (1 + MIRROR_TOL))
     assert norms.max() <= proof.bound * (1 + MIRROR_TOL)

@@ -39,6 +39,7 @@ from rctcert.prove import intervals as iv
 from rctcert.prove.cell import CellBounder, CellBounds
 from rctcert.prove.family import CellFamily, Family
 from rctcert.prove.model import MassModel
+from rctcert.prove.symmetry import Reduction, Symmetry, matrix_symmetries, reduce
 
 LAMBDA_MAX = "lambda_max"
 """sup over the box of the largest eigenvalue of M (= ‖M‖, kg·m²)."""
@@ -83,6 +84,9 @@ class Proof:
         witnesses: ``(lo, hi)`` per leaf of the cell whose evaluated bound the leaf
             keeps: the leaf itself, or the ancestor whose bound was tighter (a bound over
             a box holds on every box inside it); None for leaves that are all their own.
+        symmetry: The halvings of the box by proven symmetries, one line each
+            (:meth:`~rctcert.prove.symmetry.Reduction.describe`); empty when none.
+        defect: Their summed defect (kg·m²): ``bound`` is the leaves' worst plus it.
 
     """
 
@@ -99,30 +103,56 @@ class Proof:
     history: tuple[tuple[float, float, float, int], ...]
     leaves: tuple[np.ndarray, np.ndarray, np.ndarray]
     witnesses: tuple[np.ndarray, np.ndarray] | None = None
+    symmetry: tuple[str, ...] = ()
+    defect: float = 0.0
 
 
 def search_box(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, *,
-               half_turns: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """The box the search covers, in the active joints, with periods reduced.
+               half_turns: bool = True, symmetries: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The box the search covers, in the active joints: :func:`search_domain`'s."""
+    red = search_domain(model, q_min, q_max, half_turns=half_turns, symmetries=symmetries)
+    return red.lo, red.hi
+
+
+def search_domain(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, *,
+                  half_turns: bool = True, symmetries: bool = True) -> Reduction:
+    """The box the search covers, in the active joints, with periods and symmetries reduced.
 
     A revolute joint's range ``[lo, hi]`` with ``hi − lo ≥ 2π`` (checked with rounding
     against the float above π) becomes ``[−π⁺, π⁺]``, π⁺ the float above π: one full
     period, which M repeats. Where the searched functions are π-periodic in the joint
     (``model.half_turn``, read from their graphs: :func:`~rctcert.prove.lift.half_turns`),
     a range ``hi − lo ≥ π`` becomes ``[−π⁺/2, π⁺/2]``: half a turn, its period
-    (``half_turns`` False: not, the box of proofs written before rctcert used it).
+    (``half_turns`` False: not, the box of proofs written before rctcert used it). Then
+    the family's proven symmetries (``model.symmetries``,
+    :mod:`rctcert.prove.symmetry`; ``symmetries`` False: none, the box of proofs written
+    before) halve it where they can; the result's ``defect`` is what the bound over the
+    domain must add to hold over the box.
     """
     act = list(model.active)
     lo = np.asarray(q_min, float)[act].copy()
     hi = np.asarray(q_max, float)[act].copy()
     half = model.half_turn if half_turns else (False,) * len(model.revolute)
+    periods: list[int | None] = []
     for k, j in enumerate(act):
         width = float(iv.down(np.array(hi[k] - lo[k])))
         if model.revolute[j] and half[j] and width >= iv.PI_HI:
             lo[k], hi[k] = -0.5 * iv.PI_HI, 0.5 * iv.PI_HI  # halving is exact
+            periods.append(1)
         elif model.revolute[j] and width >= 2 * iv.PI_HI:
             lo[k], hi[k] = -iv.PI_HI, iv.PI_HI
-    return lo, hi
+            periods.append(2)
+        else:
+            periods.append(None)
+    maps = (model_symmetries(model) if symmetries else ())
+    return reduce(maps, act, lo, hi, periods)
+
+
+def model_symmetries(model: MassModel | CellFamily) -> tuple[Symmetry, ...]:
+    """The proven symmetries of what a search bounds (:mod:`rctcert.prove.symmetry`)."""
+    if isinstance(model, MassModel):
+        return matrix_symmetries([model.function()], model.revolute)
+    return tuple(model.symmetries)
 
 
 def as_family(model: MassModel | CellFamily, bounder: CellBounder | None = None
@@ -181,7 +211,9 @@ class BranchAndBound:
 
         self._run = mapper or sequential
         self.sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # an upper bound of f = sign·λ
-        self.lo, self.hi = search_box(family, q_min, q_max)
+        self.reduction = search_domain(family, q_min, q_max)
+        self.lo, self.hi = self.reduction.lo, self.reduction.hi
+        self.defect = self.reduction.defect  # what the domain's bound adds for the box
         d, cap = len(self.lo), 1024
         self._lows, self._highs = np.empty((cap, d)), np.empty((cap, d))
         self._score, self._share = np.empty(cap), np.empty((cap, d))
@@ -201,8 +233,13 @@ class BranchAndBound:
 
     @property
     def upper(self) -> float:
-        """The proven upper bound of sign·λ (max over the leaves)."""
-        return -self._heap[0][0]
+        """The proven upper bound of sign·λ over the box.
+
+        The max over the leaves (which tile the symmetry-reduced domain) plus the
+        symmetries' defect, rounded up.
+        """
+        top = -self._heap[0][0]
+        return top if self.defect == 0.0 else float(iv.up(np.array(top + self.defect)))
 
     @property
     def gap(self) -> float:
@@ -271,7 +308,8 @@ class BranchAndBound:
             history=tuple(self._history),
             leaves=(self._lows[live].copy(), self._highs[live].copy(),
                     sign * self._score[live]),
-            witnesses=(self._lows[wit], self._highs[wit]))
+            witnesses=(self._lows[wit], self._highs[wit]),
+            symmetry=tuple(self.reduction.describe()), defect=self.defect)
 
     def _check(self, elapsed: float) -> None:
         """Polish the attained value (every POLISH_EVERY checks), log, test the target."""

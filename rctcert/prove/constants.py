@@ -275,6 +275,12 @@ def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray |
          (0.0 if bound == 0 else np.inf))
     history = tuple((t, factor * b, factor * a, c) for s in rests[:1]
                     for t, b, a, c in s.result.history)
+    halved = [s.result for s in rests if s.result.symmetry]
+    if halved:
+        basis += (f" Symmetries proven from the graph cut the searched box "
+                  f"{'/'.join(str(2 ** len(r.symmetry)) for r in halved)}× "
+                  f"(rctcert.prove.symmetry); their defect, at most "
+                  f"{max(r.defect for r in halved):.2g}, is in the bound.")
     return ConstantProof(
         name=name, kind=kind, status=ProofStatus.PROVEN if ok else ProofStatus.BUDGET,
         bound=float(bound), attained=float(attained),

@@ -17,6 +17,7 @@ Units are those of the matrices (kg·m² for M; 1 for a ratio).
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ import numpy as np
 
 from rctcert.prove.cell import CellBounder, CellBounds
 from rctcert.prove.model import MassModel
+from rctcert.prove.symmetry import Symmetry, matrix_symmetries
 
 
 class CellFamily(Protocol):
@@ -42,6 +44,14 @@ class CellFamily(Protocol):
     active: tuple[int, ...]
     half_turn: tuple[bool, ...]
     """Per joint, the quantity is π-periodic in it (:func:`~rctcert.prove.lift.half_turns`)."""
+
+    @property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """Maps of q that leave the quantity unchanged, up to a proven defect.
+
+        See :mod:`rctcert.prove.symmetry`; empty where none is proven.
+        """
+        ...
 
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
                  upper: bool = True) -> CellBounds:
@@ -124,6 +134,11 @@ class Family:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__([s.model() for s in state["specs"]], specs=state["specs"])  # type: ignore[misc]
+
+    @functools.cached_property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The maps every member is symmetric under (:func:`matrix_symmetries`)."""
+        return matrix_symmetries(self._fns, self.revolute)
 
     def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
                  upper: bool = True) -> CellBounds:

@@ -56,6 +56,7 @@ from rctcert.prove.lift import (
     lift_function,
 )
 from rctcert.prove.model import MassModel
+from rctcert.prove.symmetry import Symmetry
 
 TOP = 8
 """Combinations per cell whose generalised eigenvalue is computed exactly at first."""
@@ -158,6 +159,9 @@ class PencilFamily:
         self._fns = [m.function() for m in models]
         self.half_turn = tuple(all(lf.half_turn[j] for lf in lifts if lf is not None)
                                for j in range(self.n))
+        # No symmetry reduction (rctcert.prove.symmetry proves maps of matrix functions
+        # and of the velocity norms; this bound would need its own perturbation bound).
+        self.symmetries: tuple[Symmetry, ...] = ()
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}

@@ -239,7 +239,8 @@ class ProofSet:
             searches[key] = {"quantity": s.quantity, "digest": s.digest,
                              "members": [m.name for m in s.specs], "status": p.status,
                              "bound": p.bound, "attained": p.attained, "gap": p.gap,
-                             "cells": p.cells, "seconds": p.seconds}
+                             "cells": p.cells, "seconds": p.seconds,
+                             "symmetry": list(p.symmetry), "defect": p.defect}
         doc = {"meta": dict(self.meta), "searches": searches,
                "constants": {k: c.entry() for k, c in self.constants.items()}}
         arrays["meta.json"] = np.array(json.dumps(doc, sort_keys=True))
@@ -280,7 +281,9 @@ class ProofSet:
                 history=tuple(tuple(r) for r in arrays[f"{key}.history"].tolist()),
                 leaves=(arrays[f"{key}.lo"], arrays[f"{key}.hi"], arrays[f"{key}.leaf_bound"]),
                 witnesses=((arrays[f"{key}.witness_lo"], arrays[f"{key}.witness_hi"])
-                           if f"{key}.witness_lo" in arrays else None))
+                           if f"{key}.witness_lo" in arrays else None),
+                symmetry=tuple(info.get("symmetry", ())),
+                defect=float(info.get("defect", 0.0)))
             searches[key] = Search(key, info["quantity"], (), info["digest"], proof)
         constants = {k: ConstantProof(
             name=k, kind=e["kind"], status=ProofStatus(e["status"]),

@@ -4,10 +4,12 @@ A :class:`~rctcert.prove.bnb.Proof` keeps its final partition of the searched bo
 :func:`recheck` trusts nothing of the search and verifies:
 
 1. the joints and the box: the model's structurally active joints (recomputed from the
-   graph) are the proof's, and the box is the one :func:`~rctcert.prove.bnb.search_box`
+   graph) are the proof's, and the box is the one :func:`~rctcert.prove.bnb.search_domain`
    derives from the region (period reduction included: a whole turn of a revolute joint
-   whose range covers one, half a turn where the graphs prove M π-periodic in it; a
-   whole turn there, as proofs written before that reduction have it, passes too);
+   whose range covers one, half a turn where the graphs prove M π-periodic in it; then
+   the fundamental domain of the symmetries it proves afresh from the graphs,
+   :mod:`rctcert.prove.symmetry`; the larger boxes of proofs written before either
+   reduction pass too);
 2. the tiling: the leaves tile the box exactly. Every split of the search cuts a box at
    the float ``½lo + ½hi`` of one joint, so the box is either a single leaf, equal to it,
    or is cut at that float on some joint with no leaf straddling the cut, and both halves
@@ -17,7 +19,7 @@ A :class:`~rctcert.prove.bnb.Proof` keeps its final partition of the searched bo
    bound was tighter (:class:`~rctcert.prove.bnb.Proof`); each witness must contain its
    leaf;
 4. the bound: a fresh per-cell bound of every distinct witness is on the safe side of the
-   proven one.
+   proven one, and so is their worst plus the symmetries' defect (recomputed).
 
 Checking costs one cell evaluation per distinct witness, at most one per leaf: about half
 of the cells the search used, or fewer.
@@ -37,7 +39,7 @@ from rctcert.prove.bnb import (
     as_family,
     chunked,
     concat_bounds,
-    search_box,
+    search_domain,
 )
 from rctcert.prove.cell import CellBounder
 from rctcert.prove.family import CellFamily
@@ -127,12 +129,14 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     if tuple(family.active) != tuple(proof.joints):
         problems.append(f"the proof is over joints {list(proof.joints)} but M depends on "
                         f"joints {list(family.active)}")
-    # The box the search covers, or the one it covered before half turns were reduced
-    # (that proof's leaves cover a whole turn of such a joint, which holds as well).
-    searched = [search_box(family, q_min, q_max, half_turns=h) for h in (True, False)]
-    same = [(a, b) for a, b in searched if len(a) == len(proof.domain[0])
-            and np.array_equal(a, proof.domain[0]) and np.array_equal(b, proof.domain[1])]
-    lo, hi = same[0] if same else searched[0]
+    # The box the search covers, or the one it covered before symmetries, or before half
+    # turns, were reduced (such a proof's leaves cover more of the box, which holds too).
+    searched = [search_domain(family, q_min, q_max, half_turns=h, symmetries=s)
+                for h, s in ((True, True), (True, False), (False, False))]
+    same = [r for r in searched if len(r.lo) == len(proof.domain[0])
+            and np.array_equal(r.lo, proof.domain[0]) and np.array_equal(r.hi, proof.domain[1])]
+    domain = same[0] if same else searched[0]
+    lo, hi = domain.lo, domain.hi
     if not same:
         problems.append(f"the proof's box {proof.domain[0].tolist()} .. "
                         f"{proof.domain[1].tolist()} is not the region's {lo.tolist()} .. "
@@ -170,5 +174,12 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
         problems.append(f"leaf {k}: its bound {sign * s[k]:.10g} is beyond the "
                         f"proven {proof.bound:.10g}")
+    if domain.defect > 0 and len(s):
+        # Over the box the domain's bound holds up to the symmetries' defect.
+        worst = float(iv.up(np.array(worst + domain.defect)))
+        if worst > sign * proof.bound and len(problems) < MAX_PROBLEMS:
+            problems.append(f"the leaves' bound plus the symmetries' defect "
+                            f"{domain.defect:.3g}, {sign * worst:.10g}, is beyond the "
+                            f"proven {proof.bound:.10g}")
     fresh = sign * s if len(s) == len(leaf_lo) and len(s) else None
     return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo), fresh)

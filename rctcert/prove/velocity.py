@@ -25,6 +25,7 @@ Units: kg·m²/s.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from collections.abc import Sequence
@@ -42,6 +43,7 @@ from rctcert.prove.derivs import Pieces, TermEnclosure
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.lift import half_turns
 from rctcert.prove.model import MassModel
+from rctcert.prove.symmetry import Symmetry, velocity_symmetries
 from rctcert.prove.vcorners import CORNER_RADIUS, TOP_VERTICES, corner_bound
 
 
@@ -134,6 +136,15 @@ class VelocityFamily:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["spec"])  # type: ignore[misc]
+
+    @functools.cached_property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """Maps of q under which F is unchanged, the velocities following.
+
+        See :func:`~rctcert.prove.symmetry.velocity_symmetries`.
+        """
+        return velocity_symmetries(self.spec.functions, self.spec.weights, self.vertices,
+                                   self.revolute, self.kind == co.CORIOLIS)
 
     def enclosure(self, term: int, centre: np.ndarray, radius: np.ndarray,
                   velocities: np.ndarray | None = None

@@ -68,6 +68,7 @@ from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.lift import R_MAX, depends, half_turns
+from rctcert.prove.symmetry import Symmetry
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
 from rctcert.prove.wlift import Lifted, LiftedTerms
 
@@ -260,6 +261,9 @@ class WFamily:
         halves = [self.sigma.half_turn, half_turns([*spec.accel, *spec.gravity], self.n)]
         halves += [self.dc.half_turn] if self.dc is not None else []
         self.half_turn = tuple(all(h[j] for h in halves) for j in range(self.n))
+        # No symmetry reduction (rctcert.prove.symmetry proves maps of matrix functions
+        # and of the velocity norms; this bound would need its own perturbation bound).
+        self.symmetries: tuple[Symmetry, ...] = ()
         # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
         # where every graph lifts (the mean-value forms stay, the smaller of each kept).
         self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,
