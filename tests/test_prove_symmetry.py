@@ -203,3 +203,36 @@ def test_ur5_velocity_constants_are_unchanged_by_their_maps(
             assert abs(a - b) <= sym.defect + 1e-12 * abs(a), (sym.describe(), a, b)
     # ΔC's payload term has fewer maps than C_c's M_c
     assert len(ur5_velocity[DC_KEY].symmetries) < len(ur5_velocity[CC_KEY].symmetries) == 15
+
+
+def _kappa(fam, q: np.ndarray) -> float:
+    """max_k λ_max(B⁻¹ A_k) at q, floating point (scipy's generalised eigenvalues)."""
+    import scipy.linalg
+
+    b = np.asarray(fam.spec.denominator(q).full())
+    return max(float(scipy.linalg.eigh(np.asarray(a(q).full()), b, eigvals_only=True)[-1])
+               for a in fam.spec.numerators)
+
+
+def test_ur5_kappa_relax_maps_need_the_floor_and_hold_within_their_widening() -> None:
+    from rctcert.prove.families import build_family
+    from rctcert.prove.proofset import RELAX_KEY, plan, with_floor
+
+    p = resolve(load_spec("specs/ur5.toml"))
+    search = plan(Models(p))[RELAX_KEY]
+    assert build_family(search.specs).symmetries == ()  # no floor of λ_min(M_c): none
+    _, _, lo, hi = loaded("ur5")
+    sigma_c = pinocchio_eigs(loaded("ur5")[0], np.random.default_rng(7).uniform(
+        lo, hi, (2000, 6)))[:, 0].min()
+    fam = build_family(with_floor(search, 0.9 * sigma_c).specs)  # a floor below the inf
+    assert len(fam.symmetries) == 7  # the payload corners keep a group of 8
+    qs = np.random.default_rng(8).uniform(lo, hi, (20, fam.n))
+    for sym in fam.symmetries:
+        assert 0 < sym.relative < 1e-6 and 0 < sym.defect < 1e-6
+        for q in qs:
+            a, b = _kappa(fam, q), _kappa(fam, sym.apply(q))
+            assert a <= sym.widen(b) * (1 + 1e-9) and b <= sym.widen(a) * (1 + 1e-9)
+    proof = prove(fam, p.q_min, p.q_max, LAMBDA_MAX, gap=1e-6, max_cells=600)
+    assert proof.symmetry and proof.defect > 0
+    ks = [_kappa(fam, q) for q in np.random.default_rng(9).uniform(p.q_min, p.q_max, (2000, 6))]
+    assert max(ks) <= proof.bound

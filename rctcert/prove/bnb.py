@@ -86,7 +86,8 @@ class Proof:
             a box holds on every box inside it); None for leaves that are all their own.
         symmetry: The halvings of the box by proven symmetries, one line each
             (:meth:`~rctcert.prove.symmetry.Reduction.describe`); empty when none.
-        defect: Their summed defect (kg·m²): ``bound`` is the leaves' worst plus it.
+        defect: What they add to the leaves' worst to bound the whole box (kg·m²):
+            ``bound`` is the leaves' worst plus it.
 
     """
 
@@ -213,7 +214,6 @@ class BranchAndBound:
         self.sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # an upper bound of f = sign·λ
         self.reduction = search_domain(family, q_min, q_max)
         self.lo, self.hi = self.reduction.lo, self.reduction.hi
-        self.defect = self.reduction.defect  # what the domain's bound adds for the box
         d, cap = len(self.lo), 1024
         self._lows, self._highs = np.empty((cap, d)), np.empty((cap, d))
         self._score, self._share = np.empty(cap), np.empty((cap, d))
@@ -238,8 +238,7 @@ class BranchAndBound:
         The max over the leaves (which tile the symmetry-reduced domain) plus the
         symmetries' defect, rounded up.
         """
-        top = -self._heap[0][0]
-        return top if self.defect == 0.0 else float(iv.up(np.array(top + self.defect)))
+        return self.reduction.widen(-self._heap[0][0])
 
     @property
     def gap(self) -> float:
@@ -294,7 +293,7 @@ class BranchAndBound:
         t0 = time.perf_counter()
         if not self._checked:
             self._check(self.seconds)
-        sign, upper = self.sign, self.upper
+        sign, upper, top = self.sign, self.upper, -self._heap[0][0]
         at = _into_region(self.family, self.best_q, self.q_min, self.q_max)
         best = _value(self.family, sign, at)  # the same point, up to rounding whole turns
         live = np.flatnonzero(self._alive[:self._size])
@@ -309,7 +308,8 @@ class BranchAndBound:
             leaves=(self._lows[live].copy(), self._highs[live].copy(),
                     sign * self._score[live]),
             witnesses=(self._lows[wit], self._highs[wit]),
-            symmetry=tuple(self.reduction.describe()), defect=self.defect)
+            symmetry=tuple(self.reduction.describe()),
+            defect=float(upper - top) if np.isfinite(upper) else 0.0)
 
     def _check(self, elapsed: float) -> None:
         """Polish the attained value (every POLISH_EVERY checks), log, test the target."""

@@ -33,6 +33,7 @@ interval hull of their features, for every member alike. Units: 1 (a ratio of in
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from collections.abc import Sequence
@@ -56,7 +57,7 @@ from rctcert.prove.lift import (
     lift_function,
 )
 from rctcert.prove.model import MassModel
-from rctcert.prove.symmetry import Symmetry
+from rctcert.prove.symmetry import Symmetry, pencil_symmetries
 
 TOP = 8
 """Combinations per cell whose generalised eigenvalue is computed exactly at first."""
@@ -159,12 +160,18 @@ class PencilFamily:
         self._fns = [m.function() for m in models]
         self.half_turn = tuple(all(lf.half_turn[j] for lf in lifts if lf is not None)
                                for j in range(self.n))
-        # No symmetry reduction (rctcert.prove.symmetry proves maps of matrix functions
-        # and of the velocity norms; this bound would need its own perturbation bound).
-        self.symmetries: tuple[Symmetry, ...] = ()
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}
+
+    @functools.cached_property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """Maps of B and of every A_k with one S, priced through the floor of λ_min(B).
+
+        See :func:`~rctcert.prove.symmetry.pencil_symmetries`; none without a floor.
+        """
+        return pencil_symmetries(self.spec.denominator, self.spec.numerators, self.revolute,
+                                 self.spec.floor)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["spec"])  # type: ignore[misc]

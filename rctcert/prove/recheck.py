@@ -174,12 +174,12 @@ def recheck(model: MassModel | CellFamily, proof: Proof, q_min: np.ndarray, q_ma
     for k in np.flatnonzero(s > sign * proof.bound)[:MAX_PROBLEMS - len(problems)]:
         problems.append(f"leaf {k}: its bound {sign * s[k]:.10g} is beyond the "
                         f"proven {proof.bound:.10g}")
-    if domain.defect > 0 and len(s):
-        # Over the box the domain's bound holds up to the symmetries' defect.
-        worst = float(iv.up(np.array(worst + domain.defect)))
+    if domain.steps and len(s):
+        # Over the box the domain's bound holds up to the symmetries' defects.
+        top, worst = worst, domain.widen(worst)
         if worst > sign * proof.bound and len(problems) < MAX_PROBLEMS:
             problems.append(f"the leaves' bound plus the symmetries' defect "
-                            f"{domain.defect:.3g}, {sign * worst:.10g}, is beyond the "
+                            f"{worst - top:.3g}, {sign * worst:.10g}, is beyond the "
                             f"proven {proof.bound:.10g}")
     fresh = sign * s if len(s) == len(leaf_lo) and len(s) else None
     return Recheck(not problems, tuple(problems), sign * worst, len(leaf_lo), fresh)

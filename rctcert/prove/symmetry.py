@@ -90,12 +90,27 @@ class Symmetry:
 
     Attributes:
         actions: Per joint (all n), one of :data:`ACTIONS`.
-        defect: ``|F(q) − F(Tq)| ≤ defect`` for every q (rounded up; often 0).
+        defect: ``|F(q) − F(Tq)| ≤ defect`` for every q (rounded up; often 0), or with
+            ``relative``: ``F(q) ≤ (1 + relative) F(Tq) + defect`` both ways (a ratio of
+            matrices, :func:`pencil_symmetries`).
+        relative: See ``defect``; 0 for an additive defect.
 
     """
 
     actions: tuple[str, ...]
     defect: float
+    relative: float = 0.0
+
+    def widen(self, x: float) -> float:
+        """An upper bound of F(q) from an upper bound x of F(Tq), rounded up.
+
+        ``max(x, (1 + relative) x + defect)``: the larger of the two covers a point the
+        step does not map as well as one it does.
+        """
+        if self.relative == 0.0:
+            return x if self.defect == 0.0 else float(iv.up(np.array(x + self.defect)))
+        scaled = float(iv.up(np.array(x + float(iv.up(np.array(self.relative * x))))))
+        return max(x, float(iv.up(np.array(scaled + self.defect))))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """T(q), all n joints (floating point)."""
@@ -457,6 +472,57 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
     return tuple(out)
 
 
+def pencil_symmetries(denominator: ca.Function, numerators: Sequence[ca.Function],
+                      revolute: Sequence[bool], floor: float) -> tuple[Symmetry, ...]:
+    """The maps of ``κ(q) = max_k λ_max(B(q)⁻¹ A_k(q))``, given ``floor ≤ λ_min(B)``.
+
+    A map of B and of every A_k with one S (up to sign): with ``ε_B, ε_A`` the spectral
+    bounds of their E's and x = S y,
+
+        κ(Tq) ≤ max_y (yᵀA y + ε_A|y|²) / (yᵀB y − ε_B|y|²) ≤ (κ(q) + ε_A/f) / (1 − ε_B/f)
+
+    since ``yᵀB y ≥ f |y|²`` (f = ``floor``, proven over the region), and the same from Tq
+    to q. So ``relative = 1/(1 − ε_B/f) − 1`` and ``defect = (ε_A/f)/(1 − ε_B/f)``, rounded
+    up. None without a positive floor.
+    """
+    if not floor > 0:
+        return ()
+    functions = (denominator, *numerators)
+    found = [member_symmetries(f, revolute) for f in functions]
+    joints = sorted(set().union(*(m.reached for m in found)))
+    if not any(m.maps for m in found) or len(joints) > MAX_JOINTS:
+        return ()
+    n = int(denominator.nnz_in(0))
+    tables = [{m.actions: m for m in info.maps} for info in found]
+    out = []
+    for actions in _candidates(n, joints):
+        signs: np.ndarray | None = None
+        eps = [0.0, 0.0]  # B's, the A's largest
+        for k, (info, table) in enumerate(zip(found, tables, strict=True)):
+            own = _restrict(actions, info.reached)
+            if all(a == "id" for a in own):
+                mine, size = np.ones(int(functions[k].size1_out(0))), 0.0
+            else:
+                m = table.get(own)
+                if m is None:
+                    break
+                mine, size = np.array(m.signs), _spectral_upper(m.delta)
+            if signs is None:
+                signs = mine
+            elif not (np.array_equal(mine, signs) or np.array_equal(mine, -signs)):
+                break
+            eps[min(k, 1)] = max(eps[min(k, 1)], size)
+        else:
+            b = float(iv.up(np.array(eps[0] / floor)))
+            if b >= 0.5:
+                continue
+            factor = float(iv.up(np.array(1.0 / float(iv.down(np.array(1.0 - b))))))
+            relative = float(iv.up(np.array(factor - 1.0)))
+            defect = float(iv.up(np.array(float(iv.up(np.array(eps[1] / floor))) * factor)))
+            out.append(Symmetry(actions, defect, relative))
+    return tuple(out)
+
+
 # --------------------------------------------------------------------------- the domain
 
 @dataclass(frozen=True)
@@ -485,8 +551,8 @@ class Reduction:
         lo: The domain's lower corner, in the box's joints (floats, outward).
         hi: Its upper corner.
         steps: The halvings, in order.
-        defect: Σ of the steps' defects, rounded up: the bound over the domain plus this
-            is a bound over the box.
+        defect: Σ of the steps' defects, rounded up (for the record; a bound over the
+            domain gives one over the box through :meth:`widen`).
         joints: The box's joints (of all n).
         periods: Per box joint, its period in rad (2π, or π for a half turn), None for a
             fixed interval.
@@ -499,6 +565,16 @@ class Reduction:
     defect: float
     joints: tuple[int, ...] = ()
     periods: tuple[float | None, ...] = ()
+
+    def widen(self, x: float) -> float:
+        """An upper bound of F over the box from one, x, over the domain.
+
+        The steps' :meth:`Symmetry.widen` from the last to the first: a point of the box
+        reaches the domain through the steps in order (module docstring).
+        """
+        for st in reversed(self.steps):
+            x = st.symmetry.widen(x)
+        return x
 
     def fold(self, q: np.ndarray) -> np.ndarray:
         """Configurations (N, n) moved into the domain by the steps' maps and by periods.
@@ -521,8 +597,12 @@ class Reduction:
 
     def describe(self) -> list[str]:
         """One line per step, e.g. ``"q3 halved by q2 → −q2, q3 → −q3 (defect 0)"``."""
-        return [f"q{s.joint + 1} halved by {s.symmetry.describe()} (defect "
-                f"{s.symmetry.defect:.3g})" for s in self.steps]
+        def cost(sym: Symmetry) -> str:
+            return (f"defect {sym.defect:.3g}" if sym.relative == 0 else
+                    f"F ≤ (1 + {sym.relative:.3g}) F∘T + {sym.defect:.3g}")
+
+        return [f"q{s.joint + 1} halved by {s.symmetry.describe()} ({cost(s.symmetry)})"
+                for s in self.steps]
 
 
 # A joint's set: ("period", p, a, c) an arc [aπ, cπ] of a joint of period pπ (p = 2 a
@@ -653,6 +733,6 @@ def reduce(symmetries: Sequence[Symmetry], joints: Sequence[int], lo: np.ndarray
                      tuple(None if p is None else float(p) * np.pi for p in periods))
 
 
-__all__ = ["ACTIONS", "FEATURE_SIGNS", "MAX_JOINTS", "MemberMap", "Reduction", "Step",
-           "Symmetry", "coefficients", "matrix_symmetries", "member_symmetries", "reduce",
-           "velocity_symmetries"]
+__all__ = ["ACTIONS", "FEATURE_SIGNS", "MAX_JOINTS", "MemberInfo", "MemberMap", "Reduction",
+           "Step", "Symmetry", "coefficients", "matrix_symmetries", "member_symmetries",
+           "pencil_symmetries", "reduce", "velocity_symmetries"]
