@@ -2,6 +2,7 @@
 
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
                                      [--velocity-only | --w-only | --only SEARCH]
+                                     [--no-symmetry]
                                      [--region-radius R] [--floor S]
                                      [robot ...]
 
@@ -14,6 +15,9 @@ Per constant it prints the time and cells to a 10 % and to a 5 % gap (from its m
 search's history; "-" if not reached), the gap and bound at the end, the status, the
 cells and the basis. The search is anytime: a run that stops at the budget has proven
 its bound.
+
+``--no-symmetry`` (with ``--only`` or ``--velocity-only``) searches the box without the
+symmetries of rctcert.prove.symmetry, for an A/B in one run.
 
 ``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
 dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
@@ -33,6 +37,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,10 +77,18 @@ def gap_at(p: Proof, cells: int) -> str:
     return f"{100 * abs(b - a) / abs(a):6.1f}%"
 
 
-def velocity_only(problem: Problem, budget: float, gap: float, workers: int | None) -> None:
+def plain(family: Any, off: bool) -> Any:
+    """``family`` without its symmetries when ``off`` (an A/B of rctcert.prove.symmetry)."""
+    if off:
+        family.__dict__["symmetries"] = ()
+    return family
+
+
+def velocity_only(problem: Problem, budget: float, gap: float, workers: int | None,
+                  no_symmetry: bool = False) -> None:
     """Each velocity search alone, with an even share of the budget."""
     specs = velocity_specs(Models(problem))
-    families = {k: VelocityFamily(v) for k, v in specs.items()}
+    families = {k: plain(VelocityFamily(v), no_symmetry) for k, v in specs.items()}
     print(f"  {'search':<13} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>10} "
           f"{'attained':>10} {'status':>7} {'cells':>8}  gap at " + " / ".join(
               f"{c // 1024}k" for c in MILESTONES) + " cells")
@@ -89,7 +102,7 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
 
 
 def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None,
-         floor: float = 0.0) -> None:
+         floor: float = 0.0, no_symmetry: bool = False) -> None:
     """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget.
 
     ``floor`` > 0: the ‖w‖ or κ_relax search floored at it (σ's or σ_c's proven bound, as
@@ -103,7 +116,7 @@ def only(problem: Problem, key: str, budget: float, gap: float, workers: int | N
               + ", ".join(searches))
         return
     search = with_floor(searches[key], floor) if floor > 0 else searches[key]
-    fam = build_family(search.specs)
+    fam = plain(build_family(search.specs), no_symmetry)
     with Evaluator({key: fam}, workers=workers) as ev:
         p = prove(fam, problem.q_min, problem.q_max, searches[key].quantity, gap=gap,
                   seconds=budget, mapper=ev.mapper(key))
@@ -139,6 +152,8 @@ def main() -> None:
     ap.add_argument("--only", default=None, metavar="SEARCH",
                     help="one search of the plan alone, e.g. nominal_min (σ)")
     ap.add_argument("--region-radius", type=float, default=None)
+    ap.add_argument("--no-symmetry", action="store_true",
+                    help="with --only or --velocity-only: without the proven symmetries")
     ap.add_argument("--floor", type=float, default=0.0,
                     help="with --w-only or --only kappa_relax's key: its floor (kg·m²)")
     args = ap.parse_args()
@@ -152,11 +167,12 @@ def main() -> None:
         if args.w_only or args.only:
             key = args.only or W_KEY
             print(f"{name}: the {key} search only, budget {args.budget:g} s")
-            only(problem, key, args.budget, args.gap, args.workers, args.floor)
+            only(problem, key, args.budget, args.gap, args.workers, args.floor,
+                 args.no_symmetry)
             continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
-            velocity_only(problem, args.budget, args.gap, args.workers)
+            velocity_only(problem, args.budget, args.gap, args.workers, args.no_symmetry)
             continue
         ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers)
         print(f"{name}: budget {args.budget:g} s shared by {len(ps.searches)} searches "

@@ -265,8 +265,9 @@ class MemberInfo:
     maps: tuple[MemberMap, ...]
 
 
-CHUNK = 1024
-"""Candidate maps tested at once (their parities are a (significant, CHUNK) array)."""
+PARITY_CELLS = 4_000_000
+"""Entries of the (significant coefficients × candidate maps) parity array made at once:
+the candidates are tested in chunks of ``PARITY_CELLS // significant`` (32 MB)."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -298,8 +299,9 @@ def _member_symmetries(serialized: str, revolute: tuple[bool, ...]) -> MemberInf
     ref_of = np.searchsorted(entry[first], entry)
     bits = np.array(list(itertools.product((0, 1), repeat=2 * d))[1:], dtype=np.int64)
     maps = []
-    for start in range(0, len(bits), CHUNK):
-        x = bits[start:start + CHUNK]
+    chunk = max(1, PARITY_CELLS // max(1, len(alpha)))
+    for start in range(0, len(bits), chunk):
+        x = bits[start:start + chunk]
         par = (ell[alpha] @ x.T) % 2  # (significant, C)
         consistent = np.all(par == par[first][ref_of], axis=0)
         for c in np.flatnonzero(consistent):
