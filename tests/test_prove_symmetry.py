@@ -236,3 +236,28 @@ def test_ur5_kappa_relax_maps_need_the_floor_and_hold_within_their_widening() ->
     assert proof.symmetry and proof.defect > 0
     ks = [_kappa(fam, q) for q in np.random.default_rng(9).uniform(p.q_min, p.q_max, (2000, 6))]
     assert max(ks) <= proof.bound
+
+
+def test_a_map_of_m_is_one_of_c_only_when_the_velocities_can_follow() -> None:
+    """M = [[3 + cos q1, sin q2], [sin q2, 3 + cos q1 cos q2]] is even in q1 (S = I), so Ṁ's
+    norm is too (v ↦ (−v1, v2)); C's needs P_j S_j equal on both joints, which fails, and
+    C's norm does change at some q (so the rule is not merely conservative there)."""
+    from rctcert.bounds.vertices import sign_patterns
+    from rctcert.prove import coriolis as co
+    from rctcert.prove.velocity import VelocitySpec
+
+    q = ca.SX.sym("q", 2)
+    m = ca.blockcat([[3 + ca.cos(q[0]), ca.sin(q[1])],
+                     [ca.sin(q[1]), 3 + ca.cos(q[0]) * ca.cos(q[1])]])
+    vertices = sign_patterns(2) * np.array([1.0, 2.0])
+    fams = {kind: VelocityFamily(VelocitySpec.of(f"toy {kind}", kind, q, [m], [1.0], vertices,
+                                                 (True, True)))
+            for kind in (co.CORIOLIS, co.MDOT)}
+    neg1 = ("neg", "id")
+    assert neg1 in {s.actions for s in fams[co.MDOT].symmetries}
+    assert neg1 not in {s.actions for s in fams[co.CORIOLIS].symmetries}
+    qs = np.random.default_rng(10).uniform(-np.pi, np.pi, (50, 2))
+    t = Symmetry(neg1, 0.0)
+    mdot = [abs(fams[co.MDOT].value(x) - fams[co.MDOT].value(t.apply(x))) for x in qs]
+    cor = [abs(fams[co.CORIOLIS].value(x) - fams[co.CORIOLIS].value(t.apply(x))) for x in qs]
+    assert max(mdot) < 1e-12 and max(cor) > 1e-3
