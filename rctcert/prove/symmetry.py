@@ -84,6 +84,10 @@ MAX_JOINTS = 7
 the whole box, as it would without this module)."""
 
 
+def _derivative_signs(actions: Sequence[str]) -> np.ndarray:
+    return np.array([-1.0 if _BITS[a][0] else 1.0 for a in actions])
+
+
 @dataclass(frozen=True)
 class Symmetry:
     """A proven symmetry of a searched quantity F.
@@ -122,7 +126,7 @@ class Symmetry:
 
     def signs(self) -> np.ndarray:
         """P: −1 where the map negates q_j (its derivative), +1 elsewhere."""
-        return np.array([-1.0 if _BITS[a][0] else 1.0 for a in self.actions])
+        return _derivative_signs(self.actions)
 
     def describe(self) -> str:
         """E.g. ``"q2 → −q2, q4 → π − q4"`` (joints counted from 1)."""
@@ -435,7 +439,7 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
     tables = [{m.actions: m for m in info.maps} for info in found]
     out = []
     for actions in _candidates(n, joints):
-        p = np.array([-1.0 if _BITS[a][0] else 1.0 for a in actions])
+        p = _derivative_signs(actions)
         vmap = np.zeros(n)  # the velocity signs; 0 where no term reads that velocity yet
         defect = 0.0
         for info, table, w in zip(found, tables, weights, strict=True):
