@@ -86,8 +86,8 @@ class Proof:
             a box holds on every box inside it); None for leaves that are all their own.
         symmetry: The halvings of the box by proven symmetries, one line each
             (:meth:`~rctcert.prove.symmetry.Reduction.describe`); empty when none.
-        defect: What they add to the leaves' worst to bound the whole box (kg·m²):
-            ``bound`` is the leaves' worst plus it.
+        defect: What they cost (≥ 0, kg·m²): ``bound`` is the leaves' worst moved by it
+            to the safe side (up for a sup, down for an inf), a bound over the whole box.
 
     """
 
