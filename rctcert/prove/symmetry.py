@@ -78,6 +78,9 @@ map's parity (it goes into the map's defect Δ instead, which the bound pays).""
 MAX_DEFECT = 1e-6
 """A map whose ‖Δ‖ exceeds this fraction of the function's largest coefficient is not
 used (never a soundness matter: Δ is paid in full; a large Δ would only loosen)."""
+BEAM = 256
+"""Boxes kept per depth of :func:`reduce`'s breadth-first search (the first found): bounds
+its cost for large groups (ur5's M reaches 8, 26 and 32 boxes at depths 1–3)."""
 MAX_JOINTS = 7
 """Most joints a function may depend on for its symmetries to be searched: the grid has
 5^d points (78 125 at 7) and the candidates 4^d. Beyond, no reduction (the search covers
@@ -727,7 +730,7 @@ def reduce(symmetries: Sequence[Symmetry], joints: Sequence[int], lo: np.ndarray
                     nxt.append((new, (*steps, _step(sym, joints[k], kept))))
         if nxt:
             best = nxt[0]
-        frontier = nxt
+        frontier = nxt[:BEAM]
     state, steps = best
     d_lo, d_hi = lo.copy(), hi.copy()
     for k, s in enumerate(state):
