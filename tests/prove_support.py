@@ -40,13 +40,18 @@ def planar_exact(q2_lo: float, q2_hi: float) -> tuple[float, float]:
     return float(ev[:, 0].min()), float(ev[:, -1].max())
 
 
-def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
+def pinocchio_m(robot, qs: np.ndarray) -> np.ndarray:
+    """pinocchio's M (CRBA, its upper triangle mirrored) at each configuration (N, n, n)."""
     data = robot.model.createData()
     ms = np.empty((len(qs), robot.dof, robot.dof))
     for i, q in enumerate(qs):
         m = pin.crba(robot.model, data, q)
         ms[i] = np.triu(m) + np.triu(m, 1).T
-    return np.linalg.eigvalsh(ms)
+    return ms
+
+
+def pinocchio_eigs(robot, qs: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvalsh(pinocchio_m(robot, qs))
 
 
 def rewrite_proof(cert_path: Path, npz: Path, arrays: dict[str, np.ndarray]) -> None:

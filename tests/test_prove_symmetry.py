@@ -13,9 +13,8 @@ import itertools
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 import pytest
-from prove_support import loaded, pinocchio_eigs
+from prove_support import loaded, pinocchio_eigs, pinocchio_m
 
 from rctcert.problem import resolve
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, as_family, prove, search_domain
@@ -39,15 +38,6 @@ to 6e-12 on ur5 (the placements' rotations are rounded differently; the graph's 
 float value agrees with the coefficients to 1e-15)."""
 
 
-def _pin_m(robot, qs: np.ndarray) -> np.ndarray:
-    data = robot.model.createData()
-    out = np.empty((len(qs), robot.dof, robot.dof))
-    for i, q in enumerate(qs):
-        m = pin.crba(robot.model, data, q)
-        out[i] = np.triu(m) + np.triu(m, 1).T
-    return out
-
-
 def test_feature_signs_are_what_the_maps_do_to_the_features() -> None:
     rng = np.random.default_rng(0)
     q = rng.uniform(-7, 7, (100, 1))
@@ -68,7 +58,7 @@ def test_coefficients_rebuild_pinocchios_mass_matrix() -> None:
     assert np.all(c_lo <= c_hi)
     rng = np.random.default_rng(1)
     qs = rng.uniform(lo, hi, (200, robot.dof))
-    want = _pin_m(robot, qs)
+    want = pinocchio_m(robot, qs)
     spread = rad.reshape(-1, robot.dof, robot.dof).sum(axis=0)
     for q, m in zip(qs, want, strict=True):
         got, width = mid, spread
@@ -80,7 +70,7 @@ def test_coefficients_rebuild_pinocchios_mass_matrix() -> None:
 
 def _brute_force_maps(robot, joints: tuple[int, ...], qs: np.ndarray) -> set[tuple[str, ...]]:
     """Every map of the joints (4^d − 1) with M(Tq) = S M(q) S numerically, some S."""
-    base = _pin_m(robot, qs)
+    base = pinocchio_m(robot, qs)
     out = set()
     for combo in itertools.product(ACTIONS, repeat=len(joints)):
         if all(a == "id" for a in combo):
@@ -88,7 +78,7 @@ def _brute_force_maps(robot, joints: tuple[int, ...], qs: np.ndarray) -> set[tup
         actions = ["id"] * robot.dof
         for j, a in zip(joints, combo, strict=True):
             actions[j] = a
-        moved = _pin_m(robot, Symmetry(tuple(actions), 0.0).apply(qs))
+        moved = pinocchio_m(robot, Symmetry(tuple(actions), 0.0).apply(qs))
         s = np.sign(moved[0, 0] * base[0, 0])  # S_1 S_k from the first row, S_1 = 1
         s[s == 0] = 1.0
         if np.abs(moved - s[:, None] * base * s[None, :]).max() < 1e-9:
@@ -105,10 +95,10 @@ def test_ur5_maps_are_the_brute_force_ones_and_hold_within_their_defect() -> Non
     assert found == _brute_force_maps(robot, mm.active, rng.uniform(lo, hi, (4, robot.dof)))
     assert len(found) == 15  # with the identity a group of 16
     qs = rng.uniform(lo, hi, (300, robot.dof))
-    base = _pin_m(robot, qs)
+    base = pinocchio_m(robot, qs)
     for m in info.maps:
         s = np.array(m.signs)
-        moved = _pin_m(robot, Symmetry(m.actions, 0.0).apply(qs))
+        moved = pinocchio_m(robot, Symmetry(m.actions, 0.0).apply(qs))
         err = np.abs(moved - s[:, None] * base * s[None, :])
         assert np.all(err <= m.delta + EVAL_TOL), m.actions
         assert float(np.max(m.delta)) < 1e-9  # the enclosures' widths, not a real defect
