@@ -87,6 +87,16 @@ MAX_JOINTS = 7
 the whole box, as it would without this module)."""
 
 
+def _up(x: float) -> float:
+    """A float ≥ the real result of the one operation that gave x (outward, one step)."""
+    return float(iv.up(np.array(x)))
+
+
+def _down(x: float) -> float:
+    """A float ≤ the real result of the one operation that gave x."""
+    return float(iv.down(np.array(x)))
+
+
 def _derivative_signs(actions: Sequence[str]) -> np.ndarray:
     return np.array([-1.0 if _BITS[a][0] else 1.0 for a in actions])
 
@@ -115,9 +125,8 @@ class Symmetry:
         step does not map as well as one it does.
         """
         if self.relative == 0.0:
-            return x if self.defect == 0.0 else float(iv.up(np.array(x + self.defect)))
-        scaled = float(iv.up(np.array(x + float(iv.up(np.array(self.relative * x))))))
-        return max(x, float(iv.up(np.array(scaled + self.defect))))
+            return x if self.defect == 0.0 else _up(x + self.defect)
+        return max(x, _up(_up(x + _up(self.relative * x)) + self.defect))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """T(q), all n joints (floating point)."""
@@ -380,6 +389,23 @@ def _candidates(n: int, joints: Sequence[int]) -> list[tuple[str, ...]]:
     return out
 
 
+_Tables = list[dict[tuple[str, ...], MemberMap]]
+
+
+def _members(functions: Sequence[ca.Function], revolute: Sequence[bool]
+             ) -> tuple[list[MemberInfo], list[int], _Tables] | None:
+    """Each function's :class:`MemberInfo`, the joints they reach, its maps by actions.
+
+    None when no map can come of them (none has one, or too many joints). A member
+    without maps blocks only the maps that act on its joints.
+    """
+    found = [member_symmetries(f, revolute) for f in functions]
+    joints = sorted(set().union(*(m.reached for m in found))) if found else []
+    if not any(m.maps for m in found) or len(joints) > MAX_JOINTS:
+        return None
+    return found, joints, [{m.actions: m for m in info.maps} for info in found]
+
+
 def matrix_symmetries(functions: Sequence[ca.Function], revolute: Sequence[bool]
                       ) -> tuple[Symmetry, ...]:
     """The maps of every member at once: F = the worst eigenvalue (or norm) over them.
@@ -387,12 +413,11 @@ def matrix_symmetries(functions: Sequence[ca.Function], revolute: Sequence[bool]
     A map is kept when it is one of every member (each with its own S); its defect is
     the largest member's ‖Δ‖ (:func:`member_symmetries`).
     """
-    found = [member_symmetries(f, revolute) for f in functions]
-    joints = sorted(set().union(*(m.reached for m in found))) if found else []
-    if not any(m.maps for m in found) or len(joints) > MAX_JOINTS:
-        return ()  # (a member without maps blocks only the maps that act on its joints)
+    members = _members(functions, revolute)
+    if members is None:
+        return ()
+    found, joints, tables = members
     n = int(functions[0].nnz_in(0))
-    tables = [{m.actions: m for m in info.maps} for info in found]
     out = []
     for actions in _candidates(n, joints):
         defect = 0.0
@@ -431,27 +456,29 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
     weighted and summed.
 
     """
-    found = [member_symmetries(f, revolute) for f in functions]
-    joints = sorted(set().union(*(m.reached for m in found))) if found else []
-    if not any(m.maps for m in found) or len(joints) > MAX_JOINTS:
-        return ()  # (a member without maps blocks only the maps that act on its joints)
+    members = _members(functions, revolute)
+    if members is None:
+        return ()
+    found, joints, tables = members
     n = int(functions[0].nnz_in(0))
     v = np.asarray(vertices, float)
-    members = {tuple(row) for row in v} | {tuple(-row) for row in v}
+    closed = {tuple(row) for row in v} | {tuple(-row) for row in v}
     l1 = float(iv.up(np.abs(v).sum(axis=1)).max()) if len(v) else 0.0
-    tables = [{m.actions: m for m in info.maps} for info in found]
+    reads = []  # per term, the velocities it reads
+    for info in found:
+        support = np.zeros(n, dtype=bool)
+        support[list(info.reached)] = True
+        if coriolis:
+            support |= np.array(info.rows)
+        reads.append(np.flatnonzero(support))
     out = []
     for actions in _candidates(n, joints):
         p = _derivative_signs(actions)
         vmap = np.zeros(n)  # the velocity signs; 0 where no term reads that velocity yet
         defect = 0.0
-        for info, table, w in zip(found, tables, weights, strict=True):
+        for info, table, w, on in zip(found, tables, weights, reads, strict=True):
             if not info.reached:
                 continue  # a constant M_m: ∂M_m = 0, the term is 0 (the family drops it)
-            support = np.zeros(n, dtype=bool)
-            support[list(info.reached)] = True
-            if coriolis:
-                support |= np.array(info.rows)
             own = _restrict(actions, info.reached)
             if all(a == "id" for a in own):
                 mine = np.ones(n) if coriolis else p
@@ -464,9 +491,7 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
                 if coriolis and len(c) != 1:
                     break
                 mine = c.pop() * s if coriolis else p
-                defect = float(iv.up(np.array(defect + float(iv.up(np.array(
-                    w * float(iv.up(np.array(3.0 * n * float(np.max(m.delta)) * l1)))))))))
-            on = np.flatnonzero(support)
+                defect = _up(defect + _up(w * _up(3.0 * n * float(np.max(m.delta)) * l1)))
             seen = on[vmap[on] != 0]
             if seen.size:
                 flip = vmap[seen] * mine[seen]
@@ -476,7 +501,7 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
             vmap[on] = mine[on]
         else:
             vmap[vmap == 0] = 1.0
-            if all(tuple(vmap * row) in members for row in v):
+            if all(tuple(vmap * row) in closed for row in v):
                 out.append(Symmetry(actions, defect))
     return tuple(out)
 
@@ -497,12 +522,11 @@ def pencil_symmetries(denominator: ca.Function, numerators: Sequence[ca.Function
     if not floor > 0:
         return ()
     functions = (denominator, *numerators)
-    found = [member_symmetries(f, revolute) for f in functions]
-    joints = sorted(set().union(*(m.reached for m in found)))
-    if not any(m.maps for m in found) or len(joints) > MAX_JOINTS:
+    members = _members(functions, revolute)
+    if members is None:
         return ()
+    found, joints, tables = members
     n = int(denominator.nnz_in(0))
-    tables = [{m.actions: m for m in info.maps} for info in found]
     out = []
     for actions in _candidates(n, joints):
         signs: np.ndarray | None = None
@@ -522,13 +546,11 @@ def pencil_symmetries(denominator: ca.Function, numerators: Sequence[ca.Function
                 break
             eps[min(k, 1)] = max(eps[min(k, 1)], size)
         else:
-            b = float(iv.up(np.array(eps[0] / floor)))
+            b = _up(eps[0] / floor)
             if b >= 0.5:
                 continue
-            factor = float(iv.up(np.array(1.0 / float(iv.down(np.array(1.0 - b))))))
-            relative = float(iv.up(np.array(factor - 1.0)))
-            defect = float(iv.up(np.array(float(iv.up(np.array(eps[1] / floor))) * factor)))
-            out.append(Symmetry(actions, defect, relative))
+            factor = _up(1.0 / _down(1.0 - b))
+            out.append(Symmetry(actions, _up(_up(eps[1] / floor) * factor), _up(factor - 1.0)))
     return tuple(out)
 
 
@@ -671,7 +693,7 @@ def _float_set(s: _Set, lo: float, hi: float, start: _Set) -> tuple[float, float
         if x == 0:
             return 0.0
         value = float(x) * iv.PI_HI if (x > 0) == up else float(x) * iv.PI_LO
-        return float(iv.up(np.array(value)) if up else iv.down(np.array(value)))
+        return _up(value) if up else _down(value)
 
     _, _, a0, c0 = start
     return (end(s[2], False, lo if s[2] == a0 else None),
@@ -737,7 +759,7 @@ def reduce(symmetries: Sequence[Symmetry], joints: Sequence[int], lo: np.ndarray
         d_lo[k], d_hi[k] = _float_set(s, float(lo[k]), float(hi[k]), start[k])
     defect = 0.0
     for st in steps:
-        defect = float(iv.up(np.array(defect + st.symmetry.defect)))
+        defect = _up(defect + st.symmetry.defect)
     return Reduction(d_lo, d_hi, tuple(steps), defect, tuple(joints),
                      tuple(None if p is None else float(p) * np.pi for p in periods))
 
