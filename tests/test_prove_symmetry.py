@@ -251,3 +251,65 @@ def test_a_map_of_m_is_one_of_c_only_when_the_velocities_can_follow() -> None:
     mdot = [abs(fams[co.MDOT].value(x) - fams[co.MDOT].value(t.apply(x))) for x in qs]
     cor = [abs(fams[co.CORIOLIS].value(x) - fams[co.CORIOLIS].value(t.apply(x))) for x in qs]
     assert max(mdot) < 1e-12 and max(cor) > 1e-3
+
+
+def _w_family(name: str, floor: float | None):
+    """The ‖w‖ search's family of a shipped spec, with σ floored at ``floor`` (None: as
+    planned, without a floor)."""
+    from rctcert.prove.families import build_family
+    from rctcert.prove.proofset import plan, with_floor
+    from rctcert.prove.wtargets import W_KEY
+
+    p = resolve(load_spec(f"specs/{name}.toml"))
+    search = plan(Models(p))[W_KEY]
+    return p, build_family((search if floor is None else with_floor(search, floor)).specs)
+
+
+def test_ur5_w_maps_need_the_floor_hold_within_their_widening_and_are_pinocchios() -> None:
+    """‖w‖'s maps: none without σ's floor; with it, the 7 of M's 15 that gravity, the
+    payload, ΔC's velocities and the q̈_d and friction boxes keep (a group of 8: q2
+    quartered). Each is a real symmetry of the robot: pinocchio's |M| and |g| are
+    unchanged by it entrywise (M ↦ S M S, g ↦ ±S g); and W moves within its widening."""
+    import pinocchio as pin
+
+    p, bare = _w_family("ur5", None)
+    assert bare.symmetries == ()
+    robot, _, lo, hi = loaded("ur5")
+    floor = 0.9 * pinocchio_eigs(robot, np.random.default_rng(11).uniform(
+        lo, hi, (2000, 6)))[:, 0].min()  # below σ's inf: P is the nominal M
+    _, fam = _w_family("ur5", floor)
+    assert len(fam.symmetries) == 7
+    data = robot.model.createData()
+    qs = np.random.default_rng(12).uniform(p.q_min, p.q_max, (20, 6))
+    for sym in fam.symmetries:
+        assert 0 <= sym.relative < 1e-6 and 0 <= sym.defect < 1e-5
+        for q in qs:
+            t = sym.apply(q)
+            g, gt = (np.array(pin.computeGeneralizedGravity(robot.model, data, x)) for x in (q, t))
+            assert np.allclose(np.abs(gt), np.abs(g), atol=1e-9, rtol=0)
+            assert np.allclose(np.abs(pinocchio_m(robot, t[None])),
+                               np.abs(pinocchio_m(robot, q[None])), atol=EVAL_TOL, rtol=0)
+            a, b = fam.value(q), fam.value(t)
+            assert a <= sym.widen(b) * (1 + 1e-9) and b <= sym.widen(a) * (1 + 1e-9)
+    domain = search_domain(fam, p.q_min, p.q_max)
+    assert domain.hi[0] - domain.lo[0] == pytest.approx(np.pi / 2)  # q2: a quarter turn
+    proof = prove(fam, p.q_min, p.q_max, LAMBDA_MAX, gap=1e-6, max_cells=300)
+    assert proof.symmetry and proof.defect > 0
+    ws = [fam.value(q) for q in np.random.default_rng(13).uniform(p.q_min, p.q_max, (500, 6))]
+    assert max(ws) <= proof.bound
+
+
+def test_gravity_keeps_w_from_a_map_of_m() -> None:
+    """planar_2link's M is even in q2 (a map of σ's search); its gravity is not, and W
+    does change under q2 ↦ −q2 (so refusing the map is not merely conservative)."""
+    from rctcert.prove.families import build_family
+    from rctcert.prove.proofset import plan
+
+    p, fam = _w_family("planar_2link", 0.01)
+    m = build_family(plan(Models(p))["nominal_min"].specs)
+    neg2 = ("id", "neg")
+    assert neg2 in {s.actions for s in m.symmetries}
+    assert fam.symmetries == ()
+    t = Symmetry(neg2, 0.0)
+    qs = np.random.default_rng(14).uniform(p.q_min, p.q_max, (50, 2))
+    assert max(abs(fam.value(q) - fam.value(t.apply(q))) for q in qs) > 1.0

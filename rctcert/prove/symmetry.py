@@ -293,7 +293,15 @@ def _member_symmetries(serialized: str, revolute: tuple[bool, ...]) -> MemberInf
     reached = depends(fn)
     lift = lift_function(fn)
     none = MemberInfo(reached, (True,) * n, ())
-    if (lift is None or not reached or len(reached) > MAX_JOINTS
+    if not reached:  # a constant: A(Tq) = A(q); its nonzero rows from its enclosure
+        (v_lo, v_hi), = IntervalFunction(fn).points(np.zeros((1, n)))
+        size = int(fn.size1_out(0))
+        if v_lo.size != size * size:  # a sparse output: no rows known
+            return none
+        entries: np.ndarray = ((v_lo != 0) | (v_hi != 0)).reshape(size, size)  # rows ∪ cols
+        used = np.asarray(entries.any(axis=1) | entries.any(axis=0))
+        return MemberInfo(reached, tuple(bool(x) for x in used), ())
+    if (lift is None or len(reached) > MAX_JOINTS
             or not all(lift.lifted[j] and revolute[j] for j in reached)):
         return none
     d = len(reached)
@@ -506,12 +514,73 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class SharedMap:
+    """A map of several matrix functions with one S: ``A_k(Tq) = S A_k(q) S + E_k(q)``.
+
+    Attributes:
+        actions: Per joint (all n).
+        signs: S (n), ±1 (up to a global sign, which no ``S A S`` sees).
+        sizes: Per function, an upper bound of ``‖E_k(q)‖₂`` over every q (0 for one the
+            map does not reach).
+
+    """
+
+    actions: tuple[str, ...]
+    signs: tuple[float, ...]
+    sizes: tuple[float, ...]
+
+
+def shared_maps(functions: Sequence[ca.Function], revolute: Sequence[bool]
+                ) -> tuple[SharedMap, ...]:
+    """The maps every function has, with one S on the first n indices of each.
+
+    n is the first function's joint count; a function may be larger than n × n (a vector
+    g embedded as ``[[0, g], [gᵀ, 0]]``, whose last index carries the sign of g under the
+    map). Each function's own S (:func:`member_symmetries`) counts on its nonzero rows
+    only (a zero row and column takes any sign), up to a global sign; a function the map
+    does not reach (``A(Tq) = A(q)``) needs S = ±1 on its nonzero rows. The first
+    function's rows fix S (put one whose rows are all nonzero first).
+    """
+    members = _members(functions, revolute)
+    if members is None:
+        return ()
+    found, joints, tables = members
+    n = int(functions[0].nnz_in(0))
+    out = []
+    for actions in _candidates(n, joints):
+        signs = np.zeros(n)  # 0: not fixed yet
+        sizes = []
+        for info, table in zip(found, tables, strict=True):
+            own = _restrict(actions, info.reached)
+            rows = np.array(info.rows[:n])
+            if all(a == "id" for a in own):
+                mine, size = np.ones(n), 0.0
+            else:
+                m = table.get(own)
+                if m is None:
+                    break
+                mine, size = np.array(m.signs[:n]), _spectral_upper(m.delta)
+            both = rows & (signs != 0)
+            if both.any():
+                flip = signs[both] * mine[both]
+                if not np.all(flip == flip[0]):
+                    break
+                mine = mine * flip[0]
+            signs = np.where(rows & (signs == 0), mine, signs)
+            sizes.append(size)
+        else:
+            out.append(SharedMap(actions, tuple(np.where(signs == 0, 1.0, signs)),
+                                 tuple(sizes)))
+    return tuple(out)
+
+
 def pencil_symmetries(denominator: ca.Function, numerators: Sequence[ca.Function],
                       revolute: Sequence[bool], floor: float) -> tuple[Symmetry, ...]:
     """The maps of ``κ(q) = max_k λ_max(B(q)⁻¹ A_k(q))``, given ``floor ≤ λ_min(B)``.
 
-    A map of B and of every A_k with one S (up to sign): with ``ε_B, ε_A`` the spectral
-    bounds of their E's and x = S y,
+    A map of B and of every A_k with one S (:func:`shared_maps`): with ``ε_B, ε_A`` the
+    spectral bounds of their E's and x = S y,
 
         κ(Tq) ≤ max_y (yᵀA y + ε_A|y|²) / (yᵀB y − ε_B|y|²) ≤ (κ(q) + ε_A/f) / (1 − ε_B/f)
 
@@ -521,37 +590,25 @@ def pencil_symmetries(denominator: ca.Function, numerators: Sequence[ca.Function
     """
     if not floor > 0:
         return ()
-    functions = (denominator, *numerators)
-    members = _members(functions, revolute)
-    if members is None:
-        return ()
-    found, joints, tables = members
-    n = int(denominator.nnz_in(0))
     out = []
-    for actions in _candidates(n, joints):
-        signs: np.ndarray | None = None
-        eps = [0.0, 0.0]  # B's, the A's largest
-        for k, (info, table) in enumerate(zip(found, tables, strict=True)):
-            own = _restrict(actions, info.reached)
-            if all(a == "id" for a in own):
-                mine, size = np.ones(int(functions[k].size1_out(0))), 0.0
-            else:
-                m = table.get(own)
-                if m is None:
-                    break
-                mine, size = np.array(m.signs), _spectral_upper(m.delta)
-            if signs is None:
-                signs = mine
-            elif not (np.array_equal(mine, signs) or np.array_equal(mine, -signs)):
-                break
-            eps[min(k, 1)] = max(eps[min(k, 1)], size)
-        else:
-            b = _up(eps[0] / floor)
-            if b >= 0.5:
-                continue
-            factor = _up(1.0 / _down(1.0 - b))
-            out.append(Symmetry(actions, _up(_up(eps[1] / floor) * factor), _up(factor - 1.0)))
+    for m in shared_maps((denominator, *numerators), revolute):
+        symmetry = ratio_symmetry(m.actions, m.sizes[0] / floor,
+                                   max(m.sizes[1:], default=0.0) / floor)
+        if symmetry is not None:
+            out.append(symmetry)
     return tuple(out)
+
+
+def ratio_symmetry(actions: tuple[str, ...], b: float, a: float) -> Symmetry | None:
+    """``F(q) ≤ (F(Tq) + a)/(1 − b)`` as a :class:`Symmetry` (b, a ≥ 0, rounded up here).
+
+    None if b ≥ 1/2 (a map is not worth such a widening).
+    """
+    b = _up(b)
+    if b >= 0.5:
+        return None
+    factor = _up(1.0 / _down(1.0 - b))
+    return Symmetry(actions, _up(_up(a) * factor), _up(factor - 1.0))
 
 
 # --------------------------------------------------------------------------- the domain
@@ -765,5 +822,6 @@ def reduce(symmetries: Sequence[Symmetry], joints: Sequence[int], lo: np.ndarray
 
 
 __all__ = ["ACTIONS", "FEATURE_SIGNS", "MAX_JOINTS", "MemberInfo", "MemberMap", "Reduction",
-           "Step", "Symmetry", "coefficients", "matrix_symmetries", "member_symmetries",
-           "pencil_symmetries", "reduce", "velocity_symmetries"]
+           "SharedMap", "Step", "Symmetry", "coefficients", "matrix_symmetries",
+           "member_symmetries", "pencil_symmetries", "ratio_symmetry", "reduce", "shared_maps",
+           "velocity_symmetries"]

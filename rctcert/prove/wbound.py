@@ -46,11 +46,18 @@ centre's eigendecomposition) and a certified ``μ ≤ λ_min(T P(q) Tᵀ)`` over
 
 (f⁻ ≤ 1 − x). Every sum, product, root and quotient is rounded outward; a form whose
 σ_cell or μ is not positive is +inf. The value at the centre (floating point, T with
-TᵀT = P(c)⁻¹) is W at a real configuration. Units: rad/s² (w), N·m (torques), kg·m² (σ).
+TᵀT = P(c)⁻¹) is W at a real configuration.
+
+**Symmetries** (:func:`w_symmetries`): a map T of q that P, every M_m, every g_m (up to a
+global sign) and every ΔC term follow with one sign matrix S, with the q̈_d, velocity and
+friction vertex sets closed under it, moves W by a widening priced through σ's proven
+floor. On ur5 gravity and the payload keep 7 of M's 15 maps, so q2 is searched over a
+quarter turn. Units: rad/s² (w), N·m (torques), kg·m² (σ).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from collections.abc import Sequence
@@ -68,7 +75,7 @@ from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.lift import R_MAX, depends, half_turns
-from rctcert.prove.symmetry import Symmetry
+from rctcert.prove.symmetry import Symmetry, ratio_symmetry, shared_maps
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
 from rctcert.prove.wlift import Lifted, LiftedTerms
 
@@ -261,9 +268,6 @@ class WFamily:
         halves = [self.sigma.half_turn, half_turns([*spec.accel, *spec.gravity], self.n)]
         halves += [self.dc.half_turn] if self.dc is not None else []
         self.half_turn = tuple(all(h[j] for h in halves) for j in range(self.n))
-        # No symmetry reduction (rctcert.prove.symmetry proves maps of matrix functions
-        # and of the velocity norms; this bound would need its own perturbation bound).
-        self.symmetries: tuple[Symmetry, ...] = ()
         # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
         # where every graph lifts (the mean-value forms stay, the smaller of each kept).
         self.lifted = (LiftedTerms.build(spec.sigma[0].function, spec.accel,
@@ -275,6 +279,11 @@ class WFamily:
 
     def __getstate__(self) -> dict[str, Any]:
         return {"spec": self.spec}
+
+    @functools.cached_property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """Maps of q that move W by at most their widening (:func:`w_symmetries`)."""
+        return w_symmetries(self.spec, self.dc.symmetries if self.dc is not None else None)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["spec"])  # type: ignore[misc]
@@ -616,6 +625,70 @@ class WFamily:
         return -np.inf, self.value(q)
 
 
+def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, ...]:
+    """The maps T of q with ``W(q) ≤ (1 + relative) W(Tq) + defect`` (module docstring's W).
+
+    ``dc``: the ΔC family's maps (:func:`~rctcert.prove.symmetry.velocity_symmetries`),
+    None when ΔC = 0. A map must be one of every σ member P, every ΔM term M_m, every Δg
+    term g_m (as ``[[0, g], [gᵀ, 0]]``: ``g(Tq) = ±S g(q) + e``) and every ΔC term, all
+    with one S (:func:`~rctcert.prove.symmetry.shared_maps`), of ΔC with its velocities
+    (defect δ_D), and the q̈_d vertices (up to sign) and the friction box's vertices must
+    be closed under S. With primes at Tq, ``ε`` the spectral bounds of the E's, f the σ
+    floor (``λ_min(P) ≥ f`` over the region), ρ = ε_P/f and x the mass scale:
+
+    * ``λ(q) ≥ λ' − ε_P ≥ (1 − ρ) λ'`` and ``P(q) ⪰ (1 − ρ) S P' S``, so every
+      ``‖y‖_P(q) ≤ (1 − ρ)^-½ ‖S y‖_P'``, and ``‖e‖_P' ≤ ‖e‖/√f``;
+    * ``‖M_m(q) a‖ ≤ ‖M_m' S a‖ + ε_m‖a‖``, ``‖g_m(q)‖ ≤ ‖g_m'‖ + ε_g``, D by δ_D, in
+      either norm (S a runs over the vertices when a does); so the numerator moves by
+      ``δ_N = Σ w_m ε_m max‖a‖ + ‖q̇_d‖ δ_D + Σ w_g ε_g``;
+    * hence both forms, and their min: ``W(q) ≤ (W' + δ_N/((1 − x) f)) / (1 − ρ)``.
+
+    None without a positive floor, or with ρ ≥ ½.
+    """
+    floor = spec.sigma_floor
+    if not floor > 0:
+        return ()
+    n = int(spec.sigma[0].function.nnz_in(0))
+    q = ca.SX.sym("q", n)
+    embedded = []
+    for k, fn in enumerate(spec.gravity):
+        g = ca.reshape(fn(q), n, 1)
+        block = ca.vertcat(ca.horzcat(ca.SX.zeros(n, n), g), ca.horzcat(g.T, ca.SX.zeros(1, 1)))
+        embedded.append(ca.Function(f"rct_gvec_{k}", [q], [ca.densify(block)]))
+    dc_terms = [f for f in spec.dc.functions if depends(f)] if spec.dc is not None else []
+    functions = [s.function for s in spec.sigma] + list(spec.accel) + embedded + dc_terms
+    dc_defect = {m.actions: m.defect for m in dc} if dc is not None else {}
+    accel = np.array(spec.accel_vertices, dtype=float)
+    friction = box_vertices(np.array(spec.friction_box))
+    a_max = max((vector_norm_upper(a) for a in accel), default=0.0)
+    n_s, n_a, n_g = len(spec.sigma), len(spec.accel), len(spec.gravity)
+    out = []
+    for m in shared_maps(functions, spec.revolute):
+        sign = np.array(m.signs)
+        if dc is not None and m.actions not in dc_defect:
+            continue
+        if not (_closed(accel, sign) and _closed(friction, sign)):
+            continue
+        sizes = m.sizes
+        parts = [iv.up(np.array(spec.qd_dot_norm * dc_defect.get(m.actions, 0.0)))]
+        for w, e in zip(spec.accel_weights, sizes[n_s:n_s + n_a], strict=True):
+            parts.append(iv.up(w * iv.up(np.array(e * a_max))))
+        for w, e in zip(spec.gravity_weights, sizes[n_s + n_a:n_s + n_a + n_g], strict=True):
+            parts.append(iv.up(np.array(w * e)))
+        numerator = sum_up([float(x) for x in parts])
+        scale = float(iv.down(np.array(floor * spec.sigma_factor)))
+        found = ratio_symmetry(m.actions, max(sizes[:n_s]) / floor, numerator / scale)
+        if found is not None:
+            out.append(found)
+    return tuple(out)
+
+
+def _closed(vertices: np.ndarray, signs: np.ndarray) -> bool:
+    """Whether the vertex set, with its negatives, is closed under ``v ↦ S v``."""
+    have = {tuple(v) for v in vertices} | {tuple(-v) for v in vertices}
+    return all(tuple(signs * v) in have for v in vertices)
+
+
 def _congruence(p: np.ndarray) -> np.ndarray:
     """A float T (N, n, n) with T P Tᵀ ≈ I for symmetric P (N, n, n) (any T is sound).
 
@@ -634,4 +707,5 @@ def _normalised(s: np.ndarray) -> np.ndarray:
     return np.where(total > 0, s / np.where(total > 0, total, 1.0), 0.0)
 
 
-__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "sum_up", "vector_norm_upper"]
+__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "sum_up", "vector_norm_upper",
+           "w_symmetries"]
