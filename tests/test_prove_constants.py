@@ -197,6 +197,17 @@ def test_schedule_gives_a_finished_share_to_the_open_search() -> None:
     assert hard.cells > 2 * easy.cells  # it had the larger gap all along
 
 
+def test_schedule_can_release_a_finished_share_to_the_next_stages() -> None:
+    """With ``release`` the open search keeps its own share (half of 1 500 cells) and
+    the stage ends: what the finished one did not use is left to the stages after."""
+    easy = run("nominal_max", gap=0.02, robot="double_pendulum")
+    hard = run("upper_max", gap=1e-4)
+    schedule({"easy": easy, "hard": hard}, Budget(seconds=None, cells=1500), by_time=False,
+             release=True)
+    assert easy.status == PROVEN and hard.open and easy.cells < 750
+    assert 750 <= hard.cells < 750 + 64
+
+
 def test_schedule_serves_in_proportion_to_the_weights() -> None:
     """Two open searches on their plateaus: the one of weight 2 gets twice the cells
     (within a slice: 2·batch cells), and an inf search has that weight in a proof."""

@@ -18,12 +18,14 @@ distinct search and derives every constant from the searches with outward roundi
 
 The budget (seconds and/or cells) is shared by a scheduler (:func:`schedule`): the
 searches run in slices of a batch: a search that leaves a constant unbounded (σ not yet
-positive) first, then one about to reach its target, otherwise the least served, so
-what a finished search leaves goes to the ones still open. κ_relax's and ‖w‖'s searches
-run after them, each in its own stage (:data:`LATE`, :data:`WEIGHTS`): their specs carry
-the proven σ_c and σ of the first stage as floors
+positive) first, then one about to reach its target, otherwise the least served.
+κ_relax's and ‖w‖'s searches run after them, each in its own stage (:data:`LATE`,
+:data:`WEIGHTS`): their specs carry the proven σ_c and σ of the first stage as floors
 (:func:`~rctcert.prove.proofset.with_floors`), so their workers start after those
-searches end. A search's history and seconds count its own slices.
+searches end. What a finished search leaves of its share goes to the later stages (the
+last stage's open searches take what is left): κ_relax multiplies k_relax and ‖w‖ is
+most of it, where the first stage's last open search (‖ΔC‖ on ur5, 2 % of k_relax)
+would otherwise take it. A search's history and seconds count its own slices.
 Status ``proven``: every search a constant rests on reached the gap target (a derived
 constant's own gap may be larger, it says so).
 """
@@ -139,7 +141,7 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
                                       ceiling=ceilings.get(k))
                     for k in stage}
             schedule(runs, budget, by_time=seconds is not None, progress=progress,
-                     weights=serve)
+                     weights=serve, release=stage is not stages[-1])
         for k in stage:
             s = searches[k]
             done[k] = Search(k, s.quantity, s.specs, s.digest, runs[k].result())
@@ -211,7 +213,7 @@ class Budget:
 
 def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: bool,
               progress: ProgressFn | None = None,
-              weights: Mapping[str, float] | None = None) -> None:
+              weights: Mapping[str, float] | None = None, release: bool = False) -> None:
     """Run the searches of a stage in slices, each slice to the one that needs it most.
 
     A search whose bound leaves a constant unbounded (an inf at or below 0, which makes
@@ -227,9 +229,24 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     its early plateau (86 % after 120 s). Time is the searches' own seconds with a time
     budget, cells otherwise (so that a cell budget gives the same proof on any machine).
     Ties go to the plan's order.
+
+    ``release``: a search that closes gives back what it has not used of its share (its
+    weight's part of the budget; seconds with a time budget, cells otherwise) instead of
+    leaving it to the open ones: the stage ends that much sooner, and the stages after it
+    (κ_relax's and ‖w‖'s, which most thresholds rest on) start with it.
     """
     start = time.perf_counter()
     order = list(runs)
+    total = sum((weights or {}).get(k, 1.0) for k in order)
+
+    def own(k: str) -> float:
+        return runs[k].seconds if budget.seconds is not None else float(runs[k].cells)
+
+    def returned(limit: float) -> float:
+        if not release:
+            return 0.0
+        return sum(max(0.0, limit * (weights or {}).get(k, 1.0) / total - own(k))
+                   for k in order if not runs[k].open)
 
     def used() -> float:
         if budget.seconds is not None:
@@ -239,8 +256,10 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     limit = budget.seconds if budget.seconds is not None else budget.cells
     while True:
         live = [k for k in order if runs[k].open]
-        if not live or (budget.seconds is not None and used() >= budget.seconds) or (
-                budget.cells is not None and sum(r.cells for r in runs.values()) >= budget.cells):
+        if not live or (budget.seconds is not None
+                        and used() >= budget.seconds - returned(budget.seconds)) or (
+                budget.cells is not None and sum(r.cells for r in runs.values())
+                >= budget.cells - returned(budget.cells)):
             return
         key = max(live, key=lambda k: (*need(runs[k], by_time=by_time,
                                              weight=weights.get(k, 1.0) if weights else 1.0),
