@@ -377,3 +377,18 @@ def test_the_sigma_floor_bounds_wide_cells_and_is_in_the_digest() -> None:
     b = floored(centres, radii).lam_max
     assert np.isinf(a).any() and np.isfinite(b).all()
     assert np.all(b <= a)
+
+
+def test_a_joint_wider_than_wide_is_split_first_the_widest_first() -> None:
+    """The search halves, per cell, the joint of largest ``split``: any revolute joint wider
+    than WIDE goes first, the widest of them; cells within WIDE keep the factors' shares."""
+    from rctcert.prove.wbound import WIDE
+
+    fam = WFamily(plan(Models(problem("planar_2link")))[W_KEY].specs[0])  # type: ignore[arg-type]
+    assert fam.active == (0, 1) and all(fam.revolute)
+    centres = np.zeros((3, 2))
+    radii = np.array([[WIDE + 0.3, WIDE + 0.1], [0.1, WIDE + 0.2], [0.5 * WIDE, 0.2 * WIDE]])
+    split = fam(centres, radii).split
+    assert np.argmax(split[0]) == 0 and split[0, 0] > split[0, 1] > 0
+    assert np.argmax(split[1]) == 1 and split[1, 0] == 0
+    assert np.all(np.isfinite(split[2])) and np.all(split[2] >= 0) and split[2].sum() > 0

@@ -232,6 +232,16 @@ def _matvec(lo: np.ndarray, hi: np.ndarray, a: np.ndarray) -> iv.Pair:
     return iv.matmul(lo, hi, a, a)
 
 
+WIDE = 0.5
+"""Cell half-width (rad) above which a revolute joint is split first, the widest first;
+below it the factors' looseness decides. W's leaves are flat (the norm inequality at σ's
+floor wherever the energy form fails), and the energy form needs every joint narrow:
+what the looseness shares pick (ur5: q2, q3) leaves the wrist at 0.8–1.6 rad, where μ is
+lost. ur5's ‖w‖ alone (σ floor 0.0154532, the quarter-turn q2 of its symmetries, 2
+workers), against the shares alone: 20 s 11 205 / 10 209, 60 s 4 299 / 7 489, 150 s
+1 775 / 5 334; every joint widest first (no threshold) 2 299 at 150 s, 0.3 rad 2 359
+(cells within LIFT_DC_RADIUS cost 6×). Without the symmetries' quarter turn (one more
+level to split) it was 9 462 against 9 287 at 60 s."""
 LIFT_DC_RADIUS = 0.3
 """Widest cell half-width (rad) on which ΔC's norms are lifted too (6× the cost of the
 rest of the lifted bound on ur5; on wider cells the mean-value form of D is kept)."""
@@ -406,6 +416,9 @@ class WFamily:
                 * _normalised(s)
         split = np.where(np.isfinite(split), split, 0.0)
         split = np.where(split.sum(axis=1, keepdims=True) > 0, split, radius)
+        # Until every revolute joint is within WIDE, the widest is split first.
+        wide = np.array([self.revolute[j] for j in self.active])[None, :] & (radius > WIDE)
+        split = np.where(wide.any(axis=1, keepdims=True), np.where(wide, radius, 0.0), split)
         return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
                           centre_min=np.full(size, -np.inf), centre_max=value,
                           rho=np.full(size, np.inf), split=split)
