@@ -24,7 +24,7 @@ positive) first, then one about to reach its target, otherwise the least served.
 (:func:`~rctcert.prove.proofset.with_floors`), so their workers start after those
 searches end. What a finished search leaves of its share goes to the later stages (the
 last stage's open searches take what is left): κ_relax multiplies k_relax and ‖w‖ is
-most of it, where the first stage's last open search (‖ΔC‖ on ur5, 2 % of k_relax)
+most of it, where the first stage's last open search (‖ΔC‖ on ur5, a few % of k_relax)
 would otherwise take it. A search's history and seconds count its own slices.
 Status ``proven``: every search a constant rests on reached the gap target (a derived
 constant's own gap may be larger, it says so).
@@ -231,7 +231,7 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     Ties go to the plan's order.
 
     ``release``: a search that closes gives back what it has not used of its share (its
-    weight's part of the budget; seconds with a time budget, cells otherwise) instead of
+    weight's part of each budget, its own seconds or cells) instead of
     leaving it to the open ones: the stage ends that much sooner, and the stages after it
     (κ_relax's and ‖w‖'s, which most thresholds rest on) start with it.
     """
@@ -239,13 +239,12 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     order = list(runs)
     total = sum((weights or {}).get(k, 1.0) for k in order)
 
-    def own(k: str) -> float:
-        return runs[k].seconds if budget.seconds is not None else float(runs[k].cells)
-
-    def returned(limit: float) -> float:
+    def returned(limit: float, cells: bool) -> float:
+        """What the closed searches left of their shares of ``limit`` (seconds or cells)."""
         if not release:
             return 0.0
-        return sum(max(0.0, limit * (weights or {}).get(k, 1.0) / total - own(k))
+        return sum(max(0.0, limit * (weights or {}).get(k, 1.0) / total
+                       - (float(runs[k].cells) if cells else runs[k].seconds))
                    for k in order if not runs[k].open)
 
     def used() -> float:
@@ -257,9 +256,9 @@ def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: boo
     while True:
         live = [k for k in order if runs[k].open]
         if not live or (budget.seconds is not None
-                        and used() >= budget.seconds - returned(budget.seconds)) or (
+                        and used() >= budget.seconds - returned(budget.seconds, False)) or (
                 budget.cells is not None and sum(r.cells for r in runs.values())
-                >= budget.cells - returned(budget.cells)):
+                >= budget.cells - returned(budget.cells, True)):
             return
         key = max(live, key=lambda k: (*need(runs[k], by_time=by_time,
                                              weight=weights.get(k, 1.0) if weights else 1.0),
