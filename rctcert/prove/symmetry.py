@@ -400,6 +400,12 @@ def _candidates(n: int, joints: Sequence[int]) -> list[tuple[str, ...]]:
 _Tables = list[dict[tuple[str, ...], MemberMap]]
 
 
+def closed_under(vertices: np.ndarray, signs: np.ndarray) -> bool:
+    """Whether the vertex set (P × n), with its negatives, is closed under ``v ↦ S v``."""
+    have = {tuple(v) for v in vertices} | {tuple(-v) for v in vertices}
+    return all(tuple(signs * v) in have for v in vertices)
+
+
 def _members(functions: Sequence[ca.Function], revolute: Sequence[bool]
              ) -> tuple[list[MemberInfo], list[int], _Tables] | None:
     """Each function's :class:`MemberInfo`, the joints they reach, its maps by actions.
@@ -470,7 +476,6 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
     found, joints, tables = members
     n = int(functions[0].nnz_in(0))
     v = np.asarray(vertices, float)
-    closed = {tuple(row) for row in v} | {tuple(-row) for row in v}
     l1 = float(iv.up(np.abs(v).sum(axis=1)).max()) if len(v) else 0.0
     reads = []  # per term, the velocities it reads
     for info in found:
@@ -509,7 +514,7 @@ def velocity_symmetries(functions: Sequence[ca.Function], weights: Sequence[floa
             vmap[on] = mine[on]
         else:
             vmap[vmap == 0] = 1.0
-            if all(tuple(vmap * row) in closed for row in v):
+            if closed_under(v, vmap):
                 out.append(Symmetry(actions, defect))
     return tuple(out)
 
@@ -547,13 +552,13 @@ def shared_maps(functions: Sequence[ca.Function], revolute: Sequence[bool]
         return ()
     found, joints, tables = members
     n = int(functions[0].nnz_in(0))
+    nonzero = [np.array(info.rows[:n]) for info in found]
     out = []
     for actions in _candidates(n, joints):
         signs = np.zeros(n)  # 0: not fixed yet
         sizes = []
-        for info, table in zip(found, tables, strict=True):
+        for info, table, rows in zip(found, tables, nonzero, strict=True):
             own = _restrict(actions, info.reached)
-            rows = np.array(info.rows[:n])
             if all(a == "id" for a in own):
                 mine, size = np.ones(n), 0.0
             else:
@@ -822,6 +827,6 @@ def reduce(symmetries: Sequence[Symmetry], joints: Sequence[int], lo: np.ndarray
 
 
 __all__ = ["ACTIONS", "FEATURE_SIGNS", "MAX_JOINTS", "MemberInfo", "MemberMap", "Reduction",
-           "SharedMap", "Step", "Symmetry", "coefficients", "matrix_symmetries",
+           "SharedMap", "Step", "Symmetry", "closed_under", "coefficients", "matrix_symmetries",
            "member_symmetries", "pencil_symmetries", "ratio_symmetry", "reduce", "shared_maps",
            "velocity_symmetries"]

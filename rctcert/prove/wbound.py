@@ -75,7 +75,7 @@ from rctcert.prove.eig import lambda_max_upper, lambda_min_lower
 from rctcert.prove.family import Family, MatrixSpec
 from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.lift import R_MAX, depends, half_turns
-from rctcert.prove.symmetry import Symmetry, ratio_symmetry, shared_maps
+from rctcert.prove.symmetry import Symmetry, closed_under, ratio_symmetry, shared_maps
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
 from rctcert.prove.wlift import Lifted, LiftedTerms
 
@@ -273,6 +273,7 @@ class WFamily:
         parts += [t.active for t in (*self.accel, *self.gravity)]
         parts += [self.energy.active] if self.energy is not None else []
         self.active = tuple(sorted(set().union(*parts)))
+        self._revolute_active = np.array([self.revolute[j] for j in self.active], dtype=bool)
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
         # W(q) reaches q only through these graphs (and ∂M_m of the ΔC terms).
         halves = [self.sigma.half_turn, half_turns([*spec.accel, *spec.gravity], self.n)]
@@ -417,7 +418,7 @@ class WFamily:
         split = np.where(np.isfinite(split), split, 0.0)
         split = np.where(split.sum(axis=1, keepdims=True) > 0, split, radius)
         # Until every revolute joint is within WIDE, the widest is split first.
-        wide = np.array([self.revolute[j] for j in self.active])[None, :] & (radius > WIDE)
+        wide = self._revolute_active[None, :] & (radius > WIDE)
         split = np.where(wide.any(axis=1, keepdims=True), np.where(wide, radius, 0.0), split)
         return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
                           centre_min=np.full(size, -np.inf), centre_max=value,
@@ -680,7 +681,7 @@ def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, 
         sign = np.array(m.signs)
         if dc is not None and m.actions not in dc_defect:
             continue
-        if not (_closed(accel, sign) and _closed(friction, sign)):
+        if not (closed_under(accel, sign) and closed_under(friction, sign)):
             continue
         sizes = m.sizes
         parts = [iv.up(np.array(spec.qd_dot_norm * dc_defect.get(m.actions, 0.0)))]
@@ -694,12 +695,6 @@ def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, 
         if found is not None:
             out.append(found)
     return tuple(out)
-
-
-def _closed(vertices: np.ndarray, signs: np.ndarray) -> bool:
-    """Whether the vertex set, with its negatives, is closed under ``v ↦ S v``."""
-    have = {tuple(v) for v in vertices} | {tuple(-v) for v in vertices}
-    return all(tuple(signs * v) in have for v in vertices)
 
 
 def _congruence(p: np.ndarray) -> np.ndarray:
