@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -143,6 +144,20 @@ def test_alpha_is_the_gating_theorems(result: Result) -> None:
     rep = run_checks(strict, kv=result.problem.spec.controller.kv, sdp=False, riccati=False,
                      scenarios=1)
     assert rep.checks["simulation"]["status"] == "fail"
+
+
+def test_no_run_when_the_gating_theorem_has_no_alpha(result: Result) -> None:
+    """A proof whose σ is not positive yet gives α = ∞ and T_b = ∞: the runs (and the
+    empirical search) are not made, and say why, instead of integrating forever."""
+    gr = result.gating_robustness
+    unproven = replace(result.check_inputs, robustness=replace(gr, alpha=math.inf,
+                                                               sigma=-3.8))
+    rep = run_checks(unproven, kv=result.problem.spec.controller.kv, sdp=False,
+                     riccati=False, scenarios=1, empirical=True)
+    sim = rep.checks["simulation"]
+    assert sim["status"] == "inconclusive" and "T_b" in sim["reason"], sim
+    assert rep.checks["riccati_trajectories"]["status"] == "inconclusive"
+    assert rep.traces == [] and "k_empirical" not in rep.thresholds
 
 
 @pytest.mark.parametrize("fmt", ["csv", "npz"])

@@ -232,7 +232,7 @@ def _badness(trace: Trace) -> float:
 
 
 def simulation_entries(traces: list[Trace], seeds: list[int], kv: float | None,
-                       config: ScenarioConfig, gr: Robustness
+                       config: ScenarioConfig, gr: Robustness, *, reason: str | None = None
                        ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The ``simulation`` and ``riccati_trajectories`` entries of the closed-loop runs.
 
@@ -242,6 +242,7 @@ def simulation_entries(traces: list[Trace], seeds: list[int], kv: float | None,
         kv: The gain the runs used (1/s), or None.
         config: The scenario settings.
         gr: The gating theorem's α and ultimate bound (what each run checks).
+        reason: Why the runs were not made though a gain was given, if they were not.
 
     """
     base: dict[str, Any] = {"kv": kv, "scenarios": len(seeds), "seeds": seeds,
@@ -257,7 +258,7 @@ def simulation_entries(traces: list[Trace], seeds: list[int], kv: float | None,
                             "worst_seed": None, "method": "SciPy BDF, analytic Jacobian, "
                             "along each run, L(0) = μI"}
     if not traces:
-        sim["reason"] = traj["reason"] = "no gain given: the runs need k_v"
+        sim["reason"] = traj["reason"] = reason or "no gain given: the runs need k_v"
         return sim, traj
     worst = max(traces, key=_badness)
     sim["worst_seed"] = worst.scenario["seed"]

@@ -13,6 +13,7 @@ as the SDP gain, is still computed).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -151,7 +152,15 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
         adversarial = adversarial_scenarios(problem, result.bounds, result.refined, config)
         seeds += list(adversarial)
         report.timings["adversarial"] = time.perf_counter() - t0
-        if kv is not None:
+        # A run checks the gating theorem's conclusion after T_b; both need a finite α and a
+        # positive σ_P (a proof whose σ is not positive yet has neither: T_b is infinite).
+        defined = math.isfinite(gr.alpha) and gr.alpha > 0 and gr.sigma > 0
+        no_run: str | None = None if kv is None or defined else (
+            f"not run: the gating theorem's α = {gr.alpha:g} and σ_P = {gr.sigma:g} leave "
+            "its reaching time T_b and ultimate bound undefined (a σ that is not proven "
+            "positive: every threshold is then infinite), so no run could check its "
+            "conclusion")
+        if kv is not None and defined:
             gain = kv
 
             def one(s: int) -> Trace:
@@ -160,11 +169,12 @@ def run_checks(result: CheckInputs, *, kv: float | None, sdp: bool = True, ricca
                                     scenario=adversarial.get(s))
 
             report.traces = map_runs(one, seeds, workers)  # in the order of the seeds
-        sim, traj = simulation_entries(report.traces, seeds, kv, config or ScenarioConfig(), gr)
+        sim, traj = simulation_entries(report.traces, seeds, kv, config or ScenarioConfig(), gr,
+                                       reason=no_run)
         report.timings["simulation"] = time.perf_counter() - t0
         report.checks["riccati_trajectories"] = traj
         report.checks["simulation"] = sim
-        if empirical:
+        if empirical and defined:
             start = min(result.thresholds[k].value for k in THEOREMS)
             emp = minimal_gain(problem, mu=mu, alpha=gr.alpha, sigma=gr.sigma,
                                metric=gr.lyapunov.metric, seeds=seeds, k_start=start,
