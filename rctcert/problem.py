@@ -79,6 +79,7 @@ class Problem:
             "robot": entry("robot", self.spec.robot),
             "lock_joints": entry("lock_joints", list(self.robot.locked)),
             "strict_inertia": entry("strict_inertia", self.spec.strict_inertia),
+            "armature": entry("armature", np.asarray(self.robot.model.armature, float)),
             "region.q_min": entry("region.q_min", self.q_min),
             "region.q_max": entry("region.q_max", self.q_max),
             "region.qdot_max": entry("region.qdot_max", self.qdot_max),
@@ -144,13 +145,14 @@ def resolve(spec: Spec) -> Problem:
     qd_ddot_max = per_joint("trajectory.qddot_max", spec.trajectory.qddot_max, None)
     viscous = per_joint("uncertainty.viscous_friction", spec.uncertainty.viscous_friction, None)
     coulomb = per_joint("uncertainty.coulomb_friction", spec.uncertainty.coulomb_friction, None)
+    armature = per_joint("armature", spec.armature, None)
 
     from rctcert.bounds.budget import check_vertex_budget, tree_blocks, use_blocks  # before loading
 
     blocks = tree_blocks(robot_src.urdf.joints, names) if use_blocks() else None
     check_vertex_budget(qdot_max, src, blocks, names)
     robot = load_robot(robot_src, q_min, q_max, payload_frame=spec.uncertainty.payload_frame,
-                       source=src)
+                       source=src, armature=armature)
     spanned = [names[i] for i in periodic
                if q_min[i] <= -np.pi and q_max[i] >= np.pi]
     if spanned:

@@ -35,6 +35,7 @@ robot = "ur5"
 lock_joints = []
 strict_inertia = false
 description = "full example"
+armature = [0.3, 0.3, 0.2, 0.1, 0.1, 0.05]
 
 [region]
 q_min = [-3.0, -2.0, -1.0, -3.0, -3.0, -3.0]
@@ -128,6 +129,7 @@ def test_full_example_round_trips(tmp_path: Path) -> None:
     assert spec.robot == "ur5"
     assert spec.lock_joints == ()
     assert spec.description == "full example"
+    assert spec.armature == (0.3, 0.3, 0.2, 0.1, 0.1, 0.05)
     assert spec.region == Region(
         q_min=(-3.0, -2.0, -1.0, -3.0, -3.0, -3.0),
         q_max=(3.0, 2.0, 1.0, 3.0, 3.0, 3.0),
@@ -179,7 +181,8 @@ def test_to_dict_is_json_and_stable(tmp_path: Path) -> None:
     assert json.loads(text) == d
     assert list(d) == [
         "source", "sha256", "base_dir", "robot", "lock_joints", "strict_inertia", "description",
-        "region", "trajectory", "uncertainty", "controller", "sampling", "proof", "sources",
+        "armature", "region", "trajectory", "uncertainty", "controller", "sampling", "proof",
+        "sources",
     ]
     assert d["region"]["q_min"] == [-3.0, -2.0, -1.0, -3.0, -3.0, -3.0]
     assert d["uncertainty"]["payload_mass"] == [0.0, 2.0]

@@ -99,7 +99,7 @@ class BoundEngine:
         u = problem.spec.uncertainty
         n = problem.robot.dof
         self.n = n
-        self.n_bodies = len(basis.body_joints)
+        self.n_bodies = len(basis.body_names)  # the terms of M: bodies, then the armature
         self.x = float(u.mass_scale)
         self.m_lo, self.m_hi = (float(v) for v in u.payload_mass)
         self.has_payload = self.m_hi > 0

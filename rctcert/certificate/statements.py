@@ -13,6 +13,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from rctcert.bounds.constants import PRODUCT_BY_NAME, Bound
 from rctcert.bounds.scenario_bound import (
     DEFAULT_CONFIDENCE,
@@ -164,6 +166,20 @@ def blocks(joints: Sequence[Sequence[str]]) -> dict[str, Any]:
     }
 
 
+def _armature_assumption(problem: Problem) -> list[str]:
+    """The drives' rotor inertias the model adds to M, if the spec gives any."""
+    a = np.asarray(problem.robot.model.armature, dtype=float)
+    if not np.any(a > 0):
+        return []
+    values = (f"{a[0]:g}" if np.all(a == a[0])
+              else "[" + ", ".join(f"{v:g}" for v in a) + "]")
+    return [f"Each drive adds its reflected rotor inertia (armature = {values} kg·m², per "
+            "joint in the certificate's joint order) to M's diagonal, in the real robot and "
+            "in the controller's model; the real one lies within "
+            f"±{problem.spec.uncertainty.mass_scale:g} of it, like a link (one factor for "
+            "every drive). The URDF does not carry it; the spec does."]
+
+
 def assumptions(problem: Problem, proven: Sequence[str] = ()) -> list[str]:
     """What every threshold and check of the certificate assumes, one sentence each."""
     u, c = problem.spec.uncertainty, problem.spec.controller
@@ -176,6 +192,7 @@ def assumptions(problem: Problem, proven: Sequence[str] = ()) -> list[str]:
         f"of the URDF's (each link scaled as a whole), a payload of {u.payload_mass[0]:g} to "
         f"{u.payload_mass[1]:g} kg at {problem.robot.payload_frame!r}, friction within the "
         f"stated bounds and a disturbance with ‖d‖ ≤ {u.disturbance:g} N·m.",
+        *_armature_assumption(problem),
         "H2: the gains are K_v = k_v I and K_p = μ k_v I with constant k_v and μ; H1/H3: M "
         f"and the controller's model (inertia {c.inertia!r}, Coriolis {c.coriolis!r}, "
         f"gravity {c.gravity!r}) are continuous and positive definite on the region.",

@@ -43,8 +43,8 @@ from rctcert.checks.models import (
     ControllerModel,
     Dynamics,
     Realisation,
-    inertial_bodies,
     real_model,
+    scaled_terms,
 )
 from rctcert.checks.scenarios import Scenario, ScenarioConfig, Sinusoids
 from rctcert.problem import Problem
@@ -219,7 +219,7 @@ def worst_state(problem: Problem, q: np.ndarray, objective: str,
     s = _Search(problem, q, beta, config)
     u = problem.spec.uncertainty
     x, (m_lo, m_hi), half = float(u.mass_scale), u.payload_mass, float(u.payload_offset)
-    k = len(inertial_bodies(problem.robot.model))
+    k = scaled_terms(problem.robot.model)
     rng = np.random.default_rng([int(seed), 0xAD5])
     starts = [np.ones(k + 4), -np.ones(k + 4)] + [rng.choice([-1.0, 1.0], size=k + 4)
                                                   for _ in range(RANDOM_STARTS)]

@@ -28,12 +28,21 @@ def inertial_bodies(model: pin.Model) -> tuple[int, ...]:
                  or np.any(np.asarray(model.inertias[i].inertia) != 0))
 
 
+def scaled_terms(model: pin.Model) -> int:
+    """How many terms of M carry a scale: the inertial bodies, and the armature if any.
+
+    The order of :attr:`rctcert.dynamics.symbolic.Basis.body_names`.
+    """
+    return len(inertial_bodies(model)) + int(np.any(np.asarray(model.armature) > 0))
+
+
 @dataclass(frozen=True)
 class Realisation:
     """One real robot from the uncertainty set.
 
     Attributes:
-        scales: Mass/inertia scale per inertial body (order of :func:`inertial_bodies`).
+        scales: Mass/inertia scale per inertial body (order of :func:`inertial_bodies`),
+            then the armature's scale when the model has one (:func:`scaled_terms`).
         payload_mass: Point payload, kg.
         payload_offset: Its position in the payload frame, m.
         viscous: Viscous friction coefficient per joint, N·m·s/rad (runs only).
@@ -61,7 +70,7 @@ class Realisation:
 def nominal_realisation(problem: Problem) -> Realisation:
     """The URDF robot itself: scales 1, no payload, no friction."""
     n = problem.robot.dof
-    k = len(inertial_bodies(problem.robot.model))
+    k = scaled_terms(problem.robot.model)
     return Realisation(np.ones(k), 0.0, np.zeros(3), np.zeros(n), np.zeros(n), "nominal")
 
 
@@ -75,7 +84,7 @@ def draw_realisation(problem: Problem, rng: np.random.Generator, kind: str) -> R
     """
     u = problem.spec.uncertainty
     x, (m_lo, m_hi), a = float(u.mass_scale), u.payload_mass, float(u.payload_offset)
-    k = len(inertial_bodies(problem.robot.model))
+    k = scaled_terms(problem.robot.model)
     if kind == "vertex":
         scales = 1 + x * rng.choice([-1.0, 1.0], size=k)
         mass = float(rng.choice([m_lo, m_hi]))
@@ -101,10 +110,13 @@ def draw_realisation(problem: Problem, rng: np.random.Generator, kind: str) -> R
 def real_model(problem: Problem, real: Realisation) -> pin.Model:
     """A copy of the robot's pinocchio model with the realisation's inertias and payload."""
     model = pin.Model(problem.robot.model)
-    for s, j in zip(real.scales, inertial_bodies(model), strict=True):
+    bodies = inertial_bodies(model)
+    for s, j in zip(real.scales[:len(bodies)], bodies, strict=True):
         i = model.inertias[j]
         model.inertias[j] = pin.Inertia(float(i.mass) * s, np.array(i.lever),
                                         np.asarray(i.inertia) * s)
+    if len(real.scales) > len(bodies):  # the drives' rotor inertias, the last term
+        model.armature = np.asarray(model.armature, dtype=float) * float(real.scales[-1])
     if real.payload_mass > 0:
         j = problem.robot.payload_joint
         lever = problem.robot.payload_placement.act(np.asarray(real.payload_offset, float))

@@ -96,7 +96,7 @@ class StateModel:
         self.basis = basis or Basis(robot.model, robot.payload_joint, robot.payload_placement)
         self.engine = BoundEngine(problem, self.basis)
         self.n = robot.dof
-        self.n_bodies = len(self.basis.body_joints)
+        self.n_bodies = len(self.basis.body_names)
         # A tree whose whole velocity box is large, or a long chain: the worst velocity is
         # chosen block by block, each dynamically independent block split into groups of
         # at most GROUP_JOINTS joints (worst_states.select_states); None to score every

@@ -10,9 +10,12 @@ body's mass and inertia by its own factor and adds a point payload, so it needs
 
     M(q, s, m_p, c) = sum_k s_k M_k(q) + m_p M_p(q, c)
 
-and the same split for ∂M/∂q (for the Christoffel matrix, eqs. 2-3 of the paper) and for
-the gravity torque g. :class:`Basis` evaluates those terms for a whole batch of
-configurations at once, so that every parameter vertex reuses one evaluation per q.
+where, when the spec gives the drives' rotor inertias (``armature``, which pinocchio keeps
+in ``model.armature`` and adds to M's diagonal), the last term M_k is that constant
+diagonal, scaled like a body; and the same split for ∂M/∂q (for the Christoffel
+matrix, eqs. 2-3 of the paper) and for the gravity torque g. :class:`Basis` evaluates
+those terms for a whole batch of configurations at once, so that every parameter vertex
+reuses one evaluation per q.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import pinocchio as pin
 
 from rctcert.dynamics.batch import BatchFunction
 
+ARMATURE = "armature"
+"""The name of M's rotor-inertia term (``diag(model.armature)``) among :attr:`Basis.body_names`."""
 _SNAP = 1e-10  # placement entries this close to 0 or ±1 are snapped (URDF round-off)
 
 
@@ -139,7 +144,16 @@ def _body_forms(model: pin.Model, bodies: list[int], rot: list[ca.SX], pos: list
         wy = _body_rate(rot[i], ang_cols[i], y)
         out.append(float(inertia.mass) * ca.dot(vx[3 * k:3 * k + 3], vy[3 * k:3 * k + 3])
                    + ca.bilin(ca.DM(np.asarray(inertia.inertia, dtype=float)), wx, wy))
+    armature = _armature(model)
+    if armature is not None:
+        out.append(ca.bilin(ca.DM(np.diag(armature)), x, y))
     return ca.vertcat(*out) if out else ca.SX(0, 1)
+
+
+def _armature(model: pin.Model) -> np.ndarray | None:
+    """The drives' reflected rotor inertias (``model.armature``), or None when all are 0."""
+    armature = np.asarray(model.armature, dtype=float)
+    return armature if np.any(armature > 0) else None
 
 
 def _body_rate(rot: ca.SX, cols: list[tuple[int, ca.SX]], x: ca.SX) -> ca.SX:
@@ -200,7 +214,10 @@ class Basis:
             or np.any(np.asarray(model.inertias[i].inertia) != 0)
         ]
         self.body_joints: tuple[int, ...] = tuple(bodies)
+        """pinocchio's joint index of each inertial body."""
         self.body_names: tuple[str, ...] = tuple(model.names[i] for i in bodies)
+        """The terms of M, each scaled by its own factor: the inertial bodies (their joints'
+        names, as in :attr:`body_joints`), then :data:`ARMATURE` when the model has one."""
 
         m_out: list[ca.SX] = []
         dm_out: list[ca.SX] = []
@@ -216,6 +233,14 @@ class Basis:
             g_k = -mass * ca.mtimes(jv.T, gravity)
             for out, val in zip((m_out, dm_out, g_out), _outputs(m_k, g_k, q), strict=True):
                 out.append(val)
+        # The drives' rotor inertias: a constant diagonal term of M, scaled like a body
+        # (no ∂M/∂q, no gravity), after the bodies.
+        armature = _armature(model)
+        if armature is not None:
+            terms = _outputs(ca.SX(ca.DM(np.diag(armature))), ca.SX.zeros(n, 1), q)
+            for out, val in zip((m_out, dm_out, g_out), terms, strict=True):
+                out.append(val)
+            self.body_names += (ARMATURE,)
         outputs = [ca.vertcat(*m_out), ca.vertcat(*dm_out), ca.vertcat(*g_out)]
         bodies_fn = ca.Function("rct_bodies", [q], outputs, {"cse": True})
         self.bodies_function: ca.Function = bodies_fn
@@ -258,7 +283,7 @@ class Basis:
     def bodies(self, qs: np.ndarray) -> BodyTerms:
         """Evaluate every inertial body's terms at configurations ``qs`` of shape (N, n)."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
-        size, n, nb = qs.shape[0], self.n, len(self.body_joints)
+        size, n, nb = qs.shape[0], self.n, len(self.body_names)
         m_all, dm_all, g_all = self._bodies(qs)
         return BodyTerms(
             M=m_all.reshape(size, nb, n, n),
@@ -273,7 +298,7 @@ class Basis:
         """
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         (m_all,) = self._masses(qs)
-        return m_all.reshape(qs.shape[0], len(self.body_joints), self.n, self.n)
+        return m_all.reshape(qs.shape[0], len(self.body_names), self.n, self.n)
 
     def payload(self, qs: np.ndarray, offset: np.ndarray) -> BodyTerms:
         """Terms of a 1 kg point mass at ``offset`` (m, payload frame) for configurations ``qs``.

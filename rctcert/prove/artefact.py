@@ -39,7 +39,7 @@ LEAF_RTOL = 1e-9
 """Relative agreement required between a recorded and a recomputed per-leaf bound."""
 SPEC_KEYS = ("urdf_sha256", "joints", "q_min", "q_max", "mass_scale", "payload_mass",
              "payload_offset", "payload_frame", "payload_positions", "m_plus", "m_minus",
-             "controller_inertia", "controller_coriolis", "qdot_max")
+             "controller_inertia", "controller_coriolis", "qdot_max", "armature")
 
 
 def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
@@ -53,8 +53,11 @@ def recheck(artefact: ProofSet, problem: Problem, *, workers: int | None = None
     models = Models(problem)
     fresh_meta = _meta(problem, models, float(artefact.meta.get("gap_target", 0.05)), "")
     for k in SPEC_KEYS:
-        if _norm(artefact.meta.get(k)) != _norm(fresh_meta[k]):
-            out.append(f"meta {k}: the proof was made for {artefact.meta.get(k)!r}, the "
+        recorded = artefact.meta.get(k)
+        if k == "armature" and recorded is None:  # proofs older than the key had none
+            recorded = [0.0] * len(problem.joint_names)
+        if _norm(recorded) != _norm(fresh_meta[k]):
+            out.append(f"meta {k}: the proof was made for {recorded!r}, the "
                        f"problem has {fresh_meta[k]!r}")
     needed = plan(models)
     # ‖w‖'s and κ_relax's floors are σ's and σ_c's recorded bounds, re-checked below

@@ -47,6 +47,7 @@ from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, BranchAndBound
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_terms
 from rctcert.prove.eig import lambda_min_point
 from rctcert.prove.families import build_family
+from rctcert.prove.family import MatrixSpec
 from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import (
     RELAX_KEY,
@@ -280,6 +281,7 @@ def _meta(problem: Problem, models: Models, gap: float, where: str) -> dict[str,
         "payload_positions": models.positions.tolist(), "m_plus": models.m_plus,
         "controller_coriolis": problem.spec.controller.coriolis,
         "qdot_max": problem.qdot_max.tolist(),
+        "armature": np.asarray(problem.robot.model.armature, dtype=float).tolist(),
         "m_minus": models.m_minus, "controller_inertia": problem.spec.controller.inertia,
         "gap_target": gap, "evaluated_on": where,
     }
@@ -293,6 +295,13 @@ def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray |
          (0.0 if bound == 0 else np.inf))
     history = tuple((t, factor * b, factor * a, c) for s in rests[:1]
                     for t, b, a, c in s.result.history)
+    floors = [sp.floor for s in rests for sp in s.specs
+              if isinstance(sp, MatrixSpec) and np.isfinite(sp.floor)]
+    if floors and kind == "inf":
+        basis += (f" Every cell's bound on that λmin is at least the structural floor "
+                  f"{min(floors):.6g} kg·m²: A(q) − floor·I ⪰ 0 at every q, from the drives' "
+                  "armature on the diagonal and every body's spatial inertia positive "
+                  "semi-definite (rctcert.prove.model.structural_floor).")
     halved = [s.result for s in rests if s.result.symmetry]
     if halved:
         basis += (f" Symmetries proven from the graph cut the searched box "

@@ -72,18 +72,23 @@ class MatrixSpec:
         function: CasADi SX function of one input, q (n), and one output (n×n).
         revolute: Per joint, revolute: the matrix is a function of M's graph, so it depends
             on a revolute q_i only through sin and cos of q_i and 2q_i (2π-periodic).
+        floor: A lower bound of its λ_min at every q, proven from the model's structure
+            (:func:`~rctcert.prove.model.structural_floor`), or −∞. Every cell's λ_min bound
+            is raised to it: both are sound, so their maximum is.
 
     """
 
     name: str
     function: ca.Function
     revolute: tuple[bool, ...]
+    floor: float = -np.inf
 
     @classmethod
-    def of(cls, name: str, q: ca.SX, expr: ca.SX, revolute: Sequence[bool]) -> MatrixSpec:
+    def of(cls, name: str, q: ca.SX, expr: ca.SX, revolute: Sequence[bool], *,
+           floor: float = -np.inf) -> MatrixSpec:
         """The spec of the SX expression ``expr`` of the symbol ``q``."""
         fn = ca.Function("rct_" + "_".join(re.findall(r"[A-Za-z0-9]+", name)), [q], [expr])
-        return cls(name, fn, tuple(bool(r) for r in revolute))
+        return cls(name, fn, tuple(bool(r) for r in revolute), float(floor))
 
     def model(self) -> MassModel:
         """The member as a :class:`MassModel` (fresh symbol, structural dependencies)."""
@@ -103,6 +108,8 @@ class Family:
         specs: Their picklable specs, when the family must travel to other processes.
         bounders: Prebuilt :class:`CellBounder` s of ``models`` (default: built here).
 
+    Each member's λ_min bound is raised to its spec's :attr:`MatrixSpec.floor`.
+
     """
 
     def __init__(self, models: Sequence[MassModel], *, specs: Sequence[MatrixSpec] = (),
@@ -111,6 +118,8 @@ class Family:
             raise ValueError("a family needs at least one member")
         self.models = tuple(models)
         self.specs = tuple(specs)
+        self.floors = (np.array([s.floor for s in specs], dtype=float) if specs
+                       else np.full(len(models), -np.inf))
         self.n = models[0].n
         self.revolute = models[0].revolute
         self.active = tuple(sorted(set().union(*(m.active for m in models))))
@@ -150,7 +159,8 @@ class Family:
                      for b, cols in zip(self.bounders, self._cols, strict=True)]
         # NaN (an enclosure that overflowed, a square root of an interval reaching below 0)
         # certifies nothing: it counts as the worst bound.
-        lam_min = np.stack([np.where(np.isnan(p.lam_min), -np.inf, p.lam_min) for p in parts])
+        lam_min = np.stack([np.maximum(np.where(np.isnan(p.lam_min), -np.inf, p.lam_min), f)
+                            for p, f in zip(parts, self.floors, strict=True)])
         lam_max = np.stack([np.where(np.isnan(p.lam_max), np.inf, p.lam_max) for p in parts])
         worst = np.argmax(lam_max, axis=0) if upper and not lower else np.argmin(lam_min, axis=0)
         rows = np.arange(size)

@@ -29,6 +29,7 @@ graph is built. The result is checked against pinocchio's ``crba``.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.dynamics.symbolic import _joints  # the mirror's reading of the pinocchio joints
+from rctcert.prove import intervals as iv
 from rctcert.prove.lift import half_turns
 
 Vec = list[ca.SX]  # three SX scalars
@@ -154,7 +156,8 @@ def _links(model: pin.Model, scales: np.ndarray) -> list[_Link]:
     return links
 
 
-def crba(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None) -> ca.SX:
+def crba(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None,
+         armature: float = 1.0) -> ca.SX:
     """M(q) (kg·m², n×n SX) of a fixed-base chain of 1-dof joints, by body-frame CRBA.
 
     Args:
@@ -163,6 +166,8 @@ def crba(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None) -> ca.
         q: SX column of the n joint coordinates (rad or m).
         scales: Optional factor per joint multiplying its body's mass and inertia (the
             parameter vertices of the certificate); default all ones.
+        armature: Factor multiplying the drives' rotor inertias ``model.armature``, which
+            are added to the diagonal as pinocchio's CRBA does; default 1.
 
     """
     n = model.nv
@@ -193,7 +198,61 @@ def crba(model: pin.Model, q: ca.SX, *, scales: np.ndarray | None = None) -> ca.
             mass[p] = mass[p] + mass[i]
             first[p] = [first[p][k] + h2[k] for k in range(3)]
             rot[p] = {key: rot[p][key] + s2[key] for key in rot[p]}
+    for i, a in enumerate(np.asarray(model.armature, dtype=float)):
+        if a > 0 and armature != 0:
+            mat[i, i] = mat[i, i] + float(armature * a)
     return mat
+
+
+FLOOR_SLACK = 1e-8
+"""Relative allowance, per body, for how far :func:`crba`'s graph may sit from the Gram form
+``Σ X_kᵀ S_k X_k`` of its own constants: the rotation entries snapped within 1e-10, the
+constants re-expressed and folded in floating point (~1e-16 each), and the eigensolver's
+error on S_k. Checked: the floor stays below pinocchio's λ_min (tests/test_armature.py)."""
+
+
+def structural_floor(model: pin.Model) -> float:
+    """A lower bound of λ_min(M(q)) for every q, from the model's structure: or −∞.
+
+    The CRBA computes ``M(q) = Σ_k X_k(q)ᵀ S_k X_k(q) + diag(a)``: S_k the 6×6 spatial
+    inertia of body k about its frame (the constants of :func:`crba`'s graph), X_k(q) the
+    map from q̇ to body k's spatial velocity, and a the drives' rotor inertias
+    (``model.armature``). A column of X_k is a joint's unit axis and its moment about body
+    k's origin (revolute, norm² ≤ 1 + ℓ²) or the axis alone (prismatic), with ℓ a bound on
+    every distance between two joint or body frames of the chain for every q in the
+    model's joint limits (the placements' lengths plus the prismatic travel). So
+    ``‖X_k‖² ≤ ‖X_k‖_F² ≤ n(1 + ℓ²)`` and, with ``S_k ⪰ −δ_k I``,
+
+        λ_min(M(q)) ≥ min_i a_i − n (1 + ℓ²) Σ_k δ_k,
+
+    where δ_k is S_k's computed negative part (the URDF reader accepts principal moments
+    negative by 1e-9 of the trace) plus :data:`FLOOR_SLACK` ‖S_k‖_F, rounded down. A
+    payload added to a body by pinocchio's inertia sum is in its S_k. −∞ when some drive
+    has no armature (the floor would be at most 0, which proves nothing) or a prismatic
+    joint has no finite limit.
+    """
+    armature = np.asarray(model.armature, dtype=float)
+    if model.nv == 0 or not np.all(armature > 0):
+        return -np.inf
+    n = model.nv
+    links = _links(model, np.ones(n))
+    reach = sum(float(np.linalg.norm(lk.translation)) for lk in links)
+    for i, lk in enumerate(links):
+        if not lk.revolute:
+            travel = max(abs(float(model.lowerPositionLimit[i])),
+                         abs(float(model.upperPositionLimit[i])))
+            if not math.isfinite(travel):
+                return -np.inf
+            reach += travel
+    negative = 0.0
+    for lk in links:
+        h = lk.first_moment
+        cross = np.array([[0.0, -h[2], h[1]], [h[2], 0.0, -h[0]], [-h[1], h[0], 0.0]])
+        spatial = np.block([[lk.mass * np.eye(3), -cross], [cross, lk.inertia]])
+        lowest = float(np.linalg.eigvalsh(spatial)[0])
+        negative += max(0.0, -lowest) + FLOOR_SLACK * float(np.linalg.norm(spatial))
+    loss = float(iv.up(np.array(n * (1.0 + reach * reach) * negative)))
+    return float(iv.down(np.array(float(armature.min()) - loss)))
 
 
 def _inertia_to_parent(lk: _Link, trig: Trig, qi: ca.SX, m: ca.SX, h: Vec, s: Sym

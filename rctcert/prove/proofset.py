@@ -173,7 +173,8 @@ def plan(models: Models) -> dict[str, Search]:
     out: dict[str, Search] = {}
 
     def add(key: str, quantity: str, names_exprs: list[tuple[str, Any]]) -> None:
-        specs = tuple(models.spec(n, e) for n, e in names_exprs)
+        floor = models.floor if quantity == LAMBDA_MIN else -np.inf
+        specs = tuple(models.spec(n, e, floor) for n, e in names_exprs)
         out[key] = Search(key, quantity, specs, digest(list(specs)))
 
     nominal = [("M nominal", models.nominal)]

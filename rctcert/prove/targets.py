@@ -31,10 +31,11 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.bounds.vertices import box_vertices, sign_patterns
+from rctcert.dynamics.symbolic import ARMATURE
 from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
-from rctcert.prove.model import crba
+from rctcert.prove.model import crba, structural_floor
 from rctcert.prove.pencil import PencilSpec, liftable
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
@@ -133,9 +134,21 @@ class Models:
         self.m_minus = (float(iv.down(np.array(self.m_lo / (1.0 - self.x))))
                         if self.m_lo > 0 and len(self.positions) == 1 else 0.0)
 
-    def spec(self, name: str, expr: ca.SX) -> MatrixSpec:
-        """``expr`` (a function of :attr:`q`) as a member."""
-        return MatrixSpec.of(name, self.q, expr, self.revolute)
+    def spec(self, name: str, expr: ca.SX, floor: float = -np.inf) -> MatrixSpec:
+        """``expr`` (a function of :attr:`q`) as a member, with a proven λ_min floor."""
+        return MatrixSpec.of(name, self.q, expr, self.revolute, floor=floor)
+
+    @functools.cached_property
+    def floor(self) -> float:
+        """A λ_min floor over every q shared by M_nom, M_nom + m⁻M_p and diag M_nom.
+
+        :func:`~rctcert.prove.model.structural_floor` of the model with the payload's
+        lower mass added (a payload only adds inertia; the diagonal of a matrix is at least
+        its λ_min); −∞ without armature on every drive.
+        """
+        model = (with_payload(self.problem, self.m_minus, self.positions[0])
+                 if self.m_minus > 0 else self.problem.robot.model)
+        return min(structural_floor(model), structural_floor(self.problem.robot.model))
 
     def upper(self) -> list[ca.SX]:
         """``M_nom + m⁺ M_p(c)`` per payload corner (just M_nom without a payload)."""
@@ -183,13 +196,15 @@ class Models:
         CRBA with that body's scale 1, the others 0.
         """
         model = self.problem.robot.model
-        return [(name, crba(model, self.q, scales=s)) for name, s in body_scales(model)]
+        return [(name, crba(model, self.q, scales=s, armature=a))
+                for name, s, a in body_scales(model)]
 
     def payload_model(self) -> pin.Model:
         """The robot with a 1 kg point mass at the payload frame's origin as its only mass."""
         model = pin.Model(self.problem.robot.model)
         for j in range(1, model.njoints):
             model.inertias[j] = pin.Inertia.Zero()
+        model.armature = np.zeros(model.nv)
         j = self.problem.robot.payload_joint
         lever = self.problem.robot.payload_placement.act(np.zeros(3))
         model.inertias[j] = pin.Inertia(1.0, lever, np.zeros((3, 3)))
@@ -206,10 +221,12 @@ class Models:
         return np.triu(m) + np.triu(m, 1).T
 
 
-def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray]]:
-    """``(joint name, scales)`` per body with inertia: its scale 1, the others 0.
+def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray, float]]:
+    """``(name, scales, armature factor)`` per scaled term of M: its scale 1, the others 0.
 
-    The bodies of the engine's :class:`rctcert.dynamics.symbolic.Basis`, in joint order.
+    The terms of the engine's :class:`rctcert.dynamics.symbolic.Basis`, in its order: each
+    body with inertia (named by its joint), then the drives' rotor inertias
+    (:data:`~rctcert.dynamics.symbolic.ARMATURE`) when the model has any.
     """
     out = []
     for j in range(1, model.njoints):
@@ -217,7 +234,9 @@ def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray]]:
         if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
             scales = np.zeros(model.nv)
             scales[j - 1] = 1.0
-            out.append((str(model.names[j]), scales))
+            out.append((str(model.names[j]), scales, 0.0))
+    if np.any(np.asarray(model.armature) > 0):
+        out.append((ARMATURE, np.zeros(model.nv), 1.0))
     return out
 
 
@@ -231,6 +250,8 @@ def digest(specs: Sequence[MatrixSpec | VelocitySpec | WSpec | PencilSpec]) -> s
     for s in specs:
         if isinstance(s, MatrixSpec):
             h.update(s.name.encode())
+            if np.isfinite(s.floor):  # (none: the digest of a proof made before floors)
+                h.update(f"floor {s.floor!r}".encode())
             h.update(s.function.serialize().encode())
         else:
             h.update(s.fingerprint())

@@ -56,7 +56,7 @@ def _payload_gravity(models: Models) -> ca.SX:
 def _body_gravity(models: Models) -> list[tuple[str, ca.SX]]:
     """``g_k(q)`` per body with inertia (the bodies of :meth:`Models.bodies`)."""
     model = models.problem.robot.model
-    return [(name, gravity(model, models.q, scales=s)) for name, s in body_scales(model)]
+    return [(name, gravity(model, models.q, scales=s)) for name, s, _ in body_scales(model)]
 
 
 def accel_terms(models: Models) -> list[Term]:

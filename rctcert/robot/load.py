@@ -155,6 +155,7 @@ def load_robot(
     payload_frame: str | None,
     source: str,
     sample_q: Callable[[int], np.ndarray] | None = None,
+    armature: np.ndarray | None = None,
 ) -> Robot:
     """Load the validated URDF into pinocchio, with the region's joint ranges written in.
 
@@ -167,6 +168,9 @@ def load_robot(
         source: The spec file (for messages).
         sample_q: Draws configurations in the region for the post-load check; default a
             fixed-seed uniform draw.
+        armature: Each unlocked joint's reflected rotor inertia (kg·m², kg for a prismatic
+            joint), written into pinocchio's ``model.armature``, which its CRBA, RNEA and
+            ABA add to M's diagonal; default none.
 
     """
     ranges: dict[str, tuple[float, float]] = {
@@ -184,6 +188,8 @@ def load_robot(
             f"{expected}; please report this URDF.", source=src.urdf.path,
         )
     model = _build_quietly(text)  # locked joints are fixed in the text already
+    if armature is not None:
+        model.armature = np.asarray(armature, dtype=float).reshape(model.nv)
     frame = _payload_frame(model, payload_frame or src.default_payload_frame, source)
     robot = Robot(
         name=src.name,

@@ -225,6 +225,8 @@ class Spec:
         strict_inertia: Refuse a URDF whose inertias break the triangle inequality, instead
             of certifying it with a warning.
         description: Free text.
+        armature: Each drive's reflected rotor inertia (kg·m²; kg for a prismatic joint),
+            one number for every joint or one per joint; added to M's diagonal.
         region: See :class:`Region`.
         trajectory: See :class:`Trajectory`.
         uncertainty: See :class:`Uncertainty`.
@@ -253,6 +255,8 @@ class Spec:
     includes: tuple[tuple[str, str], ...] = ()
     """Included files as ``(path as written, hex SHA-256)``, in order (see ``include``)."""
     strict_inertia: bool = False
+    armature: PerJoint = 0.0
+    """Each drive's reflected rotor inertia as written (kg·m², kg for a prismatic joint)."""
 
     def robot_is_path(self) -> bool:
         """Return True when ``robot`` names a URDF file rather than a bundled robot."""
@@ -276,6 +280,7 @@ class Spec:
             "lock_joints": list(self.lock_joints),
             "strict_inertia": self.strict_inertia,
             "description": self.description,
+            "armature": _plain(self.armature),
         }
         for table in TABLES:
             obj = getattr(self, table)

@@ -78,6 +78,11 @@ TOP_KEYS: dict[str, Key] = {
                           "(default: warn)"),
     "description": Key(v.string(optional=False), "", "free text", '"UR5 with gripper"',
                        "free text for the report"),
+    "armature": Key(v.per_joint(_NONNEG, "it is a rotor inertia, added to M's diagonal"), 0.0,
+                    "kg m^2 (kg for prismatic joints)", "armature = 0.1 or [0.1, 0.1, 0.05]",
+                    "kg m^2 (kg for prismatic joints): each drive's reflected rotor inertia "
+                    "(gear ratio^2 x rotor inertia), added to M's diagonal; URDFs do not carry "
+                    "it; scaled with the links by [uncertainty].mass_scale"),
 }
 """The keys above the first table header."""
 
