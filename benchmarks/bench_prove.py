@@ -3,7 +3,7 @@
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
                                      [--velocity-only | --w-only | --only SEARCH]
                                      [--no-symmetry]
-                                     [--region-radius R] [--floor S]
+                                     [--region-radius R] [--floor S] [--no-difference]
                                      [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
@@ -156,7 +156,12 @@ def main() -> None:
                     help="with --only or --velocity-only: without the proven symmetries")
     ap.add_argument("--floor", type=float, default=0.0,
                     help="with --w-only or --only kappa_relax's key: its floor (kg·m²)")
+    ap.add_argument("--no-difference", action="store_true",
+                    help="κ_relax's pencil without its difference bound (pencil.DIFFERENCE)")
     args = ap.parse_args()
+    if args.no_difference:
+        import rctcert.prove.pencil as pencil
+        pencil.DIFFERENCE = False
     folder = Path(tempfile.mkdtemp(prefix="bench_prove_"))
     for name in args.robots:
         path = (SPECS / f"{name}.toml" if args.region_radius is None

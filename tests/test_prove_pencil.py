@@ -165,3 +165,36 @@ def test_the_first_estimates_are_exact_at_the_top_combinations_and_low_elsewhere
     # the largest is among the top 8 in most cells (13 of 16 here); a miss costs a redo
     found = np.isclose(quick.max(axis=1), exact.max(axis=1), rtol=1e-12, atol=0)
     assert found.sum() >= 10
+
+
+def test_with_armature_the_difference_bound_holds_and_beats_the_ratio(monkeypatch) -> None:
+    """ur5 with armature: σ_c ≥ the structural floor 0.05, so a loose cell also gets
+    1 + λ_max(A − B)⁺/floor. Against pinocchio at random points, never above the bound
+    without it, and below it on the worst cell (0.5 rad cells)."""
+    import rctcert.prove.pencil as pencil
+    from rctcert.prove.model import structural_floor
+    text = Path("specs/ur5.toml").read_text()
+    path = Path(tempfile.mkdtemp()) / "ur5_armature.toml"
+    path.write_text(text.replace('\nrobot = "ur5"\n',
+                                 '\nrobot = "ur5"\narmature = [0.3, 0.3, 0.2, 0.1, 0.1, 0.05]\n'))
+    p = resolve(load_spec(path))
+    floor = structural_floor(p.robot.model)
+    assert 0.0499 < floor < 0.05
+    models = Models(p)
+    spec = dataclasses.replace(PencilSpec.of("kappa relax", models.q, models.controller(),
+                                             models.upper(), models.revolute), floor=floor)
+    fam = PencilFamily(spec)
+    rng = np.random.default_rng(22)
+    d = len(fam.active)
+    centre, radius = rng.uniform(-np.pi, np.pi, (16, d)), np.full((16, d), 0.5)
+    bound = fam(centre, radius).lam_max
+    monkeypatch.setattr(pencil, "_difference_bound",
+                        lambda den, num, f: np.full(den[0].shape[0], np.inf))
+    without = fam(centre, radius).lam_max
+    assert np.isfinite(bound).all() and np.all(bound <= without)
+    assert bound.max() < 0.8 * without.max(), (bound.max(), without.max())
+    for k in range(len(centre)):
+        for _ in range(POINTS):
+            q = np.zeros(p.robot.dof)
+            q[list(fam.active)] = centre[k] + rng.uniform(-0.5, 0.5, d)
+            assert reference(p, models, "nominal", q) <= bound[k] * (1 + 1e-12)

@@ -25,7 +25,10 @@ Where B is not certified ≻ 0 at a cell's combinations (wide cells), the cell g
 ``max_v λ_max(A_v)⁺ / floor`` if the spec carries a proven ``floor ≤ λ_min(B(q))`` over
 the region (σ_c's search: the product bound ‖M‖/σ_c, per cell), else +inf: without the
 floor, ur5's search spent 80 s making every leaf's B positive definite before its bound
-was finite.
+was finite. With a floor, such a cell, and one whose certified t the difference bound
+can beat (:data:`DIFFERENCE`), also gets ``1 + max_v λ_max(A_v − B_v)⁺ / floor``
+(:func:`_difference_bound`), the smaller kept: A − B is only the payload's term for a
+nominal controller.
 
 Joints that some member does not reach affinely through its features enter as the
 interval hull of their features, for every member alike. Units: 1 (a ratio of inertias).
@@ -68,6 +71,14 @@ MARGIN = 3.0
 256 ur5 cells (0.1 and 0.2 rad) failed their first t and were certified twice; 3 halves
 the time per cell (with :data:`TOP`) for 0.07 % of bound at 0.2 rad
 (``benchmarks/bench_pencil.py``)."""
+DIFFERENCE = True
+"""Whether loose cells also get :func:`_difference_bound` (where the spec has a floor).
+Only where it can win: a cell whose t is at most ``1 + λ_max(A − B)⁺/floor`` at its
+centre (a value the bound cannot go below) keeps its t, so a small floor costs nothing
+(ur5's σ_c, 0.015, against its payload's term) and a large one pays off (panda with
+armature, 0.1). κ_relax's search alone, 120 s (``bench_prove.py panda_armature --only
+relax_max --floor 0.099995 --budget 120 --workers 2``): 64.0 against 97.9 without; 32
+cells of 0.5 rad: the worst 24.5 against 87.4. False: off, for benchmarks."""
 EIGENBASIS_ALPHAS = (1.0,)
 """Exponents of the eigenbasis weights ``|λ_i|^{-α}``: α = 1 charges the near-singular
 direction almost only its own radius."""
@@ -183,6 +194,7 @@ class PencilFamily:
         size = centre.shape[0]
         first = self._bounders[0]
         opts = first.options(centre, radius)
+        at_centre = self._centre(centre)
         with np.errstate(invalid="ignore", over="ignore"):  # inf − inf in the shares
             den = first.matrices(opts, centre, radius)
             b_mid, b_rad = iv.mid_rad(*den)
@@ -198,18 +210,22 @@ class PencilFamily:
             if other.size:  # there: split for B's λ_min
                 b_low = charged(b_mid[other], b_rad[other], 1.0, LOWER_ALPHAS)
                 split[other] = first.shares([b_low], _rows(opts, other), radius[other])
-                if self.spec.floor > 0:  # λ_min(B(q)) ≥ floor on the region: the ratio
+                if self.spec.floor > 0:  # λ_min(B(q)) ≥ floor on the region: the ratios
                     sub = _rows(opts, other)
                     floor = np.full((other.size, 1), self.spec.floor)
-                    bound[other] = np.max([_ratio_bound(b.matrices(sub, centre[other],
-                                                                   radius[other]), floor)
-                                           for b in self._bounders[1:]], axis=0)
+                    d_other = (den[0][other], den[1][other])
+                    bound[other] = np.max([
+                        np.minimum(_ratio_bound(num, floor),
+                                   _difference_bound(d_other, num, self.spec.floor)
+                                   if DIFFERENCE else np.inf)
+                        for num in (b.matrices(sub, centre[other], radius[other])
+                                    for b in self._bounders[1:])], axis=0)
             if rows.size:
                 sub = _rows(opts, rows)
                 c, r = centre[rows], radius[rows]
                 d_sub = (den[0][rows], den[1][rows])
                 worst, values = np.full(rows.size, -np.inf), []
-                for bounder in self._bounders[1:]:
+                for k, bounder in enumerate(self._bounders[1:]):
                     num = bounder.matrices(sub, c, r)
                     t_cell, per = _certified_t(d_sub, num)
                     lost = np.flatnonzero(np.isinf(t_cell))  # no t certified: the ratio
@@ -217,14 +233,29 @@ class PencilFamily:
                         low = charged(b_mid[rows[lost]], b_rad[rows[lost]], 1.0, LOWER_ALPHAS)
                         low = np.maximum(low, self.spec.floor)
                         t_cell[lost] = _ratio_bound((num[0][lost], num[1][lost]), low)
+                    loose = (np.flatnonzero(t_cell > self._difference_at(k, centre[rows]))
+                             if DIFFERENCE and self.spec.floor > 0 else np.zeros(0, int))
+                    if loose.size:  # both are sound: the smaller
+                        t_cell[loose] = np.minimum(t_cell[loose], _difference_bound(
+                            (d_sub[0][loose], d_sub[1][loose]),
+                            (num[0][loose], num[1][loose]), self.spec.floor))
                     worst = np.maximum(worst, t_cell)
                     values.append(-per)
                 bound[rows] = worst
                 split[rows] = first.shares(values, sub, r)
         lam_max = bound if upper else np.full(size, np.inf)
         return CellBounds(lam_min=np.full(size, -np.inf), lam_max=lam_max,
-                          centre_min=np.full(size, -np.inf), centre_max=self._centre(centre),
+                          centre_min=np.full(size, -np.inf), centre_max=at_centre,
                           rho=np.full(size, np.inf), split=split)
+
+    def _difference_at(self, k: int, centre: np.ndarray) -> np.ndarray:
+        """``1 + λ_max(A_k − B)⁺/floor`` at each centre, in floating point.
+
+        No cell's :func:`_difference_bound` is below it (the centre is in the cell).
+        """
+        diff = self._bounders[k + 1].at(centre) - self._bounders[0].at(centre)
+        high = np.linalg.eigvalsh(0.5 * (diff + np.swapaxes(diff, -1, -2)))[:, -1]
+        return 1.0 + np.maximum(high, 0.0) / self.spec.floor
 
     def _centre(self, centre: np.ndarray) -> np.ndarray:
         """max_k λ_max(B⁻¹A_k) at each centre, floating point (a value at a real point)."""
@@ -268,6 +299,28 @@ def _ratio_bound(num: iv.Pair, b_low: np.ndarray) -> np.ndarray:
                     np.where(ok[..., None, None], a_rad, 0.0), -1.0, UPPER_ALPHAS)
     high = np.where(ok, high, np.inf).max(axis=1)
     return np.asarray(iv.up(np.maximum(high, 0.0) / b_low.min(axis=1)))
+
+
+def _difference_bound(den: iv.Pair, num: iv.Pair, floor: float) -> np.ndarray:
+    """``1 + max_v λ_max(A_v − B_v)⁺ / floor`` per cell, rounded up.
+
+    ``B⁻¹A`` is similar to ``I + B^-½ (A − B) B^-½``, so ``λ_max(B⁻¹A) ≤ 1 + λ_max(A −
+    B)⁺ / λ_min(B)``; A − B is multi-affine in the features like A and B, so its λ_max
+    (convex in each block) is at most its largest at the cell's combinations, and
+    ``λ_min(B(q)) ≥ floor`` at every real q of the region (σ_c's proven bound). Where A is
+    B plus a small term (κ_relax with a nominal controller: A − B = m⁺ M_p, the payload)
+    this is far below :func:`_ratio_bound`'s ``λ_max(A)/floor``: on panda with armature,
+    whose σ_c floor is the drives' 0.1 kg·m², about 1 + m⁺ ‖J_p‖²/0.1 on every cell, where
+    the certified t of a wide cell is spoilt by the vertex matrices of B far off the arcs.
+    """
+    diff = iv.sub(num[0], num[1], den[0], den[1])
+    d_mid, d_rad = iv.mid_rad(*diff)
+    ok = np.asarray(np.isfinite(diff[0]).all(axis=(-1, -2))
+                    & np.isfinite(diff[1]).all(axis=(-1, -2)))
+    high = -charged(np.where(ok[..., None, None], d_mid, 0.0),
+                    np.where(ok[..., None, None], d_rad, 0.0), -1.0, UPPER_ALPHAS)
+    high = np.where(ok, high, np.inf).max(axis=1)
+    return np.asarray(iv.up(1.0 + iv.up(np.maximum(high, 0.0) / floor)))
 
 
 def _certified_t(den: iv.Pair, num: iv.Pair) -> tuple[np.ndarray, np.ndarray]:
