@@ -40,6 +40,30 @@ def planar_exact(q2_lo: float, q2_hi: float) -> tuple[float, float]:
     return float(ev[:, 0].min()), float(ev[:, -1].max())
 
 
+def planar_truth(problem, armature: float = 0.0) -> dict[str, float]:
+    """The M-family constants of a planar_2link problem from the closed form, on a dense q2
+    grid (with the multiples of π inside it): a drive armature a on both joints adds aI to
+    M, scaled like a link (the all-upper vertex (1 + x)aI, the all-lower (1 − x)aI)."""
+    x = problem.spec.uncertainty.mass_scale
+    m_hi = problem.spec.uncertainty.payload_mass[1]
+    lo, hi = problem.q_min[1], problem.q_max[1]
+    q2 = np.concatenate([np.linspace(lo, hi, 20001),
+                         [k * np.pi for k in range(-3, 4) if lo <= k * np.pi <= hi]])
+    q = np.stack([np.zeros_like(q2), q2], axis=1)
+    eye = armature * np.eye(2)
+    up = cf.robot(q, (1 + x, 1 + x), m_hi).M + (1 + x) * eye
+    low = cf.robot(q, (1 - x, 1 - x)).M + (1 - x) * eye
+    nom = cf.robot(q).M + eye
+    ev_up, ev_low, ev_nom = (np.linalg.eigvalsh(m) for m in (up, low, nom))
+    chol = np.linalg.cholesky(nom)
+    rel = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, up), -1, -2))
+    return {"M_max": ev_up[:, -1].max(), "sigma": ev_low[:, 0].min(),
+            "Minv_max": 1 / ev_low[:, 0].min(), "Mc_max": ev_nom[:, -1].max(),
+            "sigma_c": ev_nom[:, 0].min(), "Mcinv_max": 1 / ev_nom[:, 0].min(),
+            "kappa_life": (ev_up[:, -1] / ev_nom[:, 0]).max(),
+            "kappa_relax": np.linalg.eigvalsh(0.5 * (rel + np.swapaxes(rel, -1, -2)))[:, -1].max()}
+
+
 def pinocchio_m(robot, qs: np.ndarray) -> np.ndarray:
     """pinocchio's M (CRBA, its upper triangle mirrored) at each configuration (N, n, n)."""
     data = robot.model.createData()

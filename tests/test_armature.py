@@ -13,10 +13,10 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
-import closed_form as cf
 import numpy as np
 import pinocchio as pin
 import pytest
+from prove_support import planar_truth
 
 from rctcert.bounds.engine import BoundEngine
 from rctcert.checks.models import draw_realisation, real_model, scaled_terms
@@ -145,19 +145,8 @@ def test_the_proof_with_armature_is_on_the_safe_side_of_the_closed_form() -> Non
     within the gap; its artefact re-checks, and not for another armature."""
     p = planar(str(ARM))
     ps = prove_constants(p, gap=GAP, workers=1)
-    x = p.spec.uncertainty.mass_scale
-    m_hi = p.spec.uncertainty.payload_mass[1]
-    lo, hi = p.q_min[1], p.q_max[1]
-    q2 = np.concatenate([np.linspace(lo, hi, 20001),
-                         [k * np.pi for k in range(-3, 4) if lo <= k * np.pi <= hi]])
-    q = np.stack([np.zeros_like(q2), q2], axis=1)
-    eye = np.eye(2)
-    up = cf.robot(q, (1 + x, 1 + x), m_hi).M + (1 + x) * ARM * eye
-    low = cf.robot(q, (1 - x, 1 - x)).M + (1 - x) * ARM * eye
-    nom = cf.robot(q).M + ARM * eye
-    ev_up, ev_low, ev_nom = (np.linalg.eigvalsh(m) for m in (up, low, nom))
-    truth = {"M_max": ev_up[:, -1].max(), "sigma": ev_low[:, 0].min(),
-             "Mc_max": ev_nom[:, -1].max(), "sigma_c": ev_nom[:, 0].min()}
+    every = planar_truth(p, ARM)
+    truth = {k: every[k] for k in ("M_max", "sigma", "Mc_max", "sigma_c")}
     for name, t in truth.items():
         c = ps.constants[name]
         assert c.status == ProofStatus.PROVEN, name

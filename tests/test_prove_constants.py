@@ -7,10 +7,10 @@ import functools
 import math
 import types
 
-import closed_form as cf
 import numpy as np
 import pinocchio as pin
 import pytest
+from prove_support import planar_truth
 
 from rctcert.problem import resolve
 from rctcert.prove.artefact import recheck
@@ -37,31 +37,9 @@ def planar_proof(workers: int = 1):
     return prove_constants(problem("planar_2link"), gap=GAP, workers=workers)
 
 
-def planar_truth() -> dict[str, tuple[float, float]]:
-    """(sampled extreme, kind) of each constant, from the closed form on a dense q2 grid."""
-    p = problem("planar_2link")
-    x = p.spec.uncertainty.mass_scale
-    m_hi = p.spec.uncertainty.payload_mass[1]
-    lo, hi = p.q_min[1], p.q_max[1]
-    q2 = np.concatenate([np.linspace(lo, hi, 20001),
-                         [k * np.pi for k in range(-3, 4) if lo <= k * np.pi <= hi]])
-    q = np.stack([np.zeros_like(q2), q2], axis=1)
-    up = cf.robot(q, (1 + x, 1 + x), m_hi).M
-    low = cf.robot(q, (1 - x, 1 - x)).M
-    nom = cf.robot(q).M
-    ev_up, ev_low, ev_nom = (np.linalg.eigvalsh(m) for m in (up, low, nom))
-    chol = np.linalg.cholesky(nom)
-    rel = np.linalg.solve(chol, np.swapaxes(np.linalg.solve(chol, up), -1, -2))
-    return {"M_max": ev_up[:, -1].max(), "sigma": ev_low[:, 0].min(),
-            "Minv_max": 1 / ev_low[:, 0].min(), "Mc_max": ev_nom[:, -1].max(),
-            "sigma_c": ev_nom[:, 0].min(), "Mcinv_max": 1 / ev_nom[:, 0].min(),
-            "kappa_life": (ev_up[:, -1] / ev_nom[:, 0]).max(),
-            "kappa_relax": np.linalg.eigvalsh(0.5 * (rel + np.swapaxes(rel, -1, -2)))[:, -1].max()}
-
-
 def test_planar_constants_against_closed_form() -> None:
     ps = planar_proof()
-    truth = planar_truth()
+    truth = planar_truth(problem("planar_2link"))
     # the M family here; the velocity constants: tests/test_prove_velocity.py
     assert set(truth) <= set(ps.constants)
     for name, t in truth.items():

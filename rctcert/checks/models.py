@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.dynamics.controller import Controller
+from rctcert.dynamics.symbolic import armature_term
 from rctcert.problem import Problem
 
 
@@ -33,7 +34,7 @@ def scaled_terms(model: pin.Model) -> int:
 
     The order of :attr:`rctcert.dynamics.symbolic.Basis.body_names`.
     """
-    return len(inertial_bodies(model)) + int(np.any(np.asarray(model.armature) > 0))
+    return len(inertial_bodies(model)) + int(armature_term(model) is not None)
 
 
 @dataclass(frozen=True)

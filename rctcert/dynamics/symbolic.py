@@ -144,14 +144,18 @@ def _body_forms(model: pin.Model, bodies: list[int], rot: list[ca.SX], pos: list
         wy = _body_rate(rot[i], ang_cols[i], y)
         out.append(float(inertia.mass) * ca.dot(vx[3 * k:3 * k + 3], vy[3 * k:3 * k + 3])
                    + ca.bilin(ca.DM(np.asarray(inertia.inertia, dtype=float)), wx, wy))
-    armature = _armature(model)
+    armature = armature_term(model)
     if armature is not None:
         out.append(ca.bilin(ca.DM(np.diag(armature)), x, y))
     return ca.vertcat(*out) if out else ca.SX(0, 1)
 
 
-def _armature(model: pin.Model) -> np.ndarray | None:
-    """The drives' reflected rotor inertias (``model.armature``), or None when all are 0."""
+def armature_term(model: pin.Model) -> np.ndarray | None:
+    """The drives' reflected rotor inertias (``model.armature``), or None when all are 0.
+
+    Not None exactly when M has the :data:`ARMATURE` term (here, in the proof's
+    :func:`~rctcert.prove.targets.body_scales` and in a realisation's scales).
+    """
     armature = np.asarray(model.armature, dtype=float)
     return armature if np.any(armature > 0) else None
 
@@ -235,7 +239,7 @@ class Basis:
                 out.append(val)
         # The drives' rotor inertias: a constant diagonal term of M, scaled like a body
         # (no ∂M/∂q, no gravity), after the bodies.
-        armature = _armature(model)
+        armature = armature_term(model)
         if armature is not None:
             terms = _outputs(ca.SX(ca.DM(np.diag(armature))), ca.SX.zeros(n, 1), q)
             for out, val in zip((m_out, dm_out, g_out), terms, strict=True):

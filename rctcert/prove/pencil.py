@@ -292,13 +292,22 @@ def _ratio_bound(num: iv.Pair, b_low: np.ndarray) -> np.ndarray:
     lower bounds of λ_min(B) on the cell (at its combinations, or the region's floor). A
     sound bound where the pencil's t was not certified, and a loose one.
     """
-    a_mid, a_rad = iv.mid_rad(*num)
-    ok = np.asarray(np.isfinite(num[0]).all(axis=(-1, -2))
-                    & np.isfinite(num[1]).all(axis=(-1, -2)))
-    high = -charged(np.where(ok[..., None, None], a_mid, 0.0),
-                    np.where(ok[..., None, None], a_rad, 0.0), -1.0, UPPER_ALPHAS)
-    high = np.where(ok, high, np.inf).max(axis=1)
+    high = _lambda_max_upper(num)
     return np.asarray(iv.up(np.maximum(high, 0.0) / b_low.min(axis=1)))
+
+
+def _lambda_max_upper(mats: iv.Pair) -> np.ndarray:
+    """Per cell, a certified upper bound of max_v λ_max over its combinations.
+
+    ``mats``: interval matrices (N, C, n, n); +inf for a cell with a combination that is
+    not finite.
+    """
+    mid, rad = iv.mid_rad(*mats)
+    ok = np.asarray(np.isfinite(mats[0]).all(axis=(-1, -2))
+                    & np.isfinite(mats[1]).all(axis=(-1, -2)))
+    high = -charged(np.where(ok[..., None, None], mid, 0.0),
+                    np.where(ok[..., None, None], rad, 0.0), -1.0, UPPER_ALPHAS)
+    return np.where(ok, high, np.inf).max(axis=1)
 
 
 def _difference_bound(den: iv.Pair, num: iv.Pair, floor: float) -> np.ndarray:
@@ -313,13 +322,7 @@ def _difference_bound(den: iv.Pair, num: iv.Pair, floor: float) -> np.ndarray:
     whose σ_c floor is the drives' 0.1 kg·m², about 1 + m⁺ ‖J_p‖²/0.1 on every cell, where
     the certified t of a wide cell is spoilt by the vertex matrices of B far off the arcs.
     """
-    diff = iv.sub(num[0], num[1], den[0], den[1])
-    d_mid, d_rad = iv.mid_rad(*diff)
-    ok = np.asarray(np.isfinite(diff[0]).all(axis=(-1, -2))
-                    & np.isfinite(diff[1]).all(axis=(-1, -2)))
-    high = -charged(np.where(ok[..., None, None], d_mid, 0.0),
-                    np.where(ok[..., None, None], d_rad, 0.0), -1.0, UPPER_ALPHAS)
-    high = np.where(ok, high, np.inf).max(axis=1)
+    high = _lambda_max_upper(iv.sub(num[0], num[1], den[0], den[1]))
     return np.asarray(iv.up(1.0 + iv.up(np.maximum(high, 0.0) / floor)))
 
 

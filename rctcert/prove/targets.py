@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.bounds.vertices import box_vertices, sign_patterns
-from rctcert.dynamics.symbolic import ARMATURE
+from rctcert.dynamics.symbolic import ARMATURE, armature_term
 from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
@@ -235,7 +235,7 @@ def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray, float]]:
             scales = np.zeros(model.nv)
             scales[j - 1] = 1.0
             out.append((str(model.names[j]), scales, 0.0))
-    if np.any(np.asarray(model.armature) > 0):
+    if armature_term(model) is not None:
         out.append((ARMATURE, np.zeros(model.nv), 1.0))
     return out
 
