@@ -11,6 +11,7 @@ import dataclasses
 import functools
 import itertools
 import math
+from fractions import Fraction
 
 import closed_form as cf
 import numpy as np
@@ -185,6 +186,62 @@ def test_norm_bounds_against_brute_force_on_random_interval_matrices() -> None:
         point = co.norm_upper(mid, mid, symmetric=symmetric)
         top = math.sqrt(1 + co.NORM_MARGINS[-1]) * (1 + 1e-12)
         assert np.all(point >= ref) and np.all(point <= ref * top)
+
+
+def _exact_apply(d: np.ndarray, v: np.ndarray, kind: str) -> list[list[Fraction]]:
+    """A(v) of float D_k (n_k, n, n) in exact rational arithmetic (coriolis's formulas)."""
+    n = d.shape[-1]
+    fd = [[[Fraction(float(x)) for x in row] for row in dk] for dk in d]
+    fv = [Fraction(float(x)) for x in v]
+
+    def entry(i: int, j: int) -> Fraction:
+        if kind == co.CORIOLIS:
+            return sum((Fraction(1, 2) * fv[k] * (fd[k][i][j] + fd[j][i][k] - fd[i][k][j])
+                        for k in range(n)), Fraction(0))
+        if kind == co.MDOT_DIAGONAL and i != j:
+            return Fraction(0)
+        return sum((fv[k] * fd[k][i][j] for k in range(n)), Fraction(0))
+
+    return [[entry(i, j) for j in range(n)] for i in range(n)]
+
+
+@pytest.mark.parametrize("kind", co.KINDS)
+@pytest.mark.parametrize("symmetric_box", [True, False])
+def test_apply_encloses_every_matrix_of_the_enclosure(kind: str, symmetric_box: bool) -> None:
+    """co.apply against exact arithmetic (point D: the rounding alone) and brute force.
+
+    A velocity box symmetric about 0 gives vertices that share |v|, whose radius apply
+    computes once; a shifted vertex set takes the per-vertex path. Both are checked, and
+    the two paths give the same radii up to the order of the sums (1e-14 relative).
+    """
+    rng = np.random.default_rng(11)
+    n, cells = 4, 6
+    vmax = np.array([1.5, 0.3, 2.0, 7.0])
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))[:8]
+    v = signs * vmax if symmetric_box else signs * vmax + rng.uniform(0.1, 1.0, n)
+    mid = rng.normal(size=(cells, n, n, n)) * 10.0 ** rng.integers(-3, 3, (cells, 1, 1, 1))
+    mid = mid + np.swapaxes(mid, -1, -2)  # ∂M/∂q_k is symmetric
+    # A point enclosure: the radius must cover the floating-point error of the midpoint.
+    a_mid, a_rad = co.apply(mid, np.zeros_like(mid), v, kind)
+    for c in range(2):
+        for p_ in range(len(v)):
+            exact = _exact_apply(mid[c], v[p_], kind)
+            for i, j in itertools.product(range(n), repeat=2):
+                err = abs(exact[i][j] - Fraction(float(a_mid[c, p_, i, j])))
+                assert err <= Fraction(float(a_rad[c, p_, i, j]))
+    # A wide one: every D at a corner of the box (where the entries are extreme) inside.
+    rad = np.abs(rng.normal(size=mid.shape)) * 1e-2 * np.abs(mid).max()
+    rad = rad + np.swapaxes(rad, -1, -2)
+    a_mid, a_rad = co.apply(mid, rad, v, kind)
+    for _ in range(20):
+        e = np.sign(rng.uniform(-1, 1, mid.shape))
+        d = mid + rad * np.triu(e) + rad * np.swapaxes(np.triu(e, 1), -1, -2)
+        a, _ = co.apply(d, np.zeros_like(d), v, kind)
+        assert np.all(np.abs(a - a_mid) <= a_rad)
+    # the shared-|v| path and the per-vertex one agree (both are valid radii)
+    each = np.stack([co.apply(mid, rad, v[k:k + 1], kind)[1][:, 0] for k in range(len(v))],
+                    axis=1)
+    assert np.allclose(each, a_rad, rtol=1e-14, atol=0)
 
 
 def test_velocity_specs_follow_the_controller(tmp_path) -> None:

@@ -83,24 +83,58 @@ def apply(mid: np.ndarray, rad: np.ndarray, vertices: np.ndarray, kind: str
         enclosure is within ``a_rad`` of ``a_mid``, entry by entry (real arithmetic).
 
     """
-    n = mid.shape[-1]
-    tm = _terms(mid, kind)
-    tr = _terms(rad, kind)
-    if kind == CORIOLIS:
-        t_mid = tm[0] + tm[1] - tm[2]
-        t_abs = np.abs(tm[0]) + np.abs(tm[1]) + np.abs(tm[2])
-        t_rad = tr[0] + tr[1] + tr[2]
-    else:
-        t_mid, t_abs, t_rad = tm[0], np.abs(tm[0]), tr[0]
+    a_mid, a_rad = contract(*combine(mid, rad, kind), vertices, kind)
+    if a_rad.shape[1] != a_mid.shape[1]:
+        a_rad = np.repeat(a_rad, a_mid.shape[1], axis=1)
+    return a_mid, a_rad
+
+
+def combine(mid: np.ndarray, rad: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """The tensor ``T[..., i, j, k]`` with ``A(v)_ij = h Σ_k v_k T_ijk``, as ``t_mid ± t_rad``.
+
+    ``h`` is ½ for :data:`CORIOLIS` (``T = D_k,ij + D_j,ik − D_i,kj``), else 1 (``T =
+    D_k,ij``, its diagonal for :data:`MDOT_DIAGONAL`), for every D within ``mid ± rad``
+    ((..., n_k, n, n) as in :func:`apply`); the two roundings of the midpoint's sum of
+    three terms are in ``t_rad``. With :func:`contract`, the two halves of :func:`apply`,
+    so that a fixed matrix can act on T (n_k matrices) instead of on A (one per vertex).
+    """
+    tm, tr = _terms(mid, kind), _terms(rad, kind)
+    if kind != CORIOLIS:
+        return tm[0], tr[0]
+    t_mid = tm[0] + tm[1] - tm[2]
+    t_abs = np.abs(tm[0]) + np.abs(tm[1]) + np.abs(tm[2])
+    t_rad = iv.up(iv.up(tr[0] + tr[1]) + tr[2])
+    return t_mid, iv.up(t_rad + iv.up(_gamma(2) * t_abs))
+
+
+def contract(t_mid: np.ndarray, t_rad: np.ndarray, vertices: np.ndarray, kind: str
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Enclose ``A(v) = h Σ_k v_k T[..., k]`` at every vertex from ``T ∈ t_mid ± t_rad``.
+
+    Args:
+        t_mid: (N, n, n, n_k) floats, indexed [i, j, k] (:func:`combine`).
+        t_rad: (N, n, n, n_k) nonnegative floats.
+        vertices: (P, n_k) velocities.
+        kind: :data:`CORIOLIS` (h = ½), else h = 1.
+
+    Returns:
+        ``(a_mid, a_rad)``: a_mid (N, P, n, n); a_rad (N, 1, n, n) when every vertex has the
+        same |v| (a velocity box symmetric about 0: the radius is the same at each), else
+        (N, P, n, n). Every A(v) with T inside the enclosure is within a_rad of a_mid.
+
+    """
+    n = t_mid.shape[-1]
     half = 0.5 if kind == CORIOLIS else 1.0  # exact scaling
     v = np.asarray(vertices, float)
     av = np.abs(v)
+    same = av.shape[-2] > 1 and bool((av == av[..., :1, :]).all())
+    one = av[..., :1, :] if same else av
     a_mid = half * _contract(t_mid, v)
-    a_abs = half * _contract(t_abs, av)
-    a_rad = half * _contract(t_rad, av)
-    # a_mid: each term passes ≤ 2 (T) + 1 (product) + n (sum) roundings; a_abs and a_rad are
-    # sums of nonnegative terms, off by at most the same relative γ (covered by (1 + g)).
-    g = _gamma(n + 4)
+    a_abs = half * _contract(np.abs(t_mid), one)
+    a_rad = half * _contract(t_rad, one)
+    # a_mid: each term passes 1 (product) + n (sum) roundings; a_abs and a_rad are sums of
+    # nonnegative terms, off by at most the same relative γ (covered by (1 + g)).
+    g = _gamma(n + 1)
     return a_mid, iv.up((a_rad + g * a_abs) * (1.0 + g) + TINY)
 
 
