@@ -218,3 +218,18 @@ def test_a_graph_that_does_not_lift_keeps_the_mean_value_forms() -> None:
     assert other.lifted is None
     c, r = np.zeros((1, len(other.active))), np.full((1, len(other.active)), 0.1)
     assert np.isfinite(other(c, r).lam_max[0])
+
+
+def test_a_members_any_of_is_the_reduction_through_its_index() -> None:
+    """_Member.any_of (axes reduced on the combinations' grid) against the definition:
+    a member's combination is flagged where any combination ``index`` maps to it is."""
+    terms = family("ur5").lifted
+    assert terms is not None
+    rng = np.random.default_rng(5)
+    for m in [*terms.accel, *terms.gravity, *terms.dc]:
+        flags = rng.random((3, terms.combinations, 4)) < 0.02
+        want = np.zeros((3, int(m.index.max()) + 1, 4), dtype=bool)
+        for c, k in enumerate(m.index):
+            want[:, k] |= flags[:, c]
+        assert np.array_equal(m.any_of(flags), want)
+    assert any(len(m.cols) < len(terms.active) for m in terms.dc)  # a reduction happens

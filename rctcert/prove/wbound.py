@@ -77,7 +77,7 @@ from rctcert.prove.interpreter import IntervalFunction
 from rctcert.prove.lift import R_MAX, depends, half_turns
 from rctcert.prove.symmetry import Symmetry, closed_under, ratio_symmetry, shared_maps
 from rctcert.prove.velocity import VelocityFamily, VelocitySpec
-from rctcert.prove.wlift import Lifted, LiftedTerms
+from rctcert.prove.wlift import Lifted, LiftedTerms, float_times, times_float
 
 
 def norm_upper(lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:
@@ -227,9 +227,28 @@ class VectorEnclosure:
         return np.asarray(self._float(np.asarray(q, float)).full()).ravel()
 
 
+def _bounds(mid: np.ndarray, rad: np.ndarray) -> iv.Pair:
+    """``(lo, hi)`` floats with ``[mid − rad, mid + rad] ⊆ [lo, hi]`` (±inf where NaN)."""
+    with np.errstate(invalid="ignore"):
+        lo, hi = iv.down(mid - rad), iv.up(mid + rad)
+    return np.where(np.isnan(lo), -np.inf, lo), np.where(np.isnan(hi), np.inf, hi)
+
+
 def _matvec(lo: np.ndarray, hi: np.ndarray, a: np.ndarray) -> iv.Pair:
-    """[A]·a for interval matrices (N, ..., n, n) and float columns a (n, P): (N, ..., n, P)."""
-    return iv.matmul(lo, hi, a, a)
+    """[A]·a for interval matrices (N, ..., n, n) and float columns a (n, P): (N, ..., n, P).
+
+    In midpoint-radius form with BLAS products (:func:`~rctcert.prove.wlift.times_float`:
+    exact for a float factor up to the bounded rounding), not term by term.
+    """
+    return _bounds(*times_float(*iv.mid_rad(lo, hi), a))
+
+
+def _float_matmul(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> iv.Pair:
+    """a·[B] for float matrices a (…, n, k) and interval matrices [B] (…, k, m).
+
+    As :func:`_matvec`, with :func:`~rctcert.prove.wlift.float_times`.
+    """
+    return _bounds(*float_times(a, *iv.mid_rad(lo, hi)))
 
 
 WIDE = 0.5
@@ -484,14 +503,14 @@ class WFamily:
               if lifted is None else lifted[1])
         tt = np.ascontiguousarray(np.swapaxes(tm, 1, 2))
         # μ ≤ λmin(T P(q) Tᵀ) over the cell, ‖T‖₂ ≤ tn (both certified).
-        tp = iv.matmul(tm, tm, p_lo, p_hi)
-        mu = lambda_min_lower(*iv.matmul(*tp, tt, tt))
+        tp = _float_matmul(tm, p_lo, p_hi)
+        mu = lambda_min_lower(*_matvec(*tp, tt))
         if lifted is not None:
             mu = np.maximum(np.where(np.isnan(mu), -np.inf, mu), lifted[0].mu)
-        tn = iv.up(np.sqrt(np.maximum(lambda_max_upper(*iv.matmul(tt, tt, tm, tm)), 0.0)))
+        tn = iv.up(np.sqrt(np.maximum(lambda_max_upper(*_float_matmul(tt, tm, tm)), 0.0)))
 
         def tnorm(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-            return norm_upper(*iv.matmul(tm, tm, lo, hi), axis=1)  # ‖T y‖ over [y]
+            return norm_upper(*_float_matmul(tm, lo, hi), axis=1)  # ‖T y‖ over [y]
 
         def tval(y: np.ndarray) -> np.ndarray:
             return np.linalg.norm(np.einsum("nij,nj...->ni...", tm, y), axis=1)
@@ -573,7 +592,7 @@ class WFamily:
         bound: np.ndarray | None = None
         value: np.ndarray | None = None
         for w, lo, hi, mid in encs:
-            b = iv.up(w * co.norm_upper(*iv.matmul(t4, t4, lo, hi), symmetric=False))
+            b = iv.up(w * co.norm_upper(*_float_matmul(t4, lo, hi), symmetric=False))
             v = w * co.float_norms(np.einsum("nij,npjk->npik", tm, mid))
             bound = b if bound is None else iv.up(bound + b)
             value = v if value is None else value + v

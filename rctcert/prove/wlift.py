@@ -25,16 +25,20 @@ over the vertex combinations c, the bars evaluated on the combinations' interval
 enclosures: no Taylor remainder, and no interval hull of P or of ∂M. Each member is
 evaluated at the combinations of its own joints only (a body's term reaches the joints up
 to it). On ur5's 0.2 rad cells (floor 0.0125 kg·m²) this brings the W bound from 8.4× to
-1.27× the best of 32 random points (median; 1.73× with ΔC's mean-value form), at 70–90 ms
-a cell instead of 10 (ΔC's norms are most of it: 11 ms without them); on 0.1 rad cells
-from 3.4× to 1.11×. The arc polytopes and their verification are :mod:`rctcert.prove.lift`'s.
+1.27× the best of 32 random points (median; 1.73× with ΔC's mean-value form), at about 60
+ms a cell instead of 10 (ΔC's norms are most of it; 92 ms before ΔC went through T as
+below); on 0.1 rad cells from 3.4× to 1.11×. The arc polytopes and their verification
+are :mod:`rctcert.prove.lift`'s.
 
 Rounding: the enclosures come from the outward-rounded interval VM; a float matrix times
 an interval ``m ± r`` is ``fl(A m) ± (|A|(r + γ_k|m|))(1 + 2γ_k)`` (γ_k = k u/(1 − k u),
 the bound of a k-term dot product's rounding error in any order, with or without FMA;
 the factor covers the radius product's own rounding), every sum and root rounded up
 (:func:`_up`); spectral norms of point matrices by
-:func:`~rctcert.prove.coriolis.gram_norm_upper`.
+:func:`~rctcert.prove.coriolis.gram_norm_upper`. ΔC's matrices through T are formed as
+``T C_m(v) = h Σ_k v_k (T T_k)`` with the tensor slices T_k of
+:func:`~rctcert.prove.coriolis.combine`: T acts on n matrices, not on one per velocity
+vertex (32 on ur5), and the vertices, which share |v|, share one radius.
 Units: N·m (S, S_T up to T's scale), kg·m²/s (D), kg·m² (μ, up to T's).
 """
 
@@ -80,7 +84,9 @@ def _up(x: np.ndarray) -> np.ndarray:
     is at least x(1 + 4u)(1 − u) > x(1 + 2u) for normal x, and 2η covers the subnormal
     range. Only for nonnegative quantities (norms, radii, sums of them).
     """
-    return x * _STEP + 2.0 * _ETA
+    out = np.multiply(x, _STEP)
+    out += 2.0 * _ETA
+    return out
 
 
 def _gamma(k: int) -> float:
@@ -169,6 +175,22 @@ class _Member:
     cols: np.ndarray  # its joints' columns among the cells'
     index: np.ndarray  # per combination of all joints, the combination of its joints
     weight: float
+    counts: tuple[int, ...]  # the options per joint, of all joints (C is their product)
+
+    def any_of(self, flags: np.ndarray) -> np.ndarray:
+        """Booleans (N, C, …) at all combinations → (N, C_m, …) at this member's own.
+
+        Each of its combinations is true where one of the combinations of all joints
+        that ``index`` maps to it is: the combinations are in C order over the joints, so
+        that is ``any`` over the axes of the joints that are not its own.
+        """
+        size, rest = flags.shape[0], flags.shape[2:]
+        own = set(self.cols.tolist())
+        others = tuple(1 + a for a in range(len(self.counts)) if a not in own)
+        if not others:
+            return flags
+        grid = flags.reshape(size, *self.counts, *rest)
+        return grid.any(axis=others).reshape(size, -1, *rest)
 
 
 class LiftedTerms:
@@ -227,7 +249,7 @@ class LiftedTerms:
             b = LiftBounder(lf, tuple(active[c] for c in cols), revolute,
                             vertex=tuple(vertex[c] for c in cols))
             index = np.ravel_multi_index(tuple(combos[:, cols].T), [counts[c] for c in cols])
-            return _Member(b, cols, np.asarray(index), float(weight))
+            return _Member(b, cols, np.asarray(index), float(weight), tuple(counts))
 
         self.energy = member(0, 1.0)
         na, ng = len(accel), len(gravity)
@@ -317,11 +339,15 @@ class LiftedTerms:
                 c_m = mid.shape[1]
                 d_mid = np.swapaxes(mid.reshape(size * c_m, n, n, n), -1, -2)  # [k, i, j]
                 d_rad = np.swapaxes(rad.reshape(size * c_m, n, n, n), -1, -2)
-                a_mid, a_rad = co.apply(d_mid, d_rad, self.velocities, self.kind)
-                a_mid = a_mid.reshape(size, c_m, -1, n, n)
-                a_rad = a_rad.reshape(size, c_m, -1, n, n)
-                mats.append((a_mid, a_rad))
-                mats_t.append(float_times(tm[:, None, None], a_mid, a_rad))
+                t_mid, t_rad = co.combine(d_mid, d_rad, self.kind)  # [i, j, k]
+                mats.append(self._at_vertices(t_mid, t_rad, size, c_m))
+                # T A(v) = h Σ_k v_k (T T_k): T acts on the n_k matrices T_k, not on the P
+                # matrices A(v) (the enclosure of each product as in float_times).
+                tk_mid, tk_rad = np.moveaxis(t_mid, -1, -3), np.moveaxis(t_rad, -1, -3)
+                tt = np.repeat(tm, c_m, axis=0)[:, None]  # (N·C_m, 1, n, n)
+                u_mid, u_rad = float_times(tt, tk_mid, tk_rad)  # (N·C_m, n_k, n, n)
+                mats_t.append(self._at_vertices(np.moveaxis(u_mid, -3, -1),
+                                                np.moveaxis(u_rad, -3, -1), size, c_m))
             qn = self.qd_dot_norm
             s_v = _up(acc.max(axis=-1) + grav)
             st_v = _up(acc_t.max(axis=-1) + grav_t)
@@ -339,11 +365,24 @@ class LiftedTerms:
         return Lifted(torque, torque_t, cor, cor_t, total, total_t, mu_v.min(axis=1))
 
 
+    def _at_vertices(self, t_mid: np.ndarray, t_rad: np.ndarray, size: int, c_m: int
+                     ) -> iv.Pair:
+        """A_m(v) at the velocity vertices from its tensor ``t_mid ± t_rad`` [i, j, k].
+
+        By :func:`~rctcert.prove.coriolis.contract`: midpoints (N, C_m, P, n, n), radii
+        (N, C_m, 1 or P, n, n).
+        """
+        n = self.n
+        a_mid, a_rad = co.contract(np.ascontiguousarray(t_mid), np.ascontiguousarray(t_rad),
+                                   self.velocities, self.kind)
+        return (a_mid.reshape(size, c_m, -1, n, n), a_rad.reshape(size, c_m, -1, n, n))
+
     def _coriolis_sums(self, mats: list[iv.Pair], size: int, offset: np.ndarray
                        ) -> np.ndarray:
         """Upper bounds (N, C, P) of Σ_m w_m ‖A_m‖₂ at every combination and velocity.
 
-        ``mats``: per ΔC member its interval matrices ``mid ± rad`` (N, C_m, P, n, n);
+        ``mats``: per ΔC member its interval matrices ``mid ± rad``, midpoints
+        (N, C_m, P, n, n) and radii (N, C_m, P or 1, n, n) (one for every vertex);
         ``offset`` (N, C): the torque sum the total adds at each combination. Each norm is
         first bounded cheaply, ``‖mid‖_F + ‖rad‖`` (rounded up); the certified spectral
         bound (:func:`~rctcert.prove.coriolis.gram_norm_upper`) is computed only where it
@@ -370,12 +409,11 @@ class LiftedTerms:
         need = offset[:, :, None] + qn * cheap_sum >= tau[:, None, None]  # (N, C, P)
         total = np.zeros((size, c_all, p_n))
         for m, (mid, rad), c in zip(self.dc, mats, cheap, strict=True):
-            hot = np.zeros((c_all, c.shape[1]))
-            hot[np.arange(c_all), m.index] = 1.0
-            sub = np.einsum("ncp,cm->nmp", need.astype(float), hot) > 0  # (N, C_m, P)
+            sub = m.any_of(need)  # (N, C_m, P)
             tight = c.copy()
             if sub.any():
-                t = _up(co.gram_norm_upper(mid[sub]) + _frobenius_up(rad[sub]))
+                t = _up(co.gram_norm_upper(mid[sub])
+                    + _frobenius_up(np.broadcast_to(rad, mid.shape)[sub]))
                 tight[sub] = np.minimum(c[sub], t)
             total = _up(total + _up(m.weight * tight)[:, m.index])
         return total
