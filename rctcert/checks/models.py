@@ -19,14 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.dynamics.controller import Controller
-from rctcert.dynamics.symbolic import armature_term
+from rctcert.dynamics.symbolic import armature_term, inertial_bodies
 from rctcert.problem import Problem
-
-
-def inertial_bodies(model: pin.Model) -> tuple[int, ...]:
-    """Joint indices (pinocchio's) whose body has mass or inertia, ordered as in :class:`Basis`."""
-    return tuple(i for i in range(1, model.njoints) if model.inertias[i].mass > 0
-                 or np.any(np.asarray(model.inertias[i].inertia) != 0))
 
 
 def scaled_terms(model: pin.Model) -> int:

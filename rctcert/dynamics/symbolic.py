@@ -20,6 +20,7 @@ reuses one evaluation per q.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -121,7 +122,7 @@ def _angular_jacobian(n: int, cols: list[tuple[int, ca.SX]]) -> ca.SX:
     return jac
 
 
-def _body_forms(model: pin.Model, bodies: list[int], rot: list[ca.SX], pos: list[ca.SX],
+def _body_forms(model: pin.Model, bodies: Sequence[int], rot: list[ca.SX], pos: list[ca.SX],
                 ang_cols: list[list[tuple[int, ca.SX]]], q: ca.SX, x: ca.SX, y: ca.SX
                 ) -> ca.SX:
     """``xᵀ M_k(q) y`` of every inertial body k, as a column, without forming M_k.
@@ -158,6 +159,16 @@ def armature_term(model: pin.Model) -> np.ndarray | None:
     """
     armature = np.asarray(model.armature, dtype=float)
     return armature if np.any(armature > 0) else None
+
+
+def inertial_bodies(model: pin.Model) -> tuple[int, ...]:
+    """The joint indices (pinocchio's) whose body has mass or inertia, in joint order.
+
+    The bodies that are terms of M (:attr:`Basis.body_joints`; the proof's
+    :func:`~rctcert.prove.targets.body_scales` and a realisation's scales follow them).
+    """
+    return tuple(i for i in range(1, model.njoints) if model.inertias[i].mass > 0
+                 or np.any(np.asarray(model.inertias[i].inertia) != 0))
 
 
 def _body_rate(rot: ca.SX, cols: list[tuple[int, ca.SX]], x: ca.SX) -> ca.SX:
@@ -213,10 +224,7 @@ class Basis:
         rot, pos, ang_cols = _forward_kinematics(model, q)
         gravity = ca.DM(np.asarray(model.gravity.linear, dtype=float))
 
-        bodies = [
-            i for i in range(1, model.njoints) if model.inertias[i].mass > 0
-            or np.any(np.asarray(model.inertias[i].inertia) != 0)
-        ]
+        bodies = inertial_bodies(model)
         self.body_joints: tuple[int, ...] = tuple(bodies)
         """pinocchio's joint index of each inertial body."""
         self.body_names: tuple[str, ...] = tuple(model.names[i] for i in bodies)

@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from rctcert.bounds.vertices import box_vertices, sign_patterns
-from rctcert.dynamics.symbolic import ARMATURE, armature_term
+from rctcert.dynamics.symbolic import ARMATURE, armature_term, inertial_bodies
 from rctcert.problem import Problem
 from rctcert.prove import intervals as iv
 from rctcert.prove.family import MatrixSpec
@@ -229,12 +229,10 @@ def body_scales(model: pin.Model) -> list[tuple[str, np.ndarray, float]]:
     (:data:`~rctcert.dynamics.symbolic.ARMATURE`) when the model has any.
     """
     out = []
-    for j in range(1, model.njoints):
-        inertia = model.inertias[j]
-        if inertia.mass > 0 or np.any(np.asarray(inertia.inertia) != 0):
-            scales = np.zeros(model.nv)
-            scales[j - 1] = 1.0
-            out.append((str(model.names[j]), scales, 0.0))
+    for j in inertial_bodies(model):
+        scales = np.zeros(model.nv)
+        scales[j - 1] = 1.0
+        out.append((str(model.names[j]), scales, 0.0))
     if armature_term(model) is not None:
         out.append((ARMATURE, np.zeros(model.nv), 1.0))
     return out
