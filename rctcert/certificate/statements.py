@@ -21,6 +21,7 @@ from rctcert.bounds.scenario_bound import (
     joint_scenario_epsilon,
     scenario_epsilon,
 )
+from rctcert.dynamics.symbolic import armature_term
 from rctcert.problem import Problem
 from rctcert.status import Verdict
 from rctcert.theorems import Threshold, why_infinite
@@ -168,8 +169,8 @@ def blocks(joints: Sequence[Sequence[str]]) -> dict[str, Any]:
 
 def _armature_assumption(problem: Problem) -> list[str]:
     """The drives' rotor inertias the model adds to M, if the spec gives any."""
-    a = np.asarray(problem.robot.model.armature, dtype=float)
-    if not np.any(a > 0):
+    a = armature_term(problem.robot.model)
+    if a is None:
         return []
     values = (f"{a[0]:g}" if np.all(a == a[0])
               else "[" + ", ".join(f"{v:g}" for v in a) + "]")
