@@ -250,3 +250,24 @@ def test_refutation_compares_with_values_the_constants_take(specs_dir) -> None:
     assert bounds["dC_max"].method == Method.SOUND
     assert seen["dC_max"] == bounds["dC_max"].attained <= bounds["dC_max"].value
     assert seen["M_max"] == computed["M_max"] and seen["sigma"] == computed["sigma"]
+
+
+def test_verify_refutes_only_with_values_the_constants_take() -> None:
+    """verify's refutation test is check's: where the engine's method is sound its sampled
+    and refined values are upper bounds, and a proof of a tighter sound form (‖w‖ per block
+    on a tree) may lie below them; the value at a real vertex (``attained``) must not."""
+    from rctcert.certificate.findings import VerifyReport
+    from rctcert.certificate.verify_numbers import _check_sampled
+
+    def found(entry: dict) -> list[str]:
+        rep = VerifyReport("<dict>")
+        _check_sampled("w_max", entry, rep)
+        return [m.where for m in rep.mismatches]
+
+    sound = {"kind": "sup", "method": "sound", "sampled": 84.0, "refined": 88.0,
+             "value": 71.0, "proof": {"bound": 71.0}}
+    assert found(sound) == []  # below the sampled upper bounds: no contradiction
+    assert found({**sound, "attained": 70.0}) == []
+    assert found({**sound, "attained": 75.0}) == ["bounds.w_max.proof.bound"]
+    exact = {**sound, "method": "vertex"}  # there the sampled value is attained: refuted
+    assert found(exact) == ["bounds.w_max.proof.bound"]

@@ -132,8 +132,12 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
 
     Its value is the worse of sampled and refined, and sampled is no better than the Sobol
     running worst case (``history``) or the iid worst case it rests on. A bound proven over
-    q (``proof``) has the proven bound as its value, which no sampled or refined value may
-    beat (the artefact behind it is re-checked by ``verify --proof``).
+    q (``proof``) has the proven bound as its value, which no value the constant takes at a
+    sampled or refined configuration may beat (the artefact behind it is re-checked by
+    ``verify --proof``). Where the engine's method is ``sound`` its sampled and refined
+    values are upper bounds, not values the constant takes (a proof of a tighter sound form
+    may lie below them, as ‖w‖'s per-block proof does on a tree): the value it attains at a
+    real vertex (``attained``) is compared instead, or nothing (check.py's ``_attained``).
     """
     sup = b.get("kind", "sup") == "sup"
     sampled = as_float(b["sampled"])
@@ -146,6 +150,11 @@ def _check_sampled(name: str, b: Mapping[str, Any], rep: VerifyReport) -> None:
         bound = (as_float(stored_bound) if stored_bound is not None
                  else math.inf if sup else -math.inf)
         rep._expect(f"bounds.{name}.value", as_float(b["value"]), bound, "the proven bound")
+        if b.get("method") == "sound":
+            seen = b.get("attained")
+            if seen is None:
+                return
+            expected = as_float(seen)
         if refuted(bound, expected, sup=sup):
             rep.mismatches.append(Mismatch(f"bounds.{name}.proof.bound", bound, expected,
                                            "a proven bound beaten by a value attained at a "
