@@ -4,9 +4,11 @@
                                      [--velocity-only | --w-only | --only SEARCH]
                                      [--no-symmetry]
                                      [--region-radius R] [--floor S] [--no-difference]
-                                     [robot ...]
+                                     [--no-blocks] [robot ...]
 
-For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml) and runs
+For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml; a path
+ending in ``.toml`` is used as given, and ``quadruped`` is bench_blocks.py's 12-joint tree
+on a fixed trunk with its spec) and runs
 :func:`rctcert.prove.constants.prove_constants` with the budget in seconds shared by all
 of its searches (by its scheduler: a σ that is not yet positive first, then in proportion
 to each search's distance from the gap target). It prints each search's own seconds,
@@ -15,6 +17,9 @@ Per constant it prints the time and cells to a 10 % and to a 5 % gap (from its m
 search's history; "-" if not reached), the gap and bound at the end, the status, the
 cells and the basis. The search is anytime: a run that stops at the budget has proven
 its bound.
+
+``--no-blocks`` proves a tree robot's block-diagonal searches over all its joints at
+once, as before rctcert.prove.blocks (such a proof does not verify), for an A/B.
 
 ``--no-symmetry`` (with ``--only`` or ``--velocity-only``) searches the box without the
 symmetries of rctcert.prove.symmetry, for an A/B in one run.
@@ -35,19 +40,23 @@ centre is the region's, the home pose 0 on ur5) to measure a smaller region.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rctcert.problem import Problem, resolve
-from rctcert.prove.bnb import Proof, prove
+from rctcert.prove.blocks import Blocks
+from rctcert.prove.bnb import BranchAndBound, Proof, prove
 from rctcert.prove.constants import prove_constants
 from rctcert.prove.ctargets import velocity_specs
 from rctcert.prove.families import build_family
 from rctcert.prove.parallel import Evaluator
-from rctcert.prove.proofset import ConstantProof, plan, with_floor
+from rctcert.prove.proofset import ConstantProof, groups, members, plan, view, with_floor
 from rctcert.prove.targets import Models
 from rctcert.prove.velocity import VelocityFamily
 from rctcert.prove.wtargets import W_KEY
@@ -102,41 +111,70 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
 
 
 def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None,
-         floor: float = 0.0, no_symmetry: bool = False) -> None:
+         floor: float = 0.0, no_symmetry: bool = False, blocks: bool = True) -> None:
     """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget.
 
     ``floor`` > 0: the ‖w‖ or κ_relax search floored at it (σ's or σ_c's proven bound, as
-    the full proof gives them; :func:`rctcert.prove.proofset.with_floor`).
+    the full proof gives them; :func:`rctcert.prove.proofset.with_floor`). A search in
+    blocks runs as the full proof runs it (:class:`rctcert.prove.blocks.Blocks`).
     """
-    searches = plan(Models(problem))
-    if key not in searches:
+    searches = plan(Models(problem), blocks=blocks)
+    keys = members(searches, key)
+    if not keys:
         why = (" (payload offset cube or too many q̈_d vertices: it stays sampled)"
                if key == W_KEY else "")
         print(f"  {key} is not searched for this spec{why}; the searches: "
-              + ", ".join(searches))
+              + ", ".join(groups(searches)))
         return
-    search = with_floor(searches[key], floor) if floor > 0 else searches[key]
-    fam = plain(build_family(search.specs), no_symmetry)
-    with Evaluator({key: fam}, workers=workers) as ev:
-        p = prove(fam, problem.q_min, problem.q_max, searches[key].quantity, gap=gap,
-                  seconds=budget, mapper=ev.mapper(key))
+    chosen = {k: with_floor(searches[k], floor) if floor > 0 else searches[k] for k in keys}
+    fams = {k: plain(build_family(s.specs), no_symmetry) for k, s in chosen.items()}
+    with Evaluator(fams, workers=workers) as ev:
+        if keys == [key]:
+            p = prove(fams[key], problem.q_min, problem.q_max, searches[key].quantity,
+                      gap=gap, seconds=budget, mapper=ev.mapper(key))
+        else:
+            group = Blocks([BranchAndBound(fams[k], *s.box(problem.q_min, problem.q_max),
+                                           s.quantity, gap=gap, mapper=ev.mapper(k))
+                            for k, s in chosen.items()], rss=key == W_KEY)
+            while group.open and group.seconds < budget:
+                group.run(batches=1)
+            done = {k: dataclasses.replace(s, proof=r)
+                    for (k, s), r in zip(chosen.items(), group.results(), strict=True)}
+            p = view(done, key, problem.q_min).result
+            print(f"  in {len(keys)} blocks: " + "; ".join(
+                f"{k} {len(s.block or ())} joints, {s.result.cells} cells"
+                for k, s in done.items()))
     print(f"  {'search':<11} {'to 20 %':>18} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} "
           f"{'bound':>10} {'attained':>10} {'status':>7} {'cells':>8} {'seconds':>8}")
     print(f"  {key:<11} {reached(p, 0.20)} {reached(p, 0.10)} {reached(p, 0.05)} "
           f"{100 * p.gap:8.2f}% {p.bound:10.5g} {p.attained:10.5g} {p.status:>7} "
           f"{p.cells:>8} {p.seconds:8.1f}")
     if key == W_KEY:
-        parts = fam.parts(p.at)  # type: ignore[attr-defined]
+        parts = fams[key].parts(p.at)
         print("  at the attaining q: " + ", ".join(f"{k} {v:.5g}" for k, v in parts.items()))
 
 
+def spec_path(name: str, folder: Path) -> Path:
+    """specs/<name>.toml, the path itself (``*.toml``), or the quadruped's spec in ``folder``."""
+    if name.endswith(".toml"):
+        return Path(name)
+    if name == "quadruped":
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_blocks import SPEC, quadruped_urdf
+
+        (folder / "quadruped.urdf").write_text(quadruped_urdf(), encoding="utf-8")
+        (folder / "quadruped.toml").write_text(SPEC.format(samples=1024), encoding="utf-8")
+        return folder / "quadruped.toml"
+    return SPECS / f"{name}.toml"
+
+
 def region_copy(name: str, radius: float, folder: Path) -> Path:
-    """A copy of specs/<name>.toml whose region is q_centre ± radius (rad)."""
-    source = SPECS / f"{name}.toml"
+    """A copy of the spec of ``name`` (:func:`spec_path`) whose region is q_centre ± radius."""
+    source = spec_path(name, folder)
     centre = resolve(load_spec(source)).q_centre
     lo, hi = np.round(centre - radius, 12).tolist(), np.round(centre + radius, 12).tolist()
     text = source.read_text().replace("[region]", f"[region]\nq_min = {lo}\nq_max = {hi}", 1)
-    out = folder / f"{name}_r{radius:g}.toml"
+    out = source.parent / f"{source.stem}_r{radius:g}.toml"
     out.write_text(text)
     return out
 
@@ -156,6 +194,8 @@ def main() -> None:
                     help="with --only or --velocity-only: without the proven symmetries")
     ap.add_argument("--floor", type=float, default=0.0,
                     help="with --w-only or --only kappa_relax's key: its floor (kg·m²)")
+    ap.add_argument("--no-blocks", action="store_true",
+                    help="a tree's searches over all joints at once (not rctcert.prove.blocks)")
     ap.add_argument("--no-difference", action="store_true",
                     help="κ_relax's pencil without its difference bound (pencil.DIFFERENCE)")
     args = ap.parse_args()
@@ -164,7 +204,7 @@ def main() -> None:
         pencil.DIFFERENCE = False
     folder = Path(tempfile.mkdtemp(prefix="bench_prove_"))
     for name in args.robots:
-        path = (SPECS / f"{name}.toml" if args.region_radius is None
+        path = (spec_path(name, folder) if args.region_radius is None
                 else region_copy(name, args.region_radius, folder))
         problem = resolve(load_spec(path))
         if args.region_radius is not None:
@@ -173,20 +213,23 @@ def main() -> None:
             key = args.only or W_KEY
             print(f"{name}: the {key} search only, budget {args.budget:g} s")
             only(problem, key, args.budget, args.gap, args.workers, args.floor,
-                 args.no_symmetry)
+                 args.no_symmetry, not args.no_blocks)
             continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")
             velocity_only(problem, args.budget, args.gap, args.workers, args.no_symmetry)
             continue
-        ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers)
+        t0 = time.perf_counter()
+        ps = prove_constants(problem, gap=args.gap, seconds=args.budget, workers=args.workers,
+                             blocks=not args.no_blocks)
         print(f"{name}: budget {args.budget:g} s shared by {len(ps.searches)} searches "
-              f"({ps.meta['evaluated_on']})")
-        print(f"  {'search':<13} {'own s':>7} {'cells':>8} {'gap':>9} {'bound':>12} "
+              f"({ps.meta['evaluated_on']}), {time.perf_counter() - t0:.1f} s"
+              + (", blocks off" if args.no_blocks else ""))
+        print(f"  {'search':<16} {'own s':>7} {'cells':>8} {'gap':>9} {'bound':>12} "
               f"{'attained':>12} {'status':>7}")
         for s in ps.searches.values():
             r = s.result
-            print(f"  {s.key:<13} {r.seconds:7.1f} {r.cells:>8} {100 * r.gap:8.2f}% "
+            print(f"  {s.key:<16} {r.seconds:7.1f} {r.cells:>8} {100 * r.gap:8.2f}% "
                   f"{r.bound:12.6g} {r.attained:12.6g} {r.status:>7}")
         print(f"  {'constant':<11} {'to 10 %':>18} {'to 5 %':>18} {'gap':>9} {'bound':>12} "
               f"{'status':>7} {'cells':>8}")

@@ -19,6 +19,7 @@
 * :mod:`~rctcert.prove.ctargets`: its velocity constants as searches (Cc, Ṁc, ΔC).
 * :mod:`~rctcert.prove.wbound`: per-cell bounds of ‖w‖ (norm inequality, energy form).
 * :mod:`~rctcert.prove.wtargets`: the ‖w‖ search of a Problem (ΔM, Δg terms, friction).
+* :mod:`~rctcert.prove.blocks`: a tree's independent branches searched one at a time.
 * :mod:`~rctcert.prove.proofset`: the searches' leaves and the constants; ``proof.npz``.
 * :mod:`~rctcert.prove.constants`: :func:`prove_constants`, the entry point.
 * :mod:`~rctcert.prove.artefact`: a ``proof.npz`` re-checked against a Problem.

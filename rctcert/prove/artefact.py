@@ -3,8 +3,10 @@
 Trusts nothing in the artefact but its leaves and recorded numbers, and checks:
 
 1. what it was proven for: the URDF's SHA-256, the spec values (region, mass scale,
-   payload, controller inertia), the searches the Problem needs, and each search's digest
-   of its matrix functions, rebuilt here from the Problem;
+   payload, controller inertia), the searches the Problem needs (a tree's blocks among
+   them, the partition recomputed from the graphs, :mod:`rctcert.prove.blocks`), each
+   search's digest of its matrix functions, rebuilt here from the Problem, and a block
+   search's joints;
 2. per search, with a fresh :class:`~rctcert.prove.family.Family`
    (:func:`rctcert.prove.recheck.recheck`): the joints and the box, that the leaves tile
    the box exactly (bisection tiling: no gap, no overlap, no leaf outside), that every
@@ -98,7 +100,10 @@ def _search(key: str, want: Search, got: Search, problem: Problem, family: CellF
     out: list[str] = []
     if got.quantity != want.quantity or proof.quantity != want.quantity:
         return [f"search {key}: quantity {proof.quantity!r} is not {want.quantity!r}"]
-    r = recheck_proof(family, proof, problem.q_min, problem.q_max, mapper=mapper)
+    if got.block is not None and got.block != want.block:
+        return [f"search {key}: the proof is over the block of joints {list(got.block)}, the "
+                f"problem's block is {None if want.block is None else list(want.block)}"]
+    r = recheck_proof(family, proof, *want.box(problem.q_min, problem.q_max), mapper=mapper)
     out += [f"search {key}: {p}" for p in r.problems]
     if r.problems or not len(proof.leaves[0]):
         return out

@@ -225,6 +225,10 @@ class BranchAndBound:
         self.cells = 0
         self.status = BUDGET
         self.seconds = 0.0
+        self.clock = 0.0
+        """Seconds added to the history's times: 0 for a search's own seconds, the other
+        blocks' for a block search run by :class:`~rctcert.prove.blocks.Blocks` (which
+        sets it before every slice), so that its rows log its group's seconds."""
         self._steps = 0
         self._checked = False  # the current partition has its history entry
         self._history: list[tuple[float, float, float, int]] = []
@@ -259,7 +263,7 @@ class BranchAndBound:
 
     @property
     def history(self) -> list[tuple[float, float, float, int]]:
-        """``(own seconds, bound, attained, cells)`` after every batch so far."""
+        """``(own seconds + clock, bound, attained, cells)`` after every batch so far."""
         return self._history
 
     @property
@@ -318,8 +322,8 @@ class BranchAndBound:
             if value > self.best:
                 self.best, self.best_q = value, point
         self._steps += 1
-        self._history.append((elapsed, self.sign * self.upper, self.sign * self.best,
-                              self.cells))
+        self._history.append((elapsed + self.clock, self.sign * self.upper,
+                              self.sign * self.best, self.cells))
         if self.upper - self.best <= self.target * abs(self.best):
             self.status = PROVEN
         self._checked = True

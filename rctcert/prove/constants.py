@@ -28,6 +28,10 @@ most of it, where the first stage's last open search (‖ΔC‖ on ur5, a few % 
 would otherwise take it. A search's history and seconds count its own slices.
 Status ``proven``: every search a constant rests on reached the gap target (a derived
 constant's own gap may be larger, it says so).
+
+A tree's block-diagonal searches run as one search per block (:mod:`rctcert.prove.blocks`),
+scheduled together as their group (:class:`~rctcert.prove.blocks.Blocks`), and every
+constant takes its search's joined view (:func:`~rctcert.prove.proofset.view`).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ import casadi as ca
 import numpy as np
 
 from rctcert.problem import Problem
+from rctcert.prove.blocks import Blocks, group_of
 from rctcert.prove.bnb import LAMBDA_MIN, PROVEN, BranchAndBound
 from rctcert.prove.ctargets import CC_KEY, DC_KEY, MCDOT_KEY, dc_provable, dc_terms
 from rctcert.prove.eig import lambda_min_point
@@ -55,9 +60,12 @@ from rctcert.prove.proofset import (
     ProofSet,
     ProofStatus,
     Search,
+    has,
     plan,
+    view,
     with_floors,
 )
+from rctcert.prove.proofset import groups as search_groups
 from rctcert.prove.targets import Models, scale_down, scale_up
 from rctcert.prove.wtargets import W_KEY
 
@@ -95,7 +103,8 @@ more of a 600 s proof, taken from ‖w‖'s (50 s instead of 65: ‖w‖ 10 490 
 
 def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | None = None,
                     cells: int | None = None, workers: int | None = None,
-                    scheduler: Any = None, progress: ProgressFn | None = None) -> ProofSet:
+                    scheduler: Any = None, progress: ProgressFn | None = None,
+                    blocks: bool = True) -> ProofSet:
     """Sound bounds of the M-family constants over the region and the uncertainty set.
 
     Args:
@@ -107,17 +116,20 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
         scheduler: A Dask scheduler address or ``distributed.Client`` (then no local
             workers); None for local.
         progress: Optional callback after every slice of a search.
+        blocks: Split block-diagonal searches into their blocks
+            (:mod:`rctcert.prove.blocks`); False only to measure what that gains.
 
     """
     start = time.perf_counter()
     models = Models(problem)
-    searches = plan(models)
+    searches = plan(models, blocks=blocks)
+    groups = search_groups(searches)  # a search, or its blocks (rctcert.prove.blocks)
     done: dict[str, Search] = {}
-    late = [k for k in LATE if k in searches]
-    stages = [[k for k in searches if k not in late]] + [[k] for k in late]
-    weight = {k: WEIGHTS.get(k, 1.0) for k in searches}  # of the stages' budgets
-    serve = {k: INF_WEIGHT if s.quantity == LAMBDA_MIN else weight[k]  # within a stage
-             for k, s in searches.items()}
+    late = [g for g in LATE if g in groups]
+    stages = [[g for g in groups if g not in late]] + [[g] for g in late]
+    weight = {g: WEIGHTS.get(g, 1.0) for g in groups}  # of the stages' budgets
+    serve = {g: INF_WEIGHT if searches[keys[0]].quantity == LAMBDA_MIN else weight[g]
+             for g, keys in groups.items()}  # within a stage
     where = ""
     spent_cells = 0
     ceilings: dict[str, float] = {}
@@ -128,30 +140,38 @@ def prove_constants(problem: Problem, *, gap: float = 0.05, seconds: float | Non
                 product = derive(problem, models, done, gap)["kappa_relax"].bound
                 ceilings[RELAX_KEY] = product / models.f_up
         # What the stages after this one get, at the least: their weighted share.
-        left = sum(weight[k] for k in searches if k not in done)
-        keep = (left - sum(weight[k] for k in stage)) / left
+        left = sum(weight[g] for g, keys in groups.items() if keys[0] not in done)
+        keep = (left - sum(weight[g] for g in stage)) / left
         budget = Budget(
             seconds=None if seconds is None
             else (seconds - (time.perf_counter() - start)) * (1 - keep),
             cells=None if cells is None else max(1, int((cells - spent_cells) * (1 - keep))))
-        families = {k: build_family(searches[k].specs) for k in stage}
+        keys = [k for g in stage for k in groups[g]]
+        families = {k: build_family(searches[k].specs) for k in keys}
         with Evaluator(families, workers=workers, scheduler=scheduler) as ev:
             where = ev.where
-            runs = {k: BranchAndBound(families[k], problem.q_min, problem.q_max,
+            runs: dict[str, BranchAndBound | Blocks] = {}
+            for g in stage:
+                one = [BranchAndBound(families[k], *searches[k].box(problem.q_min, problem.q_max),
                                       searches[k].quantity, gap=gap, mapper=ev.mapper(k),
-                                      ceiling=ceilings.get(k))
-                    for k in stage}
+                                      ceiling=ceilings.get(g) if groups[g] == [g] else None)
+                       for k in groups[g]]
+                runs[g] = (one[0] if groups[g] == [g] else
+                           Blocks(one, ceiling=ceilings.get(g), rss=g == W_KEY))
             schedule(runs, budget, by_time=seconds is not None, progress=progress,
                      weights=serve, release=stage is not stages[-1])
-        for k in stage:
-            s = searches[k]
-            done[k] = Search(k, s.quantity, s.specs, s.digest, runs[k].result())
-            spent_cells += runs[k].cells
+        for g in stage:
+            run = runs[g]
+            results = run.results() if isinstance(run, Blocks) else [run.result()]
+            for k, result in zip(groups[g], results, strict=True):
+                s = searches[k]
+                done[k] = dataclasses.replace(s, proof=result)
+            spent_cells += run.cells
     return ProofSet(constants=derive(problem, models, done, gap), searches=done,
                     meta=_meta(problem, models, gap, where))
 
 
-def need(run: BranchAndBound, *, by_time: bool, weight: float = 1.0) -> tuple[int, float]:
+def need(run: BranchAndBound | Blocks, *, by_time: bool, weight: float = 1.0) -> tuple[int, float]:
     """How much a search needs the next slice; the scheduler takes the max.
 
     * ``(2, −spent/weight)`` while its bound leaves the constant unbounded (an inf at or
@@ -176,7 +196,7 @@ WINDOW = 0.25
 """Share of a search's own time over which its recent rate of progress is measured."""
 
 
-def eta(run: BranchAndBound, *, by_time: bool) -> float:
+def eta(run: BranchAndBound | Blocks, *, by_time: bool) -> float:
     """Own seconds (or cells) to the gap target at the recent rate (inf if not falling)."""
     rows = run.history
     if len(rows) < 2:
@@ -212,7 +232,7 @@ class Budget:
     cells: int | None
 
 
-def schedule(runs: Mapping[str, BranchAndBound], budget: Budget, *, by_time: bool,
+def schedule(runs: Mapping[str, BranchAndBound | Blocks], budget: Budget, *, by_time: bool,
               progress: ProgressFn | None = None,
               weights: Mapping[str, float] | None = None, release: bool = False) -> None:
     """Run the searches of a stage in slices, each slice to the one that needs it most.
@@ -308,13 +328,32 @@ def _const(name: str, kind: str, bound: float, attained: float, at: np.ndarray |
                   f"{'/'.join(str(2 ** len(r.symmetry)) for r in halved)}× "
                   f"(rctcert.prove.symmetry); their defect, at most "
                   f"{max(r.defect for r in halved):.2g}, is in the bound.")
+    split = [s for s in rests if s.parts]
+    if split:
+        names = problem.joint_names
+        basis += (" The graphs prove the matrices block-diagonal over independent branches "
+                  "of the tree, each block a function of its own joints (" + "; ".join(
+                      ", ".join(names[j] for j in p.block or ()) for p in split[0].parts)
+                  + "): each block is searched over its own box, " + (
+                      "and w = M⁻¹r is stacked (each block's torques from its own joints, "
+                      "accelerations and parameters, each with the whole disturbance "
+                      "ball), so the bound is the root of the sum of the blocks' squared "
+                      "bounds, rounded up" if split[0].key == W_KEY else
+                      "the bound is the worst block's") + " (rctcert.prove.blocks).")
     return ConstantProof(
         name=name, kind=kind, status=ProofStatus.PROVEN if ok else ProofStatus.BUDGET,
         bound=float(bound), attained=float(attained),
         at={} if at is None else dict(zip(problem.joint_names, map(float, at), strict=True)),
         gap=float(g), cells=sum(s.result.cells for s in rests),
         seconds=sum(s.result.seconds for s in rests), history=history, basis=basis,
-        searches=tuple(s.key for s in rests))
+        searches=tuple(p.key for s in rests for p in (s.parts or (s,))))
+
+
+def _rests(problem: Problem, done: Mapping[str, Search], of: tuple[ConstantProof, ...]
+           ) -> list[Search]:
+    """The searches (joined where in blocks) the constants ``of`` rest on, in order."""
+    keys = dict.fromkeys(group_of(k) for c in of for k in c.searches)
+    return [view(done, k, problem.q_min) for k in keys]
 
 
 def _inv(c: ConstantProof, name: str) -> ConstantProof:
@@ -333,15 +372,16 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     """Every constant from the finished searches (see the module docstring)."""
     f_up, f_down = models.f_up, models.f_down
     out: dict[str, ConstantProof] = {}
-    up_key = "upper_max" if "upper_max" in done else "nominal_max"
-    s = done[up_key]
+    q0 = problem.q_min
+    up_key = "upper_max" if has(done, "upper_max") else "nominal_max"
+    s = view(done, up_key, q0)
     out["M_max"] = _const(
         "M_max", "sup", scale_up(f_up, s.result.bound), f_up * s.result.attained, s.result.at,
         problem, [s], "B&B over q-cells of sup λmax(M_nom" + (" + m⁺M_p(c)) over the payload "
         "cube's corners" if up_key == "upper_max" else ")") + ", times 1 + x (all-upper "
         "vertex: M is Loewner-increasing in the scales and the payload mass).", f_up)
-    low_key = "lower_min" if "lower_min" in done else "nominal_min"
-    s = done[low_key]
+    low_key = "lower_min" if has(done, "lower_min") else "nominal_min"
+    s = view(done, low_key, q0)
     out["sigma"] = _const(
         "sigma", "inf", _scale_down(f_down, s.result.bound), f_down * s.result.attained,
         s.result.at, problem, [s], "B&B over q-cells of inf λmin(M_nom" + (" + m⁻M_p)" if
@@ -361,7 +401,7 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
         word = "M_nom" if inertia == "nominal" else "diag M_nom"
         for name, key, kind in (("Mc_max", "controller_max", "sup"),
                                 ("sigma_c", "controller_min", "inf")):
-            s = done[key if key in done else key.replace("controller", "nominal")]
+            s = view(done, key if has(done, key) else key.replace("controller", "nominal"), q0)
             what = "sup λmax" if kind == "sup" else "inf λmin"
             out[name] = _const(name, kind, s.result.bound, s.result.attained, s.result.at,
                                problem, [s], f"B&B over q-cells of {what}({word}).")
@@ -369,8 +409,8 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
     out["kappa_life"] = _ratio(problem, models, done, out)
     out["kappa_relax"] = _relax(problem, models, done, out)
     out.update(_derive_velocity(problem, models, done))
-    if W_KEY in done:
-        s = done[W_KEY]
+    if has(done, W_KEY):
+        s = view(done, W_KEY, q0)
         out["w_max"] = _const(
             "w_max", "sup", s.result.bound, s.result.attained, s.result.at, problem, [s],
             W_BASIS)
@@ -427,7 +467,7 @@ def _ratio(problem: Problem, models: Models, done: dict[str, Search],
            out: dict[str, ConstantProof]) -> ConstantProof:
     m, sc = out["M_max"], out["sigma_c"]
     bound = scale_up(1.0, m.bound / sc.bound) if sc.bound > 0 else np.inf
-    rests = [done[k] for k in (*m.searches, *sc.searches)]
+    rests = _rests(problem, done, (m, sc))
     cands = [(lam / low, q) for q in _points(problem, out, ("M_max", "sigma_c"))
              for lam, low, _ in [_eig_at(models, q)]]
     attained, at = max(cands, key=lambda t: t[0])
@@ -445,7 +485,7 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
                       "Nominal controller, no payload: M = Σ s_k M_k ⪯ (1 + x) M_c exactly, "
                       "with equality at the all-upper vertex (no search).")
     m, mi = out["M_max"], out["Mcinv_max"]
-    rests = [done[k] for k in (*m.searches, *mi.searches)]
+    rests = _rests(problem, done, (m, mi))
     cands = [(rel, q) for q in _points(problem, out, ("M_max", "sigma_c"))
              for _, _, rel in [_eig_at(models, q)]]
     attained, at = max(cands, key=lambda t: t[0])
@@ -453,9 +493,9 @@ def _relax(problem: Problem, models: Models, done: dict[str, Search],
                      problem, rests, "Product of proven bounds M_max · Mcinv_max (sound, "
                      "loose: λmax(M_c^-½ M M_c^-½) ≤ ‖M‖ ‖M_c⁻¹‖); attained: its value at "
                      "M_max's or sigma_c's configuration.")
-    if RELAX_KEY not in done:
+    if not has(done, RELAX_KEY):
         return product
-    s = done[RELAX_KEY]
+    s = view(done, RELAX_KEY, problem.q_min)
     how = ("B&B over q-cells of sup λmax(M_c⁻¹ M_up) (similar to M_c^-½ M_up M_c^-½), "
            "M_up = M_nom + m⁺M_p per payload corner: per cell the smallest t certified "
            "with t M_c − M_up ⪰ 0 at every vertex combination of the lifted "
@@ -503,8 +543,8 @@ def _derive_velocity(problem: Problem, models: Models, done: Mapping[str, Search
                    "value of ‖ΔC‖)"),
     }
     for name, (key, text) in what.items():
-        if key in done:
-            s = done[key]
+        if has(done, key):
+            s = view(done, key, problem.q_min)
             out[name] = _const(name, "sup", s.result.bound, s.result.attained, s.result.at,
                                problem, [s], f"B&B of {text}; per cell ‖mid‖ + ‖rad‖ of "
                                "interval enclosures of ∂M (mean-value form ∩ hull).")

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from rctcert.prove.blocks import block_key, group_of, joined, split_specs
 from rctcert.prove.bnb import LAMBDA_MAX, LAMBDA_MIN, Proof
 from rctcert.prove.ctargets import DC_KEY, velocity_specs
 from rctcert.prove.family import MatrixSpec
@@ -28,7 +29,7 @@ from rctcert.prove.pencil import PencilSpec
 from rctcert.prove.targets import Models, digest, relative
 from rctcert.prove.velocity import VelocitySpec
 from rctcert.prove.wbound import WSpec
-from rctcert.prove.wtargets import W_KEY, w_provable, w_spec
+from rctcert.prove.wtargets import W_KEY, w_blocks, w_provable, w_spec
 
 RELAX_MAX_DOF = 3
 """Where the generalised-eigenvalue bound of κ_relax (:mod:`rctcert.prove.pencil`) does not
@@ -101,12 +102,51 @@ def _num(x: float) -> float | None:
 
 def sigma_key(searches: Mapping[str, Any]) -> str:
     """The search whose members are ‖w‖'s σ (``lower_min`` if there is one)."""
-    return "lower_min" if "lower_min" in searches else "nominal_min"
+    return "lower_min" if has(searches, "lower_min") else "nominal_min"
 
 
 def controller_min_key(searches: Mapping[str, Any]) -> str:
     """The search whose bound is σ_c (``controller_min`` for a diagonal controller)."""
-    return "controller_min" if "controller_min" in searches else "nominal_min"
+    return "controller_min" if has(searches, "controller_min") else "nominal_min"
+
+
+def members(searches: Mapping[str, Any], key: str) -> list[str]:
+    """The stored searches of the search ``key``: itself, or its blocks in order."""
+    if key in searches:
+        return [key]
+    blocks = [k for k in searches if group_of(k) == key]
+    return sorted(blocks, key=lambda k: int(k[len(key) + 1:-1]))
+
+
+def has(searches: Mapping[str, Any], key: str) -> bool:
+    """Whether the search ``key`` is there, whole or as blocks."""
+    return bool(members(searches, key))
+
+
+def groups(searches: Mapping[str, Any]) -> dict[str, list[str]]:
+    """``{search: its stored keys}`` in the order of ``searches``."""
+    out: dict[str, list[str]] = {}
+    for k in searches:
+        out.setdefault(group_of(k), []).append(k)
+    return out
+
+
+def view(searches: Mapping[str, Search], key: str, q_min: np.ndarray) -> Search:
+    """The search ``key`` as one: itself, or its blocks joined (:func:`.blocks.joined`).
+
+    ``q_min``: the region's lower corner (the joined attaining point's joints outside
+    every block). A joined view has no digest and lists its blocks in ``parts``.
+    """
+    keys = members(searches, key)
+    if keys == [key]:
+        return searches[key]
+    if not keys:
+        raise KeyError(key)
+    parts = [searches[k] for k in keys]
+    proof = joined([(s.block, s.result) for s in parts], q_min,  # type: ignore[misc]
+                   rss=key == W_KEY)
+    return Search(key, parts[0].quantity, tuple(sp for s in parts for sp in s.specs), "",
+                  proof, parts=tuple(parts))
 
 
 FLOOR_FIELDS: dict[type, str] = {WSpec: "sigma_floor", PencilSpec: "floor"}
@@ -128,7 +168,7 @@ def with_floor(search: Search, floor: float) -> Search:
         raise TypeError(f"search {search.key} takes no floor")
     floor = float(floor) if np.isfinite(floor) and floor > 0 else 0.0
     floored = dataclasses.replace(spec, **{field: floor})  # type: ignore[arg-type]
-    return Search(search.key, search.quantity, (floored,), digest([floored]))
+    return Search(search.key, search.quantity, (floored,), digest([floored]), block=search.block)
 
 
 def with_floors(searches: Mapping[str, Search], proven: Mapping[str, Search]
@@ -140,22 +180,49 @@ def with_floors(searches: Mapping[str, Search], proven: Mapping[str, Search]
     """
     out = dict(searches)
     for key, source in ((W_KEY, sigma_key(searches)), (RELAX_KEY, controller_min_key(searches))):
-        got = proven.get(source)
-        if (key in out and type(out[key].specs[0]) in FLOOR_FIELDS and got is not None
-                and got.proof is not None):
-            out[key] = with_floor(out[key], got.proof.bound)
+        sources = members(proven, source)
+        if not sources or any(proven[k].proof is None for k in sources):
+            continue
+        floor = min(proven[k].result.bound for k in sources)  # the blocks' inf is the min
+        own = {proven[k].block: proven[k].result.bound for k in sources}
+        for k in members(out, key):
+            if type(out[k].specs[0]) in FLOOR_FIELDS:
+                # a block's own λmin bound where the source has that block (a principal
+                # block's λmin is at least the whole matrix's), else the whole one's
+                out[k] = with_floor(out[k], own.get(out[k].block, floor))
     return out
 
 
 @dataclass(frozen=True)
 class Search:
-    """One branch and bound: its quantity over the worst of its members, and its proof."""
+    """One branch and bound: its quantity over the worst of its members, and its proof.
+
+    Attributes:
+        key: Its name in the artefact (``group[b]`` for a block, :mod:`rctcert.prove.blocks`).
+        quantity: ``LAMBDA_MAX`` (a sup) or ``LAMBDA_MIN`` (an inf).
+        specs: Its members (functions of all joints, or of the block's).
+        digest: :func:`~rctcert.prove.targets.digest` of the members.
+        proof: Its proof once it has run.
+        block: The joints of the problem a block search is over (its members are
+            functions of these, in this order); None for all joints.
+        parts: The block searches a joined view (:func:`view`) stands for; empty else.
+
+    """
 
     key: str
     quantity: str
     specs: tuple[MatrixSpec | VelocitySpec | WSpec | PencilSpec, ...]
     digest: str
     proof: Proof | None = None
+    block: tuple[int, ...] | None = None
+    parts: tuple[Search, ...] = ()
+
+    def box(self, q_min: np.ndarray, q_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The region's box in the search's joints (all of them, or its block's)."""
+        lo, hi = np.asarray(q_min, float), np.asarray(q_max, float)
+        if self.block is None:
+            return lo, hi
+        return lo[list(self.block)], hi[list(self.block)]
 
     @property
     def result(self) -> Proof:
@@ -165,11 +232,51 @@ class Search:
         return self.proof
 
 
-def plan(models: Models) -> dict[str, Search]:
+def plan(models: Models, *, blocks: bool = True) -> dict[str, Search]:
     """The searches a Problem needs (see :mod:`rctcert.prove.constants`), not yet run.
 
     The M family's first, then the velocity constants' (sups: run before the inf ones).
+    A search whose functions are block-diagonal is replaced by one search per block
+    (:func:`split`; ``blocks`` False: not, for an A/B in benchmarks/bench_prove.py; such a
+    proof does not verify, since ``verify`` plans the blocks).
     """
+    whole = whole_plan(models)
+    return split(whole, models) if blocks else whole
+
+
+def split(searches: Mapping[str, Search], models: Models) -> dict[str, Search]:
+    """``searches`` with each that splits into blocks replaced by its blocks' searches.
+
+    :func:`~rctcert.prove.blocks.split_specs` decides; block b of ``key`` is ``key[b]``, in
+    the blocks' order. ‖w‖'s blocks are :func:`~rctcert.prove.wtargets.w_blocks`' (combined
+    by the root of the sum of squares, :func:`view`); they are searched even where the
+    whole robot's ‖w‖ is not (too many q̈_d vertices in all joints together).
+    """
+    names = models.problem.joint_names
+    out: dict[str, Search] = {}
+    for key, s in searches.items():
+        parts = None if key == W_KEY else split_specs(s.specs, names)  # type: ignore[arg-type]
+        if parts is None:
+            if key != W_KEY:
+                out[key] = s
+            continue
+        for b, (joints, specs) in enumerate(parts):
+            out[block_key(key, b)] = Search(block_key(key, b), s.quantity, specs,
+                                            digest(list(specs)), block=joints)
+    sigma = [m for m in searches[sigma_key(searches)].specs if isinstance(m, MatrixSpec)]
+    dc = searches[DC_KEY].specs[0] if DC_KEY in searches else None
+    w = w_blocks(models, sigma, dc if isinstance(dc, VelocitySpec) else None)
+    if w is not None:
+        for b, (joints, ws) in enumerate(w):
+            out[block_key(W_KEY, b)] = Search(block_key(W_KEY, b), LAMBDA_MAX, (ws,),
+                                              digest([ws]), block=joints)
+    elif W_KEY in searches:
+        out[W_KEY] = searches[W_KEY]
+    return out
+
+
+def whole_plan(models: Models) -> dict[str, Search]:
+    """The searches over all joints, before any is split into blocks."""
     out: dict[str, Search] = {}
 
     def add(key: str, quantity: str, names_exprs: list[tuple[str, Any]]) -> None:
@@ -241,7 +348,8 @@ class ProofSet:
                              "members": [m.name for m in s.specs], "status": p.status,
                              "bound": p.bound, "attained": p.attained, "gap": p.gap,
                              "cells": p.cells, "seconds": p.seconds,
-                             "symmetry": list(p.symmetry), "defect": p.defect}
+                             "symmetry": list(p.symmetry), "defect": p.defect,
+                             "block": None if s.block is None else list(s.block)}
         doc = {"meta": dict(self.meta), "searches": searches,
                "constants": {k: c.entry() for k, c in self.constants.items()}}
         arrays["meta.json"] = np.array(json.dumps(doc, sort_keys=True))
@@ -285,7 +393,9 @@ class ProofSet:
                            if f"{key}.witness_lo" in arrays else None),
                 symmetry=tuple(info.get("symmetry", ())),
                 defect=float(info.get("defect", 0.0)))
-            searches[key] = Search(key, info["quantity"], (), info["digest"], proof)
+            block = info.get("block")
+            searches[key] = Search(key, info["quantity"], (), info["digest"], proof,
+                                   block=None if block is None else tuple(int(j) for j in block))
         constants = {k: ConstantProof(
             name=k, kind=e["kind"], status=ProofStatus(e["status"]),
             bound=_float(e["bound"], e["kind"] == "sup"), attained=_float(e["attained"], True),
@@ -310,4 +420,4 @@ def content_sha256(arrays: Mapping[str, np.ndarray]) -> str:
 
 
 __all__ = ["LAMBDA_MAX", "LAMBDA_MIN", "ConstantProof", "ProofSet", "ProofStatus", "Search",
-           "content_sha256", "plan"]
+           "content_sha256", "groups", "has", "members", "plan", "split", "view", "whole_plan"]

@@ -27,6 +27,7 @@ import numpy as np
 
 from rctcert.bounds.vertices import box_vertices
 from rctcert.prove import intervals as iv
+from rctcert.prove.blocks import block_spec, partition, restrict, vanishes
 from rctcert.prove.ctargets import dc_provable
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.model import gravity
@@ -120,5 +121,60 @@ def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None)
         disturbance=float(p.spec.uncertainty.disturbance), revolute=models.revolute)
 
 
+def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None
+             ) -> list[tuple[tuple[int, ...], WSpec]] | None:
+    """‖w‖'s search per block of a tree (:mod:`rctcert.prove.blocks`), or None.
+
+    ``sigma`` and ``dc``: the whole robot's σ members and ΔC spec, as for :func:`w_spec`.
+    Where every term is block-diagonal (M's, ΔC's and ΔM's) or block-separable (Δg's),
+    ``w = M⁻¹r`` is stacked: ``w_b = M_b⁻¹ r_b`` with ``r_b`` the block's ΔM q̈_d, ΔC q̇_d,
+    Δg and friction, which depend on the block's joints, accelerations, velocities and
+    parameters alone, plus the block's part of the disturbance, ``‖u_b‖ ≤ ‖u‖ ≤ d``. So
+    ``sup ‖w‖ ≤ (Σ_b (sup ‖w_b‖)²)^½``, each block's sup bounded by its own W_b (its own
+    q̈_d vertices, ‖q̇_d,b‖, friction and the whole d). None when the terms do not split,
+    when ΔC is not proven (a payload offset cube), or above :data:`MAX_ACCEL_VERTICES`
+    vertices in a block.
+    """
+    if not dc_provable(models):
+        return None
+    p, q = models.problem, models.q
+
+    def fns(terms: Sequence[Term]) -> list[tuple[ca.Function, float]]:
+        return [(ca.Function(f"rct_w_{k}", [q], [e]), w) for k, (_, e, w) in enumerate(terms)]
+
+    accel, grav = fns(accel_terms(models)), fns(gravity_terms(models))
+    blocks = partition([*(s.function for s in sigma), *(dc.functions if dc else ()),
+                        *(f for f, _ in accel), *(f for f, _ in grav)])
+    if len(blocks) == 1:
+        return None
+    d = float(p.spec.uncertainty.disturbance)
+    out = []
+    for joints in blocks:
+        idx = list(joints)
+        vertices = box_vertices(p.qd_ddot_max[idx])
+        if len(vertices) > MAX_ACCEL_VERTICES:
+            return None
+        label = "joints " + ", ".join(p.joint_names[j] for j in idx)
+        b_sigma = tuple(block_spec(s, joints, label) for s in sigma)
+        b_dc = block_spec(dc, joints, label) if dc is not None else None
+        b_accel = [(restrict(f, idx), w) for f, w in accel]
+        b_grav = [(restrict(f, idx), w) for f, w in grav]
+        b_accel = [(f, w) for f, w in b_accel if not vanishes(f)]
+        b_grav = [(f, w) for f, w in b_grav if not vanishes(f)]
+        viscous = iv.up(np.abs(p.viscous[idx]) * p.qdot_max[idx])
+        out.append((joints, WSpec(
+            f"norm inequality of w: (A + D |qd_dot| + B + friction) / sigma, {label}",
+            sigma=b_sigma, sigma_factor=models.f_down, mass_scale=models.x,  # type: ignore[arg-type]
+            dc=b_dc, accel=tuple(f for f, _ in b_accel),  # type: ignore[arg-type]
+            accel_weights=tuple(float(w) for _, w in b_accel),
+            accel_vertices=tuple(tuple(float(v) for v in row) for row in vertices),
+            gravity=tuple(f for f, _ in b_grav), gravity_weights=tuple(float(w) for _, w in b_grav),
+            qd_dot_norm=vector_norm_upper(p.qd_dot_max[idx]),
+            friction=sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb[idx]), d]),
+            friction_box=tuple(float(h) for h in (p.viscous * p.qdot_max + p.coulomb)[idx]),
+            disturbance=d, revolute=tuple(models.revolute[j] for j in idx))))
+    return out
+
+
 __all__ = ["MAX_ACCEL_VERTICES", "W_KEY", "accel_terms", "friction_bound", "gravity_terms",
-           "w_provable", "w_spec"]
+           "w_blocks", "w_provable", "w_spec"]
