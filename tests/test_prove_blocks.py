@@ -126,6 +126,23 @@ def test_signless_keeps_each_vertex_once_up_to_sign() -> None:
     np.testing.assert_array_equal(signless(v[:, :1]), [[1.0]])
 
 
+def test_signless_matches_a_loop_over_rows() -> None:
+    """The vectorised form against the obvious loop (a set of sign-normalised tuples), on rows
+    with repeats, zero rows and zeros of both signs."""
+    rng = np.random.default_rng(7)
+    v = rng.choice([-2.0, -0.0, 0.0, 1.5, 3.0], size=(400, 5))
+    v[::50] = 0.0
+    seen: dict[tuple[float, ...], None] = {}
+    for row in v:
+        nz = np.flatnonzero(row)
+        w = (-row if len(nz) and row[nz[0]] < 0 else row) + 0.0
+        seen.setdefault(tuple(w.tolist()))
+    got = signless(v)
+    np.testing.assert_array_equal(got, np.array(list(seen)))
+    assert not np.signbit(got[got == 0]).any()
+    assert signless(np.zeros((0, 3))).shape == (0, 3)
+
+
 @pytest.mark.parametrize("key", ["nominal_max", "nominal_min", "coriolis_max", "dc_max"])
 def test_block_searches_agree_with_the_whole_search(tree, key: str) -> None:
     """The same quantity, searched in 4-D and per block (to a 1 % gap): each one's attained

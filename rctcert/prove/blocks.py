@@ -38,6 +38,7 @@ the scheduler, always refining the block that holds the group's bound.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from collections.abc import Sequence
 
@@ -167,16 +168,22 @@ def _distinct(fns: Sequence[ca.Function]) -> list[int]:
 
 def signless(vertices: np.ndarray) -> np.ndarray:
     """The rows of ``vertices`` up to sign (first nonzero entry positive), each once, in order."""
-    out: list[np.ndarray] = []
-    seen: set[tuple[float, ...]] = set()
-    for v in np.asarray(vertices, float):
-        nz = np.flatnonzero(v)
-        w = -v if len(nz) and v[nz[0]] < 0 else v
-        key = tuple((w + 0.0).tolist())  # + 0.0: −0.0 and 0.0 are one vertex
-        if key not in seen:
-            seen.add(key)
-            out.append(w + 0.0)
-    return np.array(out).reshape(-1, vertices.shape[1] if len(vertices) else 0)
+    v = np.asarray(vertices, float)
+    if not len(v):
+        return v.reshape(0, v.shape[1] if v.ndim == 2 else 0)
+    nonzero = v != 0
+    first = np.where(nonzero.any(axis=1), nonzero.argmax(axis=1), 0)
+    flip = v[np.arange(len(v)), first] < 0
+    w = np.where(flip[:, None], -v, v) + 0.0  # + 0.0: −0.0 and 0.0 are one vertex
+    # One integer per row (each column's distinct values numbered, mixed radix): a 1-D
+    # unique, where np.unique(axis=0) sorted 524 288 rows of a 20-joint tree in seconds.
+    columns = [np.unique(col, return_inverse=True) for col in w.T]
+    big = math.prod(len(values) for values, _ in columns) > 2 ** 62
+    code = np.zeros(len(w), dtype=object if big else np.int64)
+    for values, inverse in columns:
+        code = code * len(values) + inverse
+    _, index = np.unique(code, return_index=True)
+    return w[np.sort(index)]
 
 
 def block_spec(spec: Spec, joints: Sequence[int], label: str) -> Spec | None:
@@ -196,12 +203,11 @@ def block_spec(spec: Spec, joints: Sequence[int], label: str) -> Spec | None:
         terms = [(f, w) for f, w in terms if not vanishes(f)]
         if not terms:
             return None
-        vertices = signless(np.array(spec.vertices, float)[:, idx])
+        vertices = signless(spec.vertices[:, idx])
         if len(terms) < len(spec.functions):
             name += f" ({len(terms)} of its {len(spec.functions)} terms reach it)"
         return VelocitySpec(name, spec.kind, tuple(f for f, _ in terms),
-                            tuple(w for _, w in terms),
-                            tuple(tuple(float(x) for x in row) for row in vertices), rev)
+                            tuple(w for _, w in terms), vertices, rev)
     nums = [restrict(f, idx) for f in spec.numerators]
     pencil = PencilSpec(name, restrict(spec.denominator, idx),
                         tuple(nums[k] for k in _distinct(nums)), rev, spec.floor)

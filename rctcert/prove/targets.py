@@ -193,11 +193,16 @@ class Models:
         """``M_k(q)``, the inertia matrix of one body alone, per body with inertia.
 
         The bodies are the engine's (:class:`rctcert.dynamics.symbolic.Basis`); each is the
-        CRBA with that body's scale 1, the others 0.
+        CRBA with that body's scale 1, the others 0. Built once (ΔC's and ΔM's triangle
+        bounds both use them: 40 CRBAs, 2.7 s, on a 20-joint tree).
         """
+        return list(self._bodies)
+
+    @functools.cached_property
+    def _bodies(self) -> tuple[tuple[str, ca.SX], ...]:
         model = self.problem.robot.model
-        return [(name, crba(model, self.q, scales=s, armature=a))
-                for name, s, a in body_scales(model)]
+        return tuple((name, crba(model, self.q, scales=s, armature=a))
+                     for name, s, a in body_scales(model))
 
     def payload_model(self) -> pin.Model:
         """The robot with a 1 kg point mass at the payload frame's origin as its only mass."""

@@ -47,7 +47,8 @@ from rctcert.prove.symmetry import Symmetry, velocity_symmetries
 from rctcert.prove.vcorners import CORNER_RADIUS, TOP_VERTICES, corner_bound
 
 
-@dataclass(frozen=True)
+# eq=False: an array field has no truth value, so specs compare by fingerprint(), not ==.
+@dataclass(frozen=True, eq=False)
 class VelocitySpec:
     """A velocity-dependent constant as picklable functions: what a search is over.
 
@@ -56,7 +57,7 @@ class VelocitySpec:
         kind: :data:`~rctcert.prove.coriolis.CORIOLIS`, ``MDOT`` or ``MDOT_DIAGONAL``.
         functions: Per term, a CasADi SX function q (n) → M_m(q) (n×n, symmetric).
         weights: Per term, its weight w_m ≥ 0 (a float; the bound uses it as given).
-        vertices: The velocity vertices v (P × n, rad/s or m/s).
+        vertices: The velocity vertices v (P × n, rad/s or m/s), a read-only array.
         revolute: Per joint, revolute (the terms are 2π-periodic in it: functions of M's
             graph, which depends on q_i through sin and cos of q_i and 2q_i).
 
@@ -66,8 +67,15 @@ class VelocitySpec:
     kind: str
     functions: tuple[ca.Function, ...]
     weights: tuple[float, ...]
-    vertices: tuple[tuple[float, ...], ...]
+    vertices: np.ndarray
     revolute: tuple[bool, ...]
+
+    def __post_init__(self) -> None:
+        # An array, read-only: 2^(n−1) rows (524 288 on 20 joints) were a tuple of tuples,
+        # whose construction and repr (the fingerprint) took seconds and gigabytes.
+        v = np.array(self.vertices, dtype=float)
+        v.setflags(write=False)
+        object.__setattr__(self, "vertices", v)
 
     @classmethod
     def of(cls, name: str, kind: str, q: ca.SX, exprs: Sequence[ca.SX],
@@ -81,14 +89,14 @@ class VelocitySpec:
         tag = "_".join(re.findall(r"[A-Za-z0-9]+", name))
         fns = tuple(ca.Function(f"rct_{tag}_{k}", [q], [e]) for k, e in enumerate(exprs))
         return cls(name, kind, fns, tuple(float(w) for w in weights),
-                   tuple(tuple(float(x) for x in row) for row in np.asarray(vertices, float)),
-                   tuple(bool(r) for r in revolute))
+                   np.asarray(vertices, float), tuple(bool(r) for r in revolute))
 
     def fingerprint(self) -> bytes:
         """Everything the bound depends on, as bytes (for the proof's digest)."""
         h = hashlib.sha256()
-        h.update(f"{self.name}|{self.kind}|{self.weights!r}|{self.vertices!r}|"
+        h.update(f"{self.name}|{self.kind}|{self.weights!r}|{self.vertices.shape!r}|"
                  f"{self.revolute!r}".encode())
+        h.update(np.ascontiguousarray(self.vertices, dtype="<f8").tobytes())
         for f in self.functions:
             h.update(f.serialize().encode())
         return h.digest()
