@@ -2,7 +2,7 @@
 
     python benchmarks/bench_prove.py [--budget 120] [--gap 0.05] [--workers N]
                                      [--velocity-only | --w-only | --only SEARCH]
-                                     [--no-symmetry]
+                                     [--no-symmetry] [--no-split]
                                      [--region-radius R] [--floor S] [--no-difference]
                                      [--no-blocks] [robot ...]
 
@@ -23,6 +23,9 @@ once, as before rctcert.prove.blocks (such a proof does not verify), for an A/B.
 
 ``--no-symmetry`` (with ``--only`` or ``--velocity-only``) searches the box without the
 symmetries of rctcert.prove.symmetry, for an A/B in one run.
+
+``--no-split`` (with ``--w-only``) bounds ‖w‖'s cells without the Neumann split form
+(rctcert.prove.wbound, form 3): the norm and energy forms alone, as before it, for an A/B.
 
 ``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
 dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
@@ -59,6 +62,7 @@ from rctcert.prove.parallel import Evaluator
 from rctcert.prove.proofset import ConstantProof, groups, members, plan, view, with_floor
 from rctcert.prove.targets import Models
 from rctcert.prove.velocity import VelocityFamily
+from rctcert.prove.wbound import WSpec
 from rctcert.prove.wtargets import W_KEY
 from rctcert.spec import load_spec
 
@@ -111,7 +115,8 @@ def velocity_only(problem: Problem, budget: float, gap: float, workers: int | No
 
 
 def only(problem: Problem, key: str, budget: float, gap: float, workers: int | None,
-         floor: float = 0.0, no_symmetry: bool = False, blocks: bool = True) -> None:
+         floor: float = 0.0, no_symmetry: bool = False, blocks: bool = True,
+         split: bool = True) -> None:
     """One search of the plan alone (e.g. ``nominal_min``, σ's), with the whole budget.
 
     ``floor`` > 0: the ‖w‖ or κ_relax search floored at it (σ's or σ_c's proven bound, as
@@ -127,6 +132,10 @@ def only(problem: Problem, key: str, budget: float, gap: float, workers: int | N
               + ", ".join(groups(searches)))
         return
     chosen = {k: with_floor(searches[k], floor) if floor > 0 else searches[k] for k in keys}
+    if not split:  # a WSpec without M's terms has no split form (and the old widening)
+        chosen = {k: dataclasses.replace(s, specs=tuple(
+            dataclasses.replace(x, mass=()) if isinstance(x, WSpec) else x for x in s.specs))
+            for k, s in chosen.items()}
     fams = {k: plain(build_family(s.specs), no_symmetry) for k, s in chosen.items()}
     with Evaluator(fams, workers=workers) as ev:
         if keys == [key]:
@@ -149,7 +158,7 @@ def only(problem: Problem, key: str, budget: float, gap: float, workers: int | N
     print(f"  {key:<11} {reached(p, 0.20)} {reached(p, 0.10)} {reached(p, 0.05)} "
           f"{100 * p.gap:8.2f}% {p.bound:10.5g} {p.attained:10.5g} {p.status:>7} "
           f"{p.cells:>8} {p.seconds:8.1f}")
-    if key == W_KEY:
+    if key == W_KEY and key in fams:  # one search (blocks: each block has its own)
         parts = fams[key].parts(p.at)
         print("  at the attaining q: " + ", ".join(f"{k} {v:.5g}" for k, v in parts.items()))
 
@@ -192,6 +201,8 @@ def main() -> None:
     ap.add_argument("--region-radius", type=float, default=None)
     ap.add_argument("--no-symmetry", action="store_true",
                     help="with --only or --velocity-only: without the proven symmetries")
+    ap.add_argument("--no-split", action="store_true",
+                    help="with --w-only: ‖w‖'s cells without the split form")
     ap.add_argument("--floor", type=float, default=0.0,
                     help="with --w-only or --only kappa_relax's key: its floor (kg·m²)")
     ap.add_argument("--no-blocks", action="store_true",
@@ -213,7 +224,7 @@ def main() -> None:
             key = args.only or W_KEY
             print(f"{name}: the {key} search only, budget {args.budget:g} s")
             only(problem, key, args.budget, args.gap, args.workers, args.floor,
-                 args.no_symmetry, not args.no_blocks)
+                 args.no_symmetry, not args.no_blocks, not args.no_split)
             continue
         if args.velocity_only:
             print(f"{name}: velocity searches only, budget {args.budget:g} s shared evenly")

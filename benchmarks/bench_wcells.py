@@ -13,15 +13,21 @@ milliseconds per cell (one process, one BLAS thread), for
 * ``mean-value``: the forms of rctcert.prove.wbound alone (WFamily without lifted terms);
 * ``lifted``: the smaller of those and the lifted ones, as the search uses them
   (ΔC lifted on cells no wider than wbound.LIFT_DC_RADIUS);
-* ``lifted, ΔC too``: ΔC lifted whatever the radius (LIFT_DC_RADIUS raised to 10).
+* ``lifted, ΔC too``: ΔC lifted whatever the radius (LIFT_DC_RADIUS raised to 10);
+* ``lifted + split``: with the Neumann split form as well (the search's default; the
+  others are without it, ``WSpec.mass = ()``).
 
-A ratio is an upper bound over a value reached at a real point: ≥ 1 always (else the
-bound would be refuted), and the looseness the search must split away.
+The points are valued by W without the split form (the smaller of the norm and energy
+forms at the point, a function of q those forms' cells bound): for the first three rows a
+ratio is ≥ 1 (else the bound would be refuted) and the looseness the search must split
+away. The split form's cells bound the true ‖w‖, not that W (their reference is the
+cell's), so below 1 its ratio is what it gains.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -40,9 +46,9 @@ from rctcert.spec import load_spec  # noqa: E402
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 
 
-def ratios(fam: wbound.WFamily, problem, radius: float, cells: int, points: int,
-           dc_radius: float) -> tuple[np.ndarray, float]:
-    """Bound / best random point per cell, and ms per cell."""
+def ratios(fam: wbound.WFamily, ref: wbound.WFamily, problem, radius: float, cells: int,
+           points: int, dc_radius: float) -> tuple[np.ndarray, float]:
+    """Bound / best random point per cell (valued by ``ref``), and ms per cell."""
     act = list(fam.active)
     rng = np.random.default_rng(0)
     lo, hi = problem.q_min[act], problem.q_max[act]
@@ -63,7 +69,7 @@ def ratios(fam: wbound.WFamily, problem, radius: float, cells: int, points: int,
         pts = centres + radii * rng.uniform(-1.0, 1.0, centres.shape)
         for k, pt in enumerate(pts):
             q[act] = pt
-            best[k] = max(best[k], fam.value(q))
+            best[k] = max(best[k], ref.value(q))
     return bound / best, ms
 
 
@@ -79,8 +85,10 @@ def main() -> None:
     search = plan(Models(problem))[W_KEY]
     if args.floor > 0:
         search = with_floor(search, args.floor)
-    lifted = wbound.WFamily(search.specs[0])  # type: ignore[arg-type]
-    plain = wbound.WFamily(search.specs[0])  # type: ignore[arg-type]
+    split = wbound.WFamily(search.specs[0])  # type: ignore[arg-type]
+    older = dataclasses.replace(search.specs[0], mass=())  # no split form
+    lifted = wbound.WFamily(older)  # type: ignore[arg-type]
+    plain = wbound.WFamily(older)  # type: ignore[arg-type]
     plain.lifted = None
     print(f"{args.robot}: ‖w‖ bound / best of {args.points} random points, {args.cells} cells "
           f"per radius, σ floor {args.floor:g} kg·m²")
@@ -88,10 +96,11 @@ def main() -> None:
     for r in args.radii:
         for name, fam, dc in (("mean-value", plain, wbound.LIFT_DC_RADIUS),
                               ("lifted", lifted, wbound.LIFT_DC_RADIUS),
-                              ("lifted, ΔC too", lifted, 10.0)):
+                              ("lifted, ΔC too", lifted, 10.0),
+                              ("lifted + split", split, wbound.LIFT_DC_RADIUS)):
             if fam.lifted is None and name != "mean-value":
                 continue
-            rat, ms = ratios(fam, problem, r, args.cells, args.points, dc)
+            rat, ms = ratios(fam, lifted, problem, r, args.cells, args.points, dc)
             print(f"  {r:6.3g}  {name:<16} {np.median(rat):7.3f} {np.percentile(rat, 90):7.3f} "
                   f"{rat.max():7.3f} {ms:8.1f}")
 

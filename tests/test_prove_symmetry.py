@@ -291,6 +291,17 @@ def test_ur5_w_maps_need_the_floor_hold_within_their_widening_and_are_pinocchios
                                np.abs(pinocchio_m(robot, q[None])), atol=EVAL_TOL, rtol=0)
             a, b = fam.value(q), fam.value(t)
             assert a <= sym.widen(b) * (1 + 1e-9) and b <= sym.widen(a) * (1 + 1e-9)
+    # M's own terms (the split form's true-‖w‖ widening) keep the same maps, each
+    # widened at least as much as W's alone (ε_M/((1 − x) f) ≥ 0 joins ρ).
+    import dataclasses
+
+    from rctcert.prove.wbound import WFamily
+    assert fam.spec.mass and fam.upper
+    older = WFamily(dataclasses.replace(fam.spec, mass=()))
+    widen = {m.actions: m for m in older.symmetries}
+    assert set(widen) == {m.actions for m in fam.symmetries}
+    for m in fam.symmetries:
+        assert m.relative >= widen[m.actions].relative and m.defect >= widen[m.actions].defect
     domain = search_domain(fam, p.q_min, p.q_max)
     assert domain.hi[0] - domain.lo[0] == pytest.approx(np.pi / 2)  # q2: a quarter turn
     proof = prove(fam, p.q_min, p.q_max, LAMBDA_MAX, gap=1e-6, max_cells=300)

@@ -126,6 +126,48 @@ def test_interval_norm_is_an_upper_bound() -> None:
 SPECS = Path(__file__).resolve().parents[1] / "specs"
 
 
+@pytest.mark.parametrize("n", [2, 3, 6])
+def test_split_bound_is_above_the_true_value_on_random_matrices(n: int) -> None:
+    """‖M⁻¹ r‖ ≤ split_bound(‖TᵀT r‖, ‖T‖‖T r‖, μ, ν) for M whose T M Tᵀ has its
+    eigenvalues anywhere in [f⁻μ, f⁺ν] (at the ends too), a T that only approximates
+    P(c)^-½ (a cell's), r random or along the eigenvectors where (I + Ẽ)⁻¹Ẽ is largest;
+    and it is never far above the exact value when the range is narrow (η small)."""
+    from rctcert.prove.wbound import split_bound
+
+    rng = np.random.default_rng(n)
+    x = 0.2
+    f_down, f_up = float(np.nextafter(1 - x, 0)), float(np.nextafter(1 + x, 2))
+    worst = 0.0
+    for _ in range(400):
+        q0 = np.linalg.qr(rng.normal(size=(n, n)))[0]
+        p_c = q0 @ np.diag(10.0 ** rng.uniform(-3, 1, n)) @ q0.T
+        lam, vec = np.linalg.eigh(p_c)
+        tm = (vec / np.sqrt(lam)).T @ (np.eye(n) + 0.05 * rng.normal(size=(n, n)))
+        mu, nu = rng.uniform(0.3, 1.0), rng.uniform(1.0, 2.5)
+        eigs = rng.uniform(f_down * mu, f_up * nu, n)
+        eigs[rng.integers(n)] = f_down * mu
+        eigs[rng.integers(n)] = f_up * nu
+        qm = np.linalg.qr(rng.normal(size=(n, n)))[0]
+        t_inv = np.linalg.inv(tm)
+        m = t_inv @ qm @ np.diag(eigs) @ qm.T @ t_inv.T  # T M Tᵀ = Q diag(eigs) Qᵀ
+        for r in (rng.normal(size=n), t_inv @ qm[:, 0], tm.T @ qm[:, -1]):
+            tn = np.linalg.norm(tm, 2) * (1 + 1e-12)
+            a = np.linalg.norm(tm.T @ (tm @ r)) * (1 + 1e-12)
+            b = tn * np.linalg.norm(tm @ r) * (1 + 1e-12)
+            bound = float(split_bound(np.array([a]), np.array([b]), np.array([mu]),
+                                      np.array([nu]), f_down, f_up)[0])
+            exact = float(np.linalg.norm(np.linalg.solve(m, r)))
+            assert exact <= bound, (exact, bound)
+            worst = max(worst, exact / bound)
+    assert worst > 0.3  # attained within a small factor somewhere: not vacuous
+    narrow = split_bound(np.array([1.0]), np.array([2.0]), np.array([1.0]), np.array([1.0]),
+                         f_down, f_up)[0]  # η = x: (1 + 2x)/(1 − x²)
+    assert narrow == pytest.approx((1 + 2 * x) / (1 - x * x), rel=1e-12)
+    bad = split_bound(np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([0.0, 1.0]),
+                      np.array([1.0, np.inf]), f_down, f_up)
+    assert np.all(np.isinf(bad))  # μ not positive, ν not finite: no bound
+
+
 def problem(name: str):
     return resolve(load_spec(SPECS / f"{name}.toml"))
 
@@ -190,23 +232,62 @@ def planar_truth(n1: int = 61, n2: int = 721) -> tuple[float, float, np.ndarray]
     return float(np.minimum(w_norm, w_energy).max()), float(w_norm.max()), q
 
 
-def test_planar_w_is_proven_above_the_brute_force_and_the_engine() -> None:
+def planar_true_w(q: np.ndarray) -> np.ndarray:
+    """A lower bound of the true sup of ‖M(θ)⁻¹ r‖ at each q (N, 2), closed form.
+
+    Every vertex of the parameter box (both scales, the payload mass), of the q̈_d, q̇, q̇_d
+    and friction boxes, and per combination the disturbance along M's pull on w and along
+    ±M's weakest direction (each of norm d): values the true ‖w‖ takes, so its sup is at
+    least their max.
+    """
+    p = problem("planar_2link")
+    u = p.spec.uncertainty
+    x, (m_lo, m_hi), d = u.mass_scale, u.payload_mass, u.disturbance
+    nom = cf.robot(q)
+    h = p.viscous * p.qdot_max + p.coulomb
+    best = np.zeros(len(q))
+    for s1, s2, m in itertools.product((1 - x, 1 + x), (1 - x, 1 + x), (m_lo, m_hi)):
+        real = cf.robot(q, (s1, s2), m)
+        m_inv = np.linalg.inv(real.M)
+        weak = np.linalg.eigh(real.M)[1][:, :, 0]
+        for v in box_vertices(p.qdot_max):
+            for sv in (1.0, -1.0):
+                dc = real.coriolis(sv * v) - nom.coriolis(sv * v)
+                for a, qd, fr in itertools.product(
+                        (s * a for a in box_vertices(p.qd_ddot_max) for s in (1, -1)),
+                        (s * a for a in box_vertices(p.qd_dot_max) for s in (1, -1)),
+                        (s * a for a in box_vertices(h) for s in (1, -1))):
+                    r = ((real.M - nom.M) @ a + dc @ qd + (real.g - nom.g) + fr)
+                    w = np.einsum("nij,nj->ni", m_inv, r)
+                    pull = np.einsum("nij,nj->ni", real.M, w)
+                    dirs = [pull / np.maximum(np.linalg.norm(pull, axis=1, keepdims=True),
+                                              1e-300), weak, -weak]
+                    for u_dir in dirs:
+                        wu = w + d * np.einsum("nij,nj->ni", m_inv, u_dir)
+                        best = np.maximum(best, np.linalg.norm(wu, axis=1))
+    return best
+
+
+def test_planar_w_is_proven_above_the_true_w_and_near_the_forms() -> None:
+    """The proof is above the true ‖w‖ (every vertex enumerated on the dense grid), within
+    PLANAR_GAP_LIMIT of the two older forms' exact maxima (the split form, what the cells
+    also take, can only lower it), and far below the norm inequality."""
     ps = planar_proof()
     c = ps.constants["w_max"]
     assert c.status == ProofStatus.PROVEN and c.kind == "sup"
     assert c.searches == (W_KEY,)
     truth, norm_truth, grid = planar_truth()
-    assert c.bound >= truth, (c.bound, truth)
+    true_w = float(planar_true_w(grid[::3]).max())  # a third of the grid: 15k points
+    assert true_w <= truth  # the forms are upper bounds of the true ‖w‖ (a check of both)
+    assert c.bound >= true_w, (c.bound, true_w)
     assert c.bound <= (1 + PLANAR_GAP_LIMIT) * truth, (c.bound, truth)
-    assert c.bound < 0.3 * norm_truth  # the energy form is what binds here (4x smaller)
-    # The sampled engine's per-configuration ‖w‖ (the smaller of the norm inequality and
-    # the Neumann split) and its norm inequality alone, on the same grid.
+    assert c.bound < 0.3 * norm_truth  # the energy and split forms bind here (4x smaller)
+    # The sampled engine's norm inequality alone is the same function on the same grid.
     p = problem("planar_2link")
     engine = BoundEngine(p, Basis(p.robot.model, p.robot.payload_joint,
                                   p.robot.payload_placement))
     vals = engine.evaluate(grid).values
-    assert c.bound >= float(vals["w_max"].max())
-    assert float(vals["_w_norm"].max()) <= norm_truth * (1 + 1e-12)  # same function
+    assert float(vals["_w_norm"].max()) <= norm_truth * (1 + 1e-12)
     # attained: the proven function at a real point, not above the bound
     fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
     at = np.array([c.at[j] for j in p.joint_names])
@@ -253,7 +334,8 @@ def test_the_w_search_is_over_every_factor_it_needs() -> None:
     assert parts["w_norm"] == pytest.approx(
         (parts["accel"] + parts["dC"] * np.linalg.norm(p.qd_dot_max) + parts["gravity"]
          + parts["friction"]) / parts["sigma"])
-    assert parts["w"] == min(parts["w_norm"], parts["w_energy"]) == parts["w_energy"]
+    assert parts["w"] == min(parts["w_norm"], parts["w_energy"], parts["w_split"]) \
+        == parts["w_split"] < parts["w_energy"]
 
 
 def test_a_fresh_w_proof_rechecks_and_a_tampered_leaf_fails() -> None:
@@ -291,25 +373,41 @@ def test_the_digest_covers_what_w_depends_on(tmp_path, old: str, new: str) -> No
     assert any(m.startswith(f"search {W_KEY}: model digest") for m in problems), problems
 
 
-@pytest.mark.parametrize("name,radius", [("planar_2link", 0.3), ("ur5", 0.05)])
-def test_cell_bounds_hold_at_random_points_of_their_cells(name: str, radius: float) -> None:
-    """Each cell's bound (the smaller of the two forms) ≥ W at random points inside it."""
+@pytest.mark.parametrize("name,radius,gain", [("planar_2link", 0.3, 1.0), ("ur5", 0.05, 0.95)])
+def test_cell_bounds_hold_at_random_points_of_their_cells(name: str, radius: float,
+                                                          gain: float) -> None:
+    """Each cell's bound is above the true ‖w‖ at random states inside it (pinocchio,
+    test_w_bound's brute force) and at most the two older forms' bound; those are above
+    their W (min of norm and energy forms, a function of q) at random points inside. The
+    split form's cells bound the true ‖w‖ but not a function of q (R is the cell's). On
+    ur5's 0.05 rad cells the split form is what binds (measured 0.79–0.90 of the older
+    forms' bound); on planar_2link's 0.3 rad cells it does not."""
+    from test_w_bound import brute_force_w
+
     p = problem(name)
-    fam = WFamily(plan(Models(p))[W_KEY].specs[0])  # type: ignore[arg-type]
+    spec = plan(Models(p))[W_KEY].specs[0]
+    fam, older = WFamily(spec), WFamily(dataclasses.replace(spec, mass=()))  # type: ignore[arg-type]
+    assert fam.upper and not older.upper
     act = list(fam.active)
     rng = np.random.default_rng(4)
     lo, hi = p.q_min[act] + radius, p.q_max[act] - radius
     centres = rng.uniform(np.maximum(lo, -1.5), np.minimum(hi, 1.5), (6, len(act)))
-    cb = fam(centres, np.full_like(centres, radius))
+    cb, cb_old = fam(centres, np.full_like(centres, radius)), \
+        older(centres, np.full_like(centres, radius))
     assert np.all(np.isfinite(cb.lam_max))  # σ is certified positive on these cells
-    for c, bound, value in zip(centres, cb.lam_max, cb.centre_max, strict=True):
+    assert np.all(cb.lam_max <= cb_old.lam_max)
+    assert gain == 1.0 or np.all(cb.lam_max < gain * cb_old.lam_max)
+    for k, (c, bound, value) in enumerate(zip(centres, cb.lam_max, cb.centre_max,
+                                              strict=True)):
         q = np.zeros(p.robot.dof)
         q[act] = c
         assert value == pytest.approx(fam.value(q), rel=1e-9)
         assert value <= bound
-        for _ in range(15):
+        for j in range(15):
             q[act] = c + rng.uniform(-radius, radius, len(act))
-            assert fam.value(q) <= bound, (c, bound)
+            assert older.value(q) <= cb_old.lam_max[k], (c, cb_old.lam_max[k])
+            if j < 2:
+                assert brute_force_w(p, q, 40, seed=k) <= bound, (c, bound)
 
 
 def test_verify_proof_fails_on_a_tampered_w_leaf(tmp_path) -> None:

@@ -186,9 +186,14 @@ def test_lifted_bounds_hold_at_random_points_of_their_cells(name: str, radius: f
 
 
 def test_lifting_only_tightens_and_is_tight_on_ur5() -> None:
-    """With the lifted terms the W bound is never looser, and within TIGHT_LIMIT at 0.2 rad."""
+    """With the lifted terms the W bound is never looser, and within TIGHT_LIMIT at 0.2 rad.
+
+    The norm and energy forms only (no split form, ``mass=()``): the lifting bounds their
+    sums, and W is then their min, a function of q the cells bound.
+    """
     p = problem("ur5")
-    fam = family("ur5", 0.0125)  # a floor below ur5's proven σ (0.0127 in a 600 s proof)
+    # a floor below ur5's proven σ (0.0127 in a 600 s proof)
+    fam = WFamily(dataclasses.replace(family("ur5", 0.0125).spec, mass=()))
     plain = WFamily(fam.spec)
     plain.lifted = None
     act = list(fam.active)

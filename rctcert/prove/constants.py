@@ -418,17 +418,19 @@ def derive(problem: Problem, models: Models, done: dict[str, Search], gap: float
 
 
 W_BASIS = (
-    "B&B over q-cells of the smaller of two sound forms of ‖w‖, every factor bounded on the "
-    "same cell: the norm inequality (A + D‖q̇_d‖ + B + φ)/σ and the energy form "
+    "B&B over q-cells of the smallest of three sound forms of ‖w‖, every factor bounded on "
+    "the same cell: the norm inequality (A + D‖q̇_d‖ + B + φ)/σ; the energy form "
     "λ^-½(A_P + λ^-½D‖q̇_d‖ + B_P + F_P + λ^-½d)/(1 − x) (‖·‖_P the energy norm of the "
     "all-lower vertex P, λ = λmin P, certified per cell through a float congruence T and "
-    "μ ≤ λmin(T P Tᵀ)); σ = (1 − x) λmin P (Taylor model, exact corners); A, B the triangle "
-    "bounds over the parameter box of ‖ΔM q̈_d‖ (every q̈_d vertex) and ‖Δg‖ (body-frame "
-    "gravity), D the triangle bound of sup‖ΔC‖ over the velocity box (dC_max's function), "
-    "φ and F_P friction (F_P over the friction box's vertices), d the disturbance bound; "
-    "vectors enclosed by the mean-value form ∩ the interval hull. Not the sampled engine's "
-    "Neumann split around a reference inertia (often smaller). Attained: that function at "
-    "a real q.")
+    "μ ≤ λmin(T P Tᵀ)); and the Neumann split around the cell's reference R = s T⁻¹T⁻ᵀ, "
+    "(sup‖TᵀT r‖ + η‖T‖ sup‖T r‖)/s with η from (1 − x)μ and (1 + x)ν, ν ≥ λmax(T U Tᵀ) "
+    "for the all-upper vertex U; σ = (1 − x) λmin P (Taylor model, exact corners); A, B the "
+    "triangle bounds over the parameter box of ‖ΔM q̈_d‖ (every q̈_d vertex) and ‖Δg‖ "
+    "(body-frame gravity), D the triangle bound of sup‖ΔC‖ over the velocity box (dC_max's "
+    "function), φ and F_P friction (F_P over the friction box's vertices), d the "
+    "disturbance bound; vectors enclosed by the mean-value form ∩ the interval hull. "
+    "Attained: the smallest of the three forms at a real q (the split with R from P(q)), "
+    "itself an upper bound of ‖w‖ there.")
 
 
 def _scale_down(f: float, v: float) -> float:

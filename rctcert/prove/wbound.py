@@ -1,7 +1,9 @@
-"""Per-cell bounds of ‖w‖: the smaller of two sound forms, every factor on the same q-cell.
+"""Per-cell bounds of ‖w‖: the smallest of three sound forms, every factor on the same q-cell.
 
 w = M(θ)⁻¹ r with r = ΔM q̈_d + ΔC q̇_d + Δg + f + u (theory.md, "Closed loop"). The
-search bounds, over the q-box, the per-configuration function W(q) = min(W_N, W_E):
+search bounds, over the q-box, the true sup of ‖w‖; each cell's bound is the smallest of
+three forms that bound it, and the value at a real configuration is
+W(q) = min(W_N, W_E, W_S) there:
 
 **Norm inequality** (the form the sampled engine also computes)::
 
@@ -30,6 +32,23 @@ with A_P, B_P the same triangle sums measured in ‖·‖_P, ``D_P = max_v Σ_m 
 the same value), and ``F_P`` the max of ‖f‖_P over the friction box's vertices
 (|f_i| ≤ viscous_i q̇_max,i + coulomb_i). It keeps the light
 wrist's M⁻¹ with the small torques it meets; 4x below W_N on planar_2link.
+
+**Split form** (the Neumann split of :mod:`rctcert.bounds.residual` around a reference
+fixed on the cell): for any ``R = L Lᵀ ≻ 0``, ``M⁻¹ = R⁻¹ − M⁻¹(M − R)R⁻¹`` exactly, and
+``M⁻¹(M − R)R⁻¹ = L⁻ᵀ (I + Ẽ)⁻¹Ẽ L⁻¹`` with the eigenvalues of ``I + Ẽ = L⁻¹ M L⁻ᵀ`` in
+``[λ_lo, λ_hi]``, so ``‖w‖ ≤ ‖R⁻¹ r‖ + η ‖L⁻ᵀ‖ ‖L⁻¹ r‖``, ``η = max |1 − 1/λ|`` over
+that range. On a cell, ``L⁻¹ = T/√s`` with the energy form's T: since ``(1 − x) P ⪯ M(θ)
+⪯ (1 + x) U`` (U the all-upper vertex, ``WSpec.upper``), ``λ ∈ [(1 − x) μ, (1 + x) ν]/s``
+with ``ν ≥ λmax(T U(q) Tᵀ)`` certified over the cell, s their harmonic mean, and::
+
+    W_S ≤ ( sup‖TᵀT r‖ + η ‖T‖ sup‖T r‖ ) / s
+
+``sup‖T r‖`` is the energy form's numerator; ``sup‖TᵀT r‖`` the same triangle sums with
+``Tᵀ(T y)`` (two float-by-interval products), or ``‖T‖ sup‖T r‖``, the smaller. It keeps
+M⁻¹ and r together where the energy form pairs ‖M^-½‖ with ‖M^-½ r‖: 0.63–0.77 of the
+other two forms at ur5's configurations, 0.69–0.85 on panda_armature. Its cells bound the
+true ‖w‖, not a fixed function of q (R is the cell's), which is why its symmetries are
+proven for the true ‖w‖ (:func:`w_symmetries`).
 
 **Over a cell** ``c ± r``: every vector ``y(q)`` (the columns ``M_m(q) a``, ``g_m(q)``, and
 vec P) is enclosed by the mean-value form ``y(c) + Σ_k [−r_k, r_k] ∂_k y(ξ)`` (``∂_k y``
@@ -129,6 +148,15 @@ class WSpec:
             λ_min is raised to it. The σ search's bound, once it has run
             (:func:`rctcert.prove.proofset.with_floor`), so that the cells of ‖w‖
             need not each be small enough to prove σ positive on their own.
+        upper: q → U(q) (n×n) per payload corner, with ``M(θ, q) ⪯ upper_factor · U(q)``
+            for every admissible θ (the all-upper vertex); the split form's λ_hi. Empty:
+            no split form.
+        upper_factor: A float ≥ 1 + x.
+        mass: q → N_j(q) (n×n), terms of M itself: ``M(θ, q) = Σ_j c_j(θ) N_j(q)`` with
+            ``|c_j| ≤ mass_weights[j]`` (M_nom, the payload's M_p, each body's M_k). The
+            symmetries' widening of the true ‖w‖ needs M's own defect (:func:`w_symmetries`);
+            the split form is used only with them.
+        mass_weights: Their weights (≥ 0).
 
     """
 
@@ -148,6 +176,10 @@ class WSpec:
     disturbance: float
     revolute: tuple[bool, ...]
     sigma_floor: float = 0.0
+    upper: tuple[ca.Function, ...] = ()
+    upper_factor: float = 0.0
+    mass: tuple[ca.Function, ...] = ()
+    mass_weights: tuple[float, ...] = ()
 
     @classmethod
     def of(cls, name: str, q: ca.SX, *, sigma: Sequence[MatrixSpec], sigma_factor: float,
@@ -155,14 +187,15 @@ class WSpec:
            accel: Sequence[tuple[str, ca.SX, float]], accel_vertices: np.ndarray,
            gravity: Sequence[tuple[str, ca.SX, float]], qd_dot_norm: float,
            friction: float, friction_box: np.ndarray, disturbance: float,
-           revolute: Sequence[bool]) -> WSpec:
+           revolute: Sequence[bool], upper: Sequence[ca.SX] = (), upper_factor: float = 0.0,
+           mass: Sequence[tuple[str, ca.SX, float]] = ()) -> WSpec:
         """The spec of SX terms ``(label, expression of q, weight)``."""
         def fns(prefix: str, terms: Sequence[tuple[str, ca.SX, float]]) -> tuple[ca.Function, ...]:
             return tuple(ca.Function(f"rct_{prefix}_{k}_" + "_".join(
                 re.findall(r"[A-Za-z0-9]+", label)), [q], [e])
                 for k, (label, e, _) in enumerate(terms))
 
-        if min([w for *_, w in (*accel, *gravity)] or [0.0]) < 0:
+        if min([w for *_, w in (*accel, *gravity, *mass)] or [0.0]) < 0:
             raise ValueError("the weights of the triangle bounds must be nonnegative")
         return cls(name, tuple(sigma), float(sigma_factor), float(mass_scale), dc,
                    fns("dm", accel), tuple(float(w) for *_, w in accel),
@@ -170,7 +203,10 @@ class WSpec:
                    fns("dg", gravity), tuple(float(w) for *_, w in gravity),
                    float(qd_dot_norm), float(friction),
                    tuple(float(h) for h in np.asarray(friction_box, float)), float(disturbance),
-                   tuple(bool(r) for r in revolute))
+                   tuple(bool(r) for r in revolute), upper=fns(
+                       "up", [("corner", e, 1.0) for e in upper]),
+                   upper_factor=float(upper_factor), mass=fns("mass", mass),
+                   mass_weights=tuple(float(w) for *_, w in mass))
 
     def fingerprint(self) -> bytes:
         """Everything the bound depends on, as bytes (for the proof's digest)."""
@@ -185,6 +221,10 @@ class WSpec:
         h.update(b"dc:" + (self.dc.fingerprint() if self.dc is not None else b"none"))
         for f in (*self.accel, *self.gravity):
             h.update(f.serialize().encode())
+        if self.upper or self.mass:  # the split form's (proofs before it: neither)
+            h.update(f"split|{self.upper_factor!r}|{self.mass_weights!r}".encode())
+            for f in (*self.upper, *self.mass):
+                h.update(f.serialize().encode())
         return h.digest()
 
 
@@ -285,17 +325,22 @@ class WFamily:
         self.friction_vertices = box_vertices(np.array(spec.friction_box)).T  # (n, F)
         # The energy form needs the one σ member P(q) as a vector function (vec P).
         self.energy = VectorEnclosure(spec.sigma[0].function) if len(spec.sigma) == 1 else None
+        # The split form needs U(q) (its λ_hi) and M's own terms (its symmetries' widening).
+        self.upper = (tuple(VectorEnclosure(u) for u in spec.upper)
+                      if self.energy is not None and spec.mass else ())
         self.n = self.sigma.n
         self.revolute = spec.revolute
         parts: list[tuple[int, ...]] = [self.sigma.active]
         parts += [self.dc.active] if self.dc is not None else []
         parts += [t.active for t in (*self.accel, *self.gravity)]
         parts += [self.energy.active] if self.energy is not None else []
+        parts += [u.active for u in self.upper]
         self.active = tuple(sorted(set().union(*parts)))
         self._revolute_active = np.array([self.revolute[j] for j in self.active], dtype=bool)
         self._cols = [np.array([self.active.index(j) for j in p], dtype=int) for p in parts]
         # W(q) reaches q only through these graphs (and ∂M_m of the ΔC terms).
-        halves = [self.sigma.half_turn, half_turns([*spec.accel, *spec.gravity], self.n)]
+        halves = [self.sigma.half_turn,
+                  half_turns([*spec.accel, *spec.gravity, *spec.upper, *spec.mass], self.n)]
         halves += [self.dc.half_turn] if self.dc is not None else []
         self.half_turn = tuple(all(h[j] for h in halves) for j in range(self.n))
         # The torque sums, ΔC's sum and P's energy metric at lifted vertex combinations,
@@ -425,8 +470,10 @@ class WFamily:
             bound = np.where(np.isnan(bound), np.inf, bound)
             value = np.where(sigma_c > 0, num_v / sigma_c, -np.inf)
         if self.energy is not None:
-            e_bound, e_value = self._energy(next(cols), centre, radius, sigma, dc_b, dc_v,
-                                            vecs, gvecs, dc_encs, lifted)
+            ce = next(cols)
+            cu = [next(cols) for _ in self.upper]
+            e_bound, e_value = self._energy(ce, centre, radius, sigma, dc_b, dc_v,
+                                            vecs, gvecs, dc_encs, lifted, cu)
             bound, value = np.minimum(bound, e_bound), np.minimum(value, e_value)
         # Split heuristic: each factor's relative looseness spread over its joints' shares.
         loss_sigma = np.where(sigma > 0, (sigma_c - sigma) / np.maximum(sigma_c, 1e-300), 1.0)
@@ -466,37 +513,44 @@ class WFamily:
                     getattr(out, f)[rows] = getattr(part, f)
         return out, tm
 
+    def _matrix(self, enc: VectorEnclosure, cols: np.ndarray, centre: np.ndarray,
+                radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A matrix function over each cell: its enclosure and its centre value.
+
+        The mean-value form ∩ the interval hull, (N, n, n) each; the centre in floating point.
+        """
+        n, size = self.n, centre.shape[0]
+        (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = enc.enclose(centre[:, cols], radius[:, cols])
+
+        def mat(x: np.ndarray) -> np.ndarray:
+            return x.reshape(size, n, n).transpose(0, 2, 1)
+
+        part = iv.up(radius[:, cols][:, None, :] * iv.mag(j_lo, j_hi))  # (N, n², d)
+        spread = np.zeros_like(c_lo)
+        for k in range(part.shape[2]):
+            spread = iv.up(spread + part[:, :, k])
+        return (mat(np.maximum(iv.down(c_lo - spread), b_lo)),
+                mat(np.minimum(iv.up(c_hi + spread), b_hi)), mat(0.5 * c_lo + 0.5 * c_hi))
+
     def _energy(self, ce: np.ndarray, centre: np.ndarray, radius: np.ndarray,
                 sigma: np.ndarray, dc_b: np.ndarray, dc_v: np.ndarray,
                 vecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
                 gvecs: Sequence[tuple[float, iv.Pair, np.ndarray]],
                 dc_encs: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray]],
-                lifted: tuple[Lifted, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """The energy form's bound and centre value per cell (module docstring, form 2).
+                lifted: tuple[Lifted, np.ndarray] | None = None,
+                cu: Sequence[np.ndarray] = ()) -> tuple[np.ndarray, np.ndarray]:
+        """The energy and split forms' smaller bound and centre value per cell.
 
         ``sigma`` is the cell's certified σ (≤ f λmin P), ``dc_b``/``dc_v`` D's bound and
         centre value, ``vecs``/``gvecs`` per ΔM/Δg term its weight, enclosure and centre
         value (from :meth:`_accel`, :meth:`_gravity`), ``dc_encs`` ΔC's (:meth:`_dc`),
         ``lifted`` the :class:`~rctcert.prove.wlift.LiftedTerms` bounds and their T (then
         the same T is used here, and of the two forms the smaller sums and the larger μ
-        are kept).
+        are kept), ``cu`` the upper members' joints (the split form, when :attr:`upper`).
         """
         assert self.energy is not None
-        n, size, f_down = self.n, centre.shape[0], self.spec.sigma_factor
-        (c_lo, c_hi), (b_lo, b_hi), (j_lo, j_hi) = self.energy.enclose(centre[:, ce],
-                                                                       radius[:, ce])
-
-        def mat(x: np.ndarray) -> np.ndarray:
-            return x.reshape(size, n, n).transpose(0, 2, 1)
-
-        part = iv.up(radius[:, ce][:, None, :] * iv.mag(j_lo, j_hi))  # (N, n², d)
-        spread = np.zeros_like(c_lo)
-        for k in range(part.shape[2]):
-            spread = iv.up(spread + part[:, :, k])
-        p_lo = mat(np.maximum(iv.down(c_lo - spread), b_lo))
-        p_hi = mat(np.minimum(iv.up(c_hi + spread), b_hi))
-        p_c = mat(0.5 * c_lo + 0.5 * c_hi)
+        size, f_down = centre.shape[0], self.spec.sigma_factor
+        p_lo, p_hi, p_c = self._matrix(self.energy, ce, centre, radius)
         lam, vec = np.linalg.eigh(0.5 * (p_c + np.swapaxes(p_c, 1, 2)))
         ok = lam[:, 0] > 0
         tm = (np.swapaxes(vec, 1, 2) / np.sqrt(np.where(lam > 0, lam, 1.0))[:, :, None]
@@ -508,25 +562,35 @@ class WFamily:
         if lifted is not None:
             mu = np.maximum(np.where(np.isnan(mu), -np.inf, mu), lifted[0].mu)
         tn = iv.up(np.sqrt(np.maximum(lambda_max_upper(*_float_matmul(tt, tm, tm)), 0.0)))
+        split = bool(self.upper)
 
-        def tnorm(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-            return norm_upper(*_float_matmul(tm, lo, hi), axis=1)  # ‖T y‖ over [y]
+        def tnorm(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """``(‖T y‖, ‖TᵀT y‖)`` over [y] (the second +inf without the split form)."""
+            ty = _float_matmul(tm, lo, hi)
+            g = (norm_upper(*_float_matmul(tt, *ty), axis=1) if split
+                 else np.full(ty[0].shape[:1] + ty[0].shape[2:], np.inf))
+            return norm_upper(*ty, axis=1), g
 
-        def tval(y: np.ndarray) -> np.ndarray:
-            return np.linalg.norm(np.einsum("nij,nj...->ni...", tm, y), axis=1)
+        def tval(a: np.ndarray, y: np.ndarray) -> np.ndarray:
+            return np.linalg.norm(np.einsum("nij,nj...->ni...", a, y), axis=1)
 
+        gm = np.einsum("nji,njk->nik", tm, tm)  # TᵀT in floating point (centre values)
         a_b = np.zeros((size, self.vertices.shape[1]))
-        a_v = np.zeros_like(a_b)
+        a_v, ag_b, ag_v = np.zeros_like(a_b), np.zeros_like(a_b), np.zeros_like(a_b)
         for w, (lo, hi), mid in vecs:
-            a_b, a_v = iv.up(a_b + iv.up(w * tnorm(lo, hi))), a_v + w * tval(mid)
-        g_b, g_v = np.zeros(size), np.zeros(size)
+            t_b, g_b_ = tnorm(lo, hi)
+            a_b, a_v = iv.up(a_b + iv.up(w * t_b)), a_v + w * tval(tm, mid)
+            ag_b, ag_v = iv.up(ag_b + iv.up(w * g_b_)), ag_v + w * tval(gm, mid)
+        g_b, g_v, gg_b, gg_v = np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size)
         for w, (lo, hi), mid in gvecs:
-            g_b = iv.up(g_b + iv.up(w * tnorm(lo[:, :, None], hi[:, :, None])[:, 0]))
-            g_v = g_v + w * tval(mid)
+            t_b, g_b_ = tnorm(lo[:, :, None], hi[:, :, None])
+            g_b, g_v = iv.up(g_b + iv.up(w * t_b[:, 0])), g_v + w * tval(tm, mid)
+            gg_b, gg_v = iv.up(gg_b + iv.up(w * g_b_[:, 0])), gg_v + w * tval(gm, mid)
         dp_b, dp_v = self._dc_energy(tm, dc_encs, size)
         fv = self.friction_vertices
-        f_b = tnorm(fv, fv).max(axis=1)
+        f_b, fg_b = (x.max(axis=1) for x in tnorm(fv, fv))
         f_v = np.linalg.norm(np.einsum("nij,jf->nif", tm, fv), axis=1).max(axis=1)
+        fg_v = np.linalg.norm(np.einsum("nij,jf->nif", gm, fv), axis=1).max(axis=1)
         qn, d = self.spec.qd_dot_norm, self.spec.disturbance
         dq = np.minimum(iv.up(tn * dc_b), dp_b)  # ≥ √μ sup‖ΔC‖ in P's energy norm
         torque = iv.up(a_b.max(axis=1) + g_b)
@@ -536,7 +600,7 @@ class WFamily:
             dq = np.minimum.reduce([dq, iv.up(tn * lf.coriolis), lf.coriolis_t])
             sums = np.minimum.reduce([sums, lf.total_t,
                                       iv.up(np.minimum(torque, lf.torque_t) + iv.up(dq * qn))])
-        total = iv.up(sums + iv.up(f_b + iv.up(tn * d)))
+        total = iv.up(sums + iv.up(f_b + iv.up(tn * d)))  # ≥ sup ‖T r‖ over the cell
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             good = ok & (sigma > 0) & (mu > 0)
             prod = iv.down(iv.down(sigma * f_down) * np.where(good, mu, 1.0))
@@ -544,9 +608,36 @@ class WFamily:
             bound = np.where(good & (prod > 0), iv.up(total / root), np.inf)
             bound = np.where(np.isnan(bound), np.inf, bound)
             inv_root = 1.0 / np.sqrt(np.where(ok, lam[:, 0], np.nan))
-            value = (inv_root * (a_v.max(axis=1) + np.minimum(inv_root * dc_v, dp_v) * qn
-                                 + g_v + f_v + inv_root * d) / (1.0 - self.spec.mass_scale))
-        return bound, np.where(ok, value, np.inf)
+            t_value = (a_v.max(axis=1) + np.minimum(inv_root * dc_v, dp_v) * qn + g_v + f_v
+                       + inv_root * d)  # ‖T r‖'s sums at the centre
+            value = inv_root * t_value / (1.0 - self.spec.mass_scale)
+        value = np.where(ok, value, np.inf)
+        if not split:
+            return bound, value
+        # The split form: ‖TᵀT r‖ by its own sums and by ‖Tᵀ‖ sup‖T r‖, the smaller.
+        nu, nu_c = self._nu(cu, centre, radius, tm, tt)
+        g_total = np.minimum(iv.up(iv.up(iv.up(ag_b.max(axis=1) + gg_b) + iv.up(
+            iv.up(tn * dq) * qn)) + iv.up(fg_b + iv.up(iv.up(tn * tn) * d))), iv.up(tn * total))
+        s_bound = split_bound(g_total, iv.up(tn * total), mu, nu, f_down, self.spec.upper_factor)
+        g_value = np.minimum(ag_v.max(axis=1) + gg_v + inv_root * np.minimum(
+            inv_root * dc_v, dp_v) * qn + fg_v + inv_root ** 2 * d, inv_root * t_value)
+        s_value = split_value(g_value, inv_root * t_value, nu_c, self.spec.mass_scale)
+        return np.minimum(bound, s_bound), np.where(ok, np.minimum(value, s_value), np.inf)
+
+    def _nu(self, cu: Sequence[np.ndarray], centre: np.ndarray, radius: np.ndarray,
+            tm: np.ndarray, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A float ≥ max λmax(T U(q) Tᵀ) over each cell and the upper members.
+
+        Also its value at the centre (floating point).
+        """
+        nu, nu_c = np.full(centre.shape[0], -np.inf), np.full(centre.shape[0], -np.inf)
+        for enc, cols in zip(self.upper, cu, strict=True):
+            u_lo, u_hi, u_c = self._matrix(enc, cols, centre, radius)
+            top = lambda_max_upper(*_matvec(*_float_matmul(tm, u_lo, u_hi), tt))
+            nu = np.maximum(nu, np.where(np.isnan(top), np.inf, top))
+            tu = np.einsum("nij,njk,nlk->nil", tm, u_c, tm)
+            nu_c = np.maximum(nu_c, np.linalg.eigvalsh(0.5 * (tu + np.swapaxes(tu, 1, 2)))[:, -1])
+        return nu, nu_c
 
     def _dc(self, centre: np.ndarray, radius: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -617,25 +708,30 @@ class WFamily:
         out = {"sigma": sigma, "accel": float(a.max()), "dC": dc, "gravity": b,
                "friction": self.spec.friction, "w_norm": w_norm, "w": w_norm}
         if self.energy is not None:
-            out["w_energy"] = self._energy_at(q, dc)
-            out["w"] = min(w_norm, out["w_energy"])
+            out["w_energy"], out["w_split"] = self._energy_at(q, dc)
+            out["w"] = min(w_norm, out["w_energy"], out["w_split"])
         return out
 
-    def _energy_at(self, q: np.ndarray, dc: float) -> float:
-        """The energy form at q in floating point (T with TᵀT = P(q)⁻¹)."""
+    def _energy_at(self, q: np.ndarray, dc: float) -> tuple[float, float]:
+        """The energy and split forms at q in floating point (T with TᵀT = P(q)⁻¹)."""
         assert self.energy is not None
         p = self.energy.at(q).reshape(self.n, self.n).T
         lam, vec = np.linalg.eigh(0.5 * (p + p.T))
         if lam[0] <= 0:
-            return np.inf
+            return np.inf, np.inf
         tm = vec.T / np.sqrt(lam)[:, None]
-        a = np.zeros(self.vertices.shape[1])
+        gm = tm.T @ tm
+        a, ag = np.zeros(self.vertices.shape[1]), np.zeros(self.vertices.shape[1])
         for t, w in zip(self.accel, self.spec.accel_weights, strict=True):
             m = t.at(q).reshape(self.n, self.n).T
             a = a + w * np.linalg.norm(tm @ m @ self.vertices, axis=0)
+            ag = ag + w * np.linalg.norm(gm @ m @ self.vertices, axis=0)
         b = sum((w * float(np.linalg.norm(tm @ t.at(q)))
                  for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
+        bg = sum((w * float(np.linalg.norm(gm @ t.at(q)))
+                  for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
         f = float(np.linalg.norm(tm @ self.friction_vertices, axis=0).max())
+        fg = float(np.linalg.norm(gm @ self.friction_vertices, axis=0).max())
         inv_root = 1.0 / np.sqrt(lam[0])
         dp = inv_root * dc
         if self.dc is not None:
@@ -645,9 +741,18 @@ class WFamily:
                 a_m, _ = co.apply(d, np.zeros_like(d), self.dc.vertices, self.dc.kind)
                 total = total + w * co.float_norms(np.einsum("ij,npjk->npik", tm, a_m))[0]
             dp = min(dp, float(total.max()))
-        return float(inv_root * (a.max() + dp * self.spec.qd_dot_norm + b + f
-                                 + inv_root * self.spec.disturbance)
-                     / (1.0 - self.spec.mass_scale))
+        qn, dist = self.spec.qd_dot_norm, self.spec.disturbance
+        t_sum = float(a.max() + dp * qn + b + f + inv_root * dist)
+        energy = inv_root * t_sum / (1.0 - self.spec.mass_scale)
+        if not self.upper:
+            return energy, np.inf
+        nu = max(float(np.linalg.eigvalsh(tm @ (lambda u: 0.5 * (u + u.T))(
+            u.at(q).reshape(self.n, self.n).T) @ tm.T)[-1]) for u in self.upper)
+        g_sum = min(float(ag.max() + bg + inv_root * dp * qn + fg + inv_root ** 2 * dist),
+                    inv_root * t_sum)
+        split = float(split_value(np.array(g_sum), np.array(inv_root * t_sum), np.array(nu),
+                                  self.spec.mass_scale))
+        return energy, split
 
     def value(self, q: np.ndarray) -> float:
         """W(q) in floating point."""
@@ -676,6 +781,15 @@ def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, 
       ``δ_N = Σ w_m ε_m max‖a‖ + ‖q̇_d‖ δ_D + Σ w_g ε_g``;
     * hence both forms, and their min: ``W(q) ≤ (W' + δ_N/((1 − x) f)) / (1 − ρ)``.
 
+    The split form's cells bound the true ‖w‖ but not W (their R is the cell's, not q's),
+    so with ``spec.mass`` the map must also hold for the true sup Φ(q) of ‖M(θ, q)⁻¹ r‖.
+    It does, with every mass term N_j among the functions: ``M = S M' S + E``, ``‖E‖ ≤ ε_M
+    = Σ_j w_j ε_j``, and ``r = ±S r' + e``, ``‖e‖ ≤ δ_N`` (r' at ``±S a``, the velocities'
+    map, ``±S q̇_d``, ``±S f``, ``±S u``, all in their boxes, which are symmetric about
+    0), so ``w = ±S M'⁻¹ r' + S M'⁻¹ S (e − E w)`` and, with ``λmin(M') ≥ (1 − x) f``,
+    ``Φ(q) ≤ (Φ(Tq) + δ_N/((1 − x) f)) / (1 − ε_M/((1 − x) f))``. The relative widening
+    is the larger of ρ and ε_M/((1 − x) f), so both hold.
+
     None without a positive floor, or with ρ ≥ ½.
     """
     floor = spec.sigma_floor
@@ -689,7 +803,8 @@ def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, 
         block = ca.vertcat(ca.horzcat(ca.SX.zeros(n, n), g), ca.horzcat(g.T, ca.SX.zeros(1, 1)))
         embedded.append(ca.Function(f"rct_gvec_{k}", [q], [ca.densify(block)]))
     dc_terms = [f for f in spec.dc.functions if depends(f)] if spec.dc is not None else []
-    functions = [s.function for s in spec.sigma] + list(spec.accel) + embedded + dc_terms
+    functions = ([s.function for s in spec.sigma] + list(spec.accel) + embedded + dc_terms
+                 + list(spec.mass))
     dc_defect = {m.actions: m.defect for m in dc} if dc is not None else {}
     accel = np.array(spec.accel_vertices, dtype=float)
     friction = box_vertices(np.array(spec.friction_box))
@@ -710,10 +825,55 @@ def w_symmetries(spec: WSpec, dc: Sequence[Symmetry] | None) -> tuple[Symmetry, 
             parts.append(iv.up(np.array(w * e)))
         numerator = sum_up([float(x) for x in parts])
         scale = float(iv.down(np.array(floor * spec.sigma_factor)))
-        found = ratio_symmetry(m.actions, max(sizes[:n_s]) / floor, numerator / scale)
+        relative = float(iv.up(np.array(max(sizes[:n_s]) / floor)))
+        if spec.mass:  # the true ‖w‖'s: M(θ) moves by ε_M ≤ Σ_j w_j ε_j
+            eps_m = sum_up([float(iv.up(np.array(w * e))) for w, e in zip(
+                spec.mass_weights, sizes[len(sizes) - len(spec.mass):], strict=True)])
+            relative = max(relative, float(iv.up(np.array(eps_m / scale))))
+        found = ratio_symmetry(m.actions, relative, numerator / scale)
         if found is not None:
             out.append(found)
     return tuple(out)
+
+
+def split_bound(a_sup: np.ndarray, b_sup: np.ndarray, mu: np.ndarray, nu: np.ndarray,
+                f_down: float, f_up: float) -> np.ndarray:
+    """The split form over cells, rounded up: ``(A + η B)/s`` (module docstring, form 3).
+
+    ``a_sup ≥ sup‖TᵀT r‖``, ``b_sup ≥ ‖T‖ sup‖T r‖``, ``0 < μ ≤ λmin(T P(q) Tᵀ)`` and
+    ``ν ≥ λmax(T U(q) Tᵀ)`` over the cell, ``f_down ≤ 1 − x``, ``f_up ≥ 1 + x``. With
+    ``R = s T⁻¹T⁻ᵀ`` (L⁻¹ = T/√s) the eigenvalues of ``L⁻¹ M(θ, q) L⁻ᵀ`` lie in
+    ``[f_down μ, f_up ν]/s``; s is their harmonic mean, any positive float being sound.
+    +inf where μ is not positive or ν not finite.
+    """
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        good = (mu > 0) & np.isfinite(nu) & np.isfinite(a_sup) & np.isfinite(b_sup)
+        lo = iv.down(f_down * np.where(good, mu, 1.0))
+        hi = iv.up(f_up * np.where(good, nu, 1.0))
+        good &= (lo > 0) & (hi > 0)
+        lo, hi = np.where(good, lo, 1.0), np.where(good, hi, 1.0)
+        s = 2.0 / (1.0 / lo + 1.0 / hi)
+        good &= s > 0
+        s = np.where(good, s, 1.0)
+        eta = np.maximum.reduce([iv.up(iv.up(s / lo) - 1.0), iv.up(1.0 - iv.down(s / lo)),
+                                 iv.up(iv.up(s / hi) - 1.0), iv.up(1.0 - iv.down(s / hi)),
+                                 np.zeros_like(s)])  # ≥ max |1 − 1/λ| over the range
+        out = iv.up(iv.up(a_sup + iv.up(eta * b_sup)) / s)
+    return np.where(good & ~np.isnan(out), out, np.inf)
+
+
+def split_value(a: np.ndarray, b: np.ndarray, nu: np.ndarray, mass_scale: float) -> np.ndarray:
+    """The split form at a point in floating point: ``(A + η B)/s``.
+
+    T with TᵀT = P(q)⁻¹ (μ = 1, ν = λmax of T U Tᵀ); A = sup‖P⁻¹r‖'s sums, B = ‖P^-½‖
+    sup‖P^-½ r‖'s.
+    """
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        lo, hi = 1.0 - mass_scale, (1.0 + mass_scale) * nu
+        s = 2.0 / (1.0 / lo + 1.0 / hi)
+        eta = np.maximum(np.abs(1.0 - s / lo), np.abs(1.0 - s / hi))
+        out = (a + eta * b) / s
+    return np.where(np.isfinite(nu) & (nu > 0) & np.isfinite(out), out, np.inf)
 
 
 def _congruence(p: np.ndarray) -> np.ndarray:
@@ -734,5 +894,5 @@ def _normalised(s: np.ndarray) -> np.ndarray:
     return np.where(total > 0, s / np.where(total > 0, total, 1.0), 0.0)
 
 
-__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "sum_up", "vector_norm_upper",
-           "w_symmetries"]
+__all__ = ["VectorEnclosure", "WFamily", "WSpec", "norm_upper", "split_bound", "split_value",
+           "sum_up", "vector_norm_upper", "w_symmetries"]

@@ -100,6 +100,21 @@ def gravity_terms(models: Models) -> list[Term]:
     return terms
 
 
+def mass_terms(models: Models) -> list[Term]:
+    """``(label, N_j(q), weight)`` with ``M(θ, q) = Σ_j c_j(θ) N_j(q)``, ``|c_j| ≤ weight``.
+
+    ``M = M_nom + m_p M_p + Σ_k (s_k − 1) M_k``: the nominal model (weight 1), the payload's
+    unit M_p (m_hi) and each body's M_k (x). For the symmetries of the true ‖w‖
+    (:func:`~rctcert.prove.wbound.w_symmetries`), which the split form needs.
+    """
+    terms: list[Term] = [("nominal", models.nominal, 1.0)]
+    if models.m_hi > 0:
+        terms.append(("payload", models.payload_unit(), models.m_hi))
+    if models.x > 0:
+        terms += [(f"body {name}", expr, models.x) for name, expr in models.bodies()]
+    return terms
+
+
 def friction_bound(models: Models) -> float:
     """A float ≥ ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max (N·m), the engine's φ."""
     p = models.problem
@@ -118,7 +133,8 @@ def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None)
         accel=accel, accel_vertices=box_vertices(p.qd_ddot_max), gravity=grav,
         qd_dot_norm=vector_norm_upper(p.qd_dot_max), friction=friction_bound(models),
         friction_box=p.viscous * p.qdot_max + p.coulomb,
-        disturbance=float(p.spec.uncertainty.disturbance), revolute=models.revolute)
+        disturbance=float(p.spec.uncertainty.disturbance), revolute=models.revolute,
+        upper=models.upper(), upper_factor=models.f_up, mass=mass_terms(models))
 
 
 def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None
@@ -143,8 +159,11 @@ def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | Non
         return [(ca.Function(f"rct_w_{k}", [q], [e]), w) for k, (_, e, w) in enumerate(terms)]
 
     accel, grav = fns(accel_terms(models)), fns(gravity_terms(models))
+    mass = fns(mass_terms(models))
+    upper = [ca.Function(f"rct_w_up_{k}", [q], [e]) for k, e in enumerate(models.upper())]
     blocks = partition([*(s.function for s in sigma), *(dc.functions if dc else ()),
-                        *(f for f, _ in accel), *(f for f, _ in grav)])
+                        *(f for f, _ in accel), *(f for f, _ in grav), *upper,
+                        *(f for f, _ in mass)])
     if len(blocks) == 1:
         return None
     d = float(p.spec.uncertainty.disturbance)
@@ -161,6 +180,7 @@ def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | Non
         b_grav = [(restrict(f, idx), w) for f, w in grav]
         b_accel = [(f, w) for f, w in b_accel if not vanishes(f)]
         b_grav = [(f, w) for f, w in b_grav if not vanishes(f)]
+        b_mass = [(g, w) for g, w in ((restrict(f, idx), w) for f, w in mass) if not vanishes(g)]
         viscous = iv.up(np.abs(p.viscous[idx]) * p.qdot_max[idx])
         out.append((joints, WSpec(
             f"norm inequality of w: (A + D |qd_dot| + B + friction) / sigma, {label}",
@@ -172,9 +192,11 @@ def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | Non
             qd_dot_norm=vector_norm_upper(p.qd_dot_max[idx]),
             friction=sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb[idx]), d]),
             friction_box=tuple(float(h) for h in (p.viscous * p.qdot_max + p.coulomb)[idx]),
-            disturbance=d, revolute=tuple(models.revolute[j] for j in idx))))
+            disturbance=d, revolute=tuple(models.revolute[j] for j in idx),
+            upper=tuple(restrict(f, idx) for f in upper), upper_factor=models.f_up,
+            mass=tuple(f for f, _ in b_mass), mass_weights=tuple(float(w) for _, w in b_mass))))
     return out
 
 
 __all__ = ["MAX_ACCEL_VERTICES", "W_KEY", "accel_terms", "friction_bound", "gravity_terms",
-           "w_blocks", "w_provable", "w_spec"]
+           "mass_terms", "w_blocks", "w_provable", "w_spec"]
