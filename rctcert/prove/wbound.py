@@ -551,7 +551,7 @@ class WFamily:
         assert self.energy is not None
         size, f_down = centre.shape[0], self.spec.sigma_factor
         p_lo, p_hi, p_c = self._matrix(self.energy, ce, centre, radius)
-        lam, vec = np.linalg.eigh(0.5 * (p_c + np.swapaxes(p_c, 1, 2)))
+        lam, vec = np.linalg.eigh(_symmetric(p_c))
         ok = lam[:, 0] > 0
         tm = (np.swapaxes(vec, 1, 2) / np.sqrt(np.where(lam > 0, lam, 1.0))[:, :, None]
               if lifted is None else lifted[1])
@@ -636,7 +636,7 @@ class WFamily:
             top = lambda_max_upper(*_matvec(*_float_matmul(tm, u_lo, u_hi), tt))
             nu = np.maximum(nu, np.where(np.isnan(top), np.inf, top))
             tu = np.einsum("nij,njk,nlk->nil", tm, u_c, tm)
-            nu_c = np.maximum(nu_c, np.linalg.eigvalsh(0.5 * (tu + np.swapaxes(tu, 1, 2)))[:, -1])
+            nu_c = np.maximum(nu_c, np.linalg.eigvalsh(_symmetric(tu))[:, -1])
         return nu, nu_c
 
     def _dc(self, centre: np.ndarray, radius: np.ndarray
@@ -716,7 +716,7 @@ class WFamily:
         """The energy and split forms at q in floating point (T with TᵀT = P(q)⁻¹)."""
         assert self.energy is not None
         p = self.energy.at(q).reshape(self.n, self.n).T
-        lam, vec = np.linalg.eigh(0.5 * (p + p.T))
+        lam, vec = np.linalg.eigh(_symmetric(p))
         if lam[0] <= 0:
             return np.inf, np.inf
         tm = vec.T / np.sqrt(lam)[:, None]
@@ -726,10 +726,10 @@ class WFamily:
             m = t.at(q).reshape(self.n, self.n).T
             a = a + w * np.linalg.norm(tm @ m @ self.vertices, axis=0)
             ag = ag + w * np.linalg.norm(gm @ m @ self.vertices, axis=0)
-        b = sum((w * float(np.linalg.norm(tm @ t.at(q)))
-                 for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
-        bg = sum((w * float(np.linalg.norm(gm @ t.at(q)))
-                  for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True)), 0.0)
+        b = bg = 0.0
+        for t, w in zip(self.gravity, self.spec.gravity_weights, strict=True):
+            g = t.at(q)
+            b, bg = b + w * float(np.linalg.norm(tm @ g)), bg + w * float(np.linalg.norm(gm @ g))
         f = float(np.linalg.norm(tm @ self.friction_vertices, axis=0).max())
         fg = float(np.linalg.norm(gm @ self.friction_vertices, axis=0).max())
         inv_root = 1.0 / np.sqrt(lam[0])
@@ -746,8 +746,8 @@ class WFamily:
         energy = inv_root * t_sum / (1.0 - self.spec.mass_scale)
         if not self.upper:
             return energy, np.inf
-        nu = max(float(np.linalg.eigvalsh(tm @ (lambda u: 0.5 * (u + u.T))(
-            u.at(q).reshape(self.n, self.n).T) @ tm.T)[-1]) for u in self.upper)
+        nu = max(float(np.linalg.eigvalsh(tm @ _symmetric(u.at(q).reshape(self.n, self.n).T)
+                                          @ tm.T)[-1]) for u in self.upper)
         g_sum = min(float(ag.max() + bg + inv_root * dp * qn + fg + inv_root ** 2 * dist),
                     inv_root * t_sum)
         split = float(split_value(np.array(g_sum), np.array(inv_root * t_sum), np.array(nu),
@@ -882,11 +882,16 @@ def _congruence(p: np.ndarray) -> np.ndarray:
     From P's eigendecomposition where P ≻ 0 in floating point, eigenvalues below a
     positive floor raised to it (the identity where P is not positive).
     """
-    lam, vec = np.linalg.eigh(0.5 * (p + np.swapaxes(p, -1, -2)))
+    lam, vec = np.linalg.eigh(_symmetric(p))
     ok = lam[:, :1] > 0
     lam = np.where(ok, np.maximum(lam, 1e-300), 1.0)
     tm = np.swapaxes(vec, -1, -2) / np.sqrt(lam)[:, :, None]
     return np.where(ok[:, :, None], tm, np.eye(p.shape[-1]))
+
+
+def _symmetric(a: np.ndarray) -> np.ndarray:
+    """The symmetric part of square matrices (…, n, n), for their eigendecompositions."""
+    return 0.5 * (a + np.swapaxes(a, -1, -2))
 
 
 def _normalised(s: np.ndarray) -> np.ndarray:
