@@ -45,7 +45,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from rctcert.prove.bnb import LAMBDA_MAX, PROVEN, BranchAndBound, Proof
+from rctcert.prove.bnb import LAMBDA_MAX, PROVEN, BranchAndBound, Proof, relative_gap
 from rctcert.prove.family import MatrixSpec
 from rctcert.prove.pencil import PencilSpec, liftable
 from rctcert.prove.velocity import VelocitySpec
@@ -302,12 +302,7 @@ class Blocks:
 
     def gap_of(self, bound: float, attained: float) -> float:
         """As :meth:`BranchAndBound.gap_of`, under the group's ceiling."""
-        if attained == 0 or not np.isfinite(attained):
-            return np.inf
-        upper = self.sign * bound
-        if self.ceiling is not None:
-            upper = min(upper, self.sign * self.ceiling)
-        return (upper - self.sign * attained) / abs(attained)
+        return relative_gap(self.sign, self.ceiling, bound, attained)
 
     @property
     def gap(self) -> float:

@@ -55,6 +55,19 @@ CHUNK = 256
 them, so every cell is evaluated in the same company and the proof is the same bit for
 bit on one process, many, or a cluster."""
 
+def relative_gap(sign: float, ceiling: float | None, bound: float, attained: float) -> float:
+    """``(sign·bound − sign·attained)/|attained|``, the bound first lowered to the ceiling.
+
+    ``sign`` +1 for a sup, −1 for an inf; inf if the attained value is 0 or not finite.
+    """
+    if attained == 0 or not np.isfinite(attained):
+        return np.inf
+    upper = sign * bound
+    if ceiling is not None:
+        upper = min(upper, sign * ceiling)
+    return (upper - sign * attained) / abs(attained)
+
+
 Mapper = Callable[[Sequence[tuple[np.ndarray, np.ndarray]], bool, bool], list[CellBounds]]
 """Evaluates chunks ``(centre, radius)`` of cells with ``(lower, upper)``, results in order."""
 
@@ -254,12 +267,7 @@ class BranchAndBound:
 
         Under the ceiling; inf if the attained value is 0 or not finite.
         """
-        if attained == 0 or not np.isfinite(attained):
-            return np.inf
-        upper = self.sign * bound
-        if self.ceiling is not None:
-            upper = min(upper, self.sign * self.ceiling)
-        return (upper - self.sign * attained) / abs(attained)
+        return relative_gap(self.sign, self.ceiling, bound, attained)
 
     @property
     def history(self) -> list[tuple[float, float, float, int]]:
