@@ -36,32 +36,43 @@ LEG = (("hip", 0.8, (0.0008, 0.0010, 0.0008), "1 0 0", "0 0 0"),
        ("calf", 0.25, (0.0020, 0.0020, 0.0001), "0 1 0", "0 0 -0.2"))
 
 
-def quadruped_urdf() -> str:
-    """A fixed trunk (no inertia enters M) with four 3-joint legs."""
-    parts = ['<?xml version="1.0"?>', '<robot name="quadruped">',
+def legged_urdf(name: str, hips: dict[str, tuple[float, float]],
+                chain: tuple[tuple, ...] | list[tuple]) -> str:
+    """A fixed trunk (no inertia enters M) with a leg of ``chain`` at each hip ``(x, y)``.
+
+    ``chain``: per link (name, mass, principal inertia, joint axis, joint origin), the name
+    formatted with the link's index ``k``, the origin with the leg's side offset; the first
+    link's centre of mass is on its joint, the others' 0.1 m below it.
+    """
+    parts = ['<?xml version="1.0"?>', f'<robot name="{name}">',
              '<link name="trunk"><inertial><origin xyz="0 0 0"/><mass value="6"/>'
              '<inertia ixx="0.05" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
              '</link>']
-    for leg, (x, y) in {"FL": (0.2, 0.1), "FR": (0.2, -0.1), "HL": (-0.2, 0.1),
-                        "HR": (-0.2, -0.1)}.items():
+    for leg, (x, y) in hips.items():
         parent = "trunk"
         side = 0.08 if y > 0 else -0.08
-        for k, (part, mass, inertia, axis, xyz) in enumerate(LEG):
-            name = f"{leg}_{part}"
+        for k, (part, mass, inertia, axis, xyz) in enumerate(chain):
+            link = f"{leg}_{part.format(k=k)}"
             origin = f"{x} {y} 0" if k == 0 else xyz.format(side=side)
-            com = "0 0 -0.1" if part != "hip" else "0 0 0"
+            com = "0 0 -0.1" if k else "0 0 0"
             parts.append(
-                f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/>'
+                f'<link name="{link}"><inertial><origin xyz="{com}"/><mass value="{mass}"/>'
                 f'<inertia ixx="{inertia[0]}" ixy="0" ixz="0" iyy="{inertia[1]}" iyz="0" '
                 f'izz="{inertia[2]}"/></inertial></link>')
             parts.append(
-                f'<joint name="{name}_joint" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{name}"/><origin xyz="{origin}" rpy="0 0 0"/>'
+                f'<joint name="{link}_joint" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{link}"/><origin xyz="{origin}" rpy="0 0 0"/>'
                 f'<axis xyz="{axis}"/><limit lower="-1.5" upper="1.5" velocity="4" '
                 'effort="30"/></joint>')
-            parent = name
+            parent = link
     parts += ["</robot>", ""]
     return "\n".join(parts)
+
+
+def quadruped_urdf() -> str:
+    """A fixed trunk (no inertia enters M) with four 3-joint legs."""
+    return legged_urdf("quadruped", {"FL": (0.2, 0.1), "FR": (0.2, -0.1), "HL": (-0.2, 0.1),
+                                     "HR": (-0.2, -0.1)}, LEG)
 
 
 SPEC = """\

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_blocks import LEG, SPEC  # noqa: E402  (a sibling script, not a package)
+from bench_blocks import LEG, SPEC, legged_urdf  # noqa: E402  (a sibling script, not a package)
 
 EXTRA = ("link{k}", 0.1, (0.0002, 0.0002, 0.00002), "0 1 0", "0 0 -0.15")
 """A joint past the knee: a light link pitching about y, 0.15 m below its parent."""
@@ -35,31 +35,10 @@ EXTRA = ("link{k}", 0.1, (0.0002, 0.0002, 0.00002), "0 1 0", "0 0 -0.15")
 
 def tree_urdf(legs: int, joints: int) -> str:
     """A fixed trunk (no inertia enters M) with ``legs`` legs of ``joints`` revolute joints."""
-    parts = ['<?xml version="1.0"?>', f'<robot name="tree{legs}x{joints}">',
-             '<link name="trunk"><inertial><origin xyz="0 0 0"/><mass value="6"/>'
-             '<inertia ixx="0.05" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
-             '</link>']
     chain = [*LEG[:joints], *(EXTRA for _ in range(max(0, joints - len(LEG))))]
-    for leg in range(legs):
-        x, y = (0.2 if leg % 2 == 0 else -0.2), 0.1 * (1 + leg // 2) * (1 if leg < 2 else -1)
-        parent = "trunk"
-        side = 0.08 if y > 0 else -0.08
-        for k, (part, mass, inertia, axis, xyz) in enumerate(chain):
-            name = f"leg{leg}_{part.format(k=k)}"
-            origin = f"{x} {y} 0" if k == 0 else xyz.format(side=side)
-            com = "0 0 -0.1" if k else "0 0 0"
-            parts.append(
-                f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/>'
-                f'<inertia ixx="{inertia[0]}" ixy="0" ixz="0" iyy="{inertia[1]}" iyz="0" '
-                f'izz="{inertia[2]}"/></inertial></link>')
-            parts.append(
-                f'<joint name="{name}_joint" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{name}"/><origin xyz="{origin}" rpy="0 0 0"/>'
-                f'<axis xyz="{axis}"/><limit lower="-1.5" upper="1.5" velocity="4" '
-                'effort="30"/></joint>')
-            parent = name
-    parts += ["</robot>", ""]
-    return "\n".join(parts)
+    hips = {f"leg{leg}": ((0.2 if leg % 2 == 0 else -0.2),
+                          0.1 * (1 + leg // 2) * (1 if leg < 2 else -1)) for leg in range(legs)}
+    return legged_urdf(f"tree{legs}x{joints}", hips, chain)
 
 
 def measure(spec: str) -> dict[str, object]:
