@@ -16,7 +16,7 @@ from rctcert.bounds.blocks import BlockEngine, independent_blocks
 from rctcert.bounds.constants import CONSTANTS
 from rctcert.bounds.engine import BoundEngine
 from rctcert.dynamics.symbolic import Basis
-from rctcert.problem import resolve
+from rctcert.problem import Problem, resolve
 from rctcert.spec import load_spec
 
 RTOL = 1e-9
@@ -61,12 +61,17 @@ disturbance = 0.3
 """
 
 
-@pytest.fixture(scope="module")
-def tree(tmp_path_factory: pytest.TempPathFactory):
+def tree_problem(tmp_path_factory: pytest.TempPathFactory) -> Problem:
+    """The tree and its spec written to a fresh folder, resolved."""
     folder = tmp_path_factory.mktemp("tree")
     (folder / "tree.urdf").write_text(TREE, encoding="utf-8")
     (folder / "spec.toml").write_text(SPEC, encoding="utf-8")
-    problem = resolve(load_spec(folder / "spec.toml"))
+    return resolve(load_spec(folder / "spec.toml"))
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory):
+    problem = tree_problem(tmp_path_factory)
     robot = problem.robot
     whole = BoundEngine(problem, Basis(robot.model, robot.payload_joint,
                                        robot.payload_placement))

@@ -22,7 +22,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from test_blocks import SPEC, TREE
+from test_blocks import SPEC, TREE, tree_problem
 
 from rctcert.bounds.blocks import independent_blocks
 from rctcert.bounds.engine import BoundEngine
@@ -44,10 +44,7 @@ CELLS = 3000
 
 @pytest.fixture(scope="module")
 def tree(tmp_path_factory: pytest.TempPathFactory):
-    folder = tmp_path_factory.mktemp("tree")
-    (folder / "tree.urdf").write_text(TREE, encoding="utf-8")
-    (folder / "spec.toml").write_text(SPEC, encoding="utf-8")
-    problem = resolve(load_spec(folder / "spec.toml"))
+    problem = tree_problem(tmp_path_factory)
     return problem, Models(problem)
 
 
