@@ -4,6 +4,7 @@
                                      [--velocity-only | --w-only | --only SEARCH]
                                      [--no-symmetry] [--no-split]
                                      [--region-radius R] [--floor S] [--no-difference]
+                                     [--probe on|off]
                                      [--no-blocks] [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml; a path
@@ -26,6 +27,8 @@ symmetries of rctcert.prove.symmetry, for an A/B in one run.
 
 ``--no-split`` (with ``--w-only``) bounds ‖w‖'s cells without the Neumann split form
 (rctcert.prove.wbound, form 3): the norm and energy forms alone, as before it, for an A/B.
+``--probe on|off`` probes the widest joint at every split of every search, or of none
+(rctcert.prove.bnb.PROBE; by default only the families that ask for it, κ_relax's pencil).
 
 ``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
 dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
@@ -209,7 +212,13 @@ def main() -> None:
                     help="a tree's searches over all joints at once (not rctcert.prove.blocks)")
     ap.add_argument("--no-difference", action="store_true",
                     help="κ_relax's pencil without its difference bound (pencil.DIFFERENCE)")
+    ap.add_argument("--probe", choices=("on", "off"), default=None,
+                    help="probe the widest joint at every split of every search, or of "
+                    "none (default: the families that ask for it; rctcert.prove.bnb.PROBE)")
     args = ap.parse_args()
+    if args.probe is not None:
+        import rctcert.prove.bnb as bnb
+        bnb.PROBE = args.probe == "on"
     if args.no_difference:
         import rctcert.prove.pencil as pencil
         pencil.DIFFERENCE = False

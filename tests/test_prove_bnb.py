@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 from prove_support import loaded, pinocchio_eigs, planar_exact
 
+from rctcert.prove import bnb
 from rctcert.prove import intervals as iv
 from rctcert.prove.bnb import (
     BUDGET,
@@ -17,6 +18,7 @@ from rctcert.prove.bnb import (
     prove,
     search_box,
 )
+from rctcert.prove.cell import CellBounds
 
 FLOAT_TOL = 1e-12  # relative: attained values are floating-point evaluations at points
 
@@ -156,3 +158,69 @@ def test_attained_point_is_inside_the_region() -> None:
     assert p.attained == pytest.approx(np.linalg.eigvalsh(robot.mass_matrix(p.at))[-1],
                                        rel=1e-12)
     assert p.attained <= p.bound
+
+
+class _Misled:
+    """sup of f(q) = 1 − q₀² − 0.1 q₁² over cells, with shares that always name q₁.
+
+    The bound ``f(c) + 2 r₀ + 0.2 r₁`` is sound on [−1, 1]² (|∂f/∂q₀| ≤ 2, |∂f/∂q₁| ≤ 0.2),
+    and loose in q₀ alone: a search that follows the shares never narrows it.
+    """
+
+    n = 2
+    revolute = (False, False)
+    active = (0, 1)
+    half_turn = (False, False)
+    symmetries = ()
+
+    def __init__(self, probe: bool):
+        self.probe = probe
+
+    @staticmethod
+    def f(q: np.ndarray) -> np.ndarray:
+        return 1.0 - q[..., 0] ** 2 - 0.1 * q[..., 1] ** 2
+
+    def __call__(self, centre: np.ndarray, radius: np.ndarray, *, lower: bool = True,
+                 upper: bool = True) -> CellBounds:
+        value = self.f(centre)
+        bound = iv.up(iv.up(value + 2.0 * radius[:, 0]) + iv.up(0.2 * radius[:, 1]))
+        size = len(centre)
+        return CellBounds(lam_min=np.full(size, -np.inf), lam_max=bound,
+                          centre_min=np.full(size, -np.inf), centre_max=value,
+                          rho=np.full(size, np.inf), split=np.tile([0.0, 1.0], (size, 1)))
+
+    def eigenvalues(self, q: np.ndarray) -> tuple[float, float]:
+        return -np.inf, float(self.f(q))
+
+
+@pytest.mark.parametrize("setting", [None, False, True])
+def test_probing_the_widest_joint(setting: bool | None, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A family that asks for probing gets its loose joint split; the proof stays a proof.
+
+    bnb.PROBE None: as the family says; False or True: for every family. Without probing
+    the shares keep halving q₁ and the bound stays above 1 + 2 r₀ = 3; with it q₀ is
+    halved where that removes the excess, and the search reaches its 5 % target.
+    """
+    monkeypatch.setattr(bnb, "PROBE", setting)
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    runs = {probe: BranchAndBound(_Misled(probe), lo, hi, LAMBDA_MAX, gap=0.05, batch=4)
+            for probe in (False, True)}
+    for probe, run in runs.items():
+        run.run(max_cells=2000)
+        p = run.result()
+        probing = probe if setting is None else setting
+        assert run.probe is probing
+        assert p.bound >= 1.0 >= p.attained  # the true sup is 1, at q = 0
+        leaf_lo, leaf_hi, bounds = p.leaves
+        assert np.all((leaf_lo >= lo) & (leaf_hi <= hi))
+        assert np.prod(leaf_hi - leaf_lo, axis=1).sum() == pytest.approx(4.0, rel=1e-12)
+        assert bounds.max() == p.bound
+        splits = len(bounds) - 1  # each split adds one leaf; probes' children count too
+        if probing:
+            assert p.status == PROVEN and p.bound <= 1.05
+            assert p.cells > 1 + 2 * splits
+            assert (leaf_hi - leaf_lo)[:, 0].min() < 2.0
+        else:
+            assert p.status == BUDGET and p.bound >= 3.0
+            assert p.cells == 1 + 2 * splits
+            assert np.all(leaf_hi[:, 0] - leaf_lo[:, 0] == 2.0)

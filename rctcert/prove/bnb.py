@@ -14,7 +14,10 @@ bound, and the value attained at a real configuration (a cell centre). For the s
 ``attained ≤ sup ≤ bound = max over leaves``; for the inf the same with signs swapped.
 It splits the leaves with the worst bound first (in batches, vectorised), each along the
 joint with the largest share of its Taylor remainder (halving the widest joint instead
-left ur5's ‖M‖ at a 41 % gap after 60 s, against 13 %), and stops when the relative gap
+left ur5's ‖M‖ at a 41 % gap after 60 s, against 13 %); a family whose shares measure how
+its quantity varies rather than how loose its bound is (``probe``: κ_relax's pencil) also
+has each such leaf halved along its widest joint, and the better pair of children is kept
+(:data:`PROBE`). It stops when the relative gap
 reaches the target, or at the budget (seconds or cells), which still proves the looser
 bound. A child whose own bound is looser than its parent's keeps the parent's (it holds
 on the child too) and names the parent as its witness: about 8 % of ur5's children are
@@ -54,6 +57,15 @@ CHUNK = 256
 """Cells per evaluation job. A batch is cut into chunks of this size whatever evaluates
 them, so every cell is evaluated in the same company and the proof is the same bit for
 bit on one process, many, or a cluster."""
+PROBE: bool | None = None
+"""Whether a leaf whose family's split joint is not its widest joint is also halved along
+the widest, the better pair kept (:meth:`BranchAndBound._split`). None: as the family
+says (its ``probe``); True or False for every family (an A/B in ``benchmarks/``)."""
+PROBE_MARGIN = 0.1
+"""Share of a leaf's excess over the attained value by which the widest joint's children
+must beat the family's choice. κ_relax on ur5 (``bench_prove.py --only relax_max --floor
+0.0154532 --budget 60 --workers 2``): 50 % at 0.1, 55 % at 0.25, 71 % at 0.5, 56 % for
+the better pair whatever the margin."""
 
 def relative_gap(sign: float, ceiling: float | None, bound: float, attained: float) -> float:
     """``(sign·bound − sign·attained)/|attained|``, the bound first lowered to the ceiling.
@@ -224,6 +236,7 @@ class BranchAndBound:
             return [family(c, r, lower=lower, upper=upper) for c, r in chunks]
 
         self._run = mapper or sequential
+        self.probe = family.probe if PROBE is None else PROBE
         self.sign = 1.0 if quantity == LAMBDA_MAX else -1.0  # an upper bound of f = sign·λ
         self.reduction = search_domain(family, q_min, q_max)
         self.lo, self.hi = self.reduction.lo, self.reduction.hi
@@ -337,20 +350,57 @@ class BranchAndBound:
         self._checked = True
 
     def _split(self) -> None:
-        """Halve the ``batch`` worst leaves, each along its own split joint."""
-        take = [heapq.heappop(self._heap)[1] for _ in range(min(self.batch, len(self._heap)))]
+        """Halve the ``batch`` worst leaves, each along its own split joint.
+
+        The joint is the family's choice (the largest share), unless probing
+        (:data:`PROBE`) finds the widest joint clearly better (:meth:`_probe`).
+        """
+        take = np.array([heapq.heappop(self._heap)[1]
+                         for _ in range(min(self.batch, len(self._heap)))])
         self._alive[take] = False
         p_lo, p_hi = self._lows[take], self._highs[take]
-        rows, axis = np.arange(len(take)), np.argmax(self._share[take], axis=1)
-        cut = 0.5 * p_lo[rows, axis] + 0.5 * p_hi[rows, axis]  # a float inside the cell
-        left_hi, right_lo = p_hi.copy(), p_lo.copy()
-        left_hi[rows, axis], right_lo[rows, axis] = cut, cut
-        parents = np.concatenate([take, take])
-        self._evaluate(np.vstack([p_lo, right_lo]), np.vstack([left_hi, p_hi]), parents)
+        axis = np.argmax(self._share[take], axis=1)
+        widest = np.argmax(p_hi - p_lo, axis=1)
+        probe = np.flatnonzero(widest != axis) if self.probe else np.zeros(0, dtype=int)
+        leaves = np.concatenate([np.arange(len(take)), probe])  # the second pairs: probes
+        c_lo, c_hi = _halves(p_lo[leaves], p_hi[leaves],
+                             np.concatenate([axis, widest[probe]]))
+        s, split = self._bounds(c_lo, c_hi)
+        n, m = len(take), len(probe)
+        keep = np.arange(2 * n)  # [left children; right children] of every leaf
+        if m:
+            lower, upper = np.arange(n + m), np.arange(n + m, 2 * (n + m))
+            pair = np.maximum(s[lower], s[upper])
+            wins = self._probe(self._score[take[probe]], pair[:n][probe], pair[n:])
+            keep = np.concatenate([lower[:n], upper[:n]])
+            keep[probe[wins]] = lower[n:][wins]
+            keep[n + probe[wins]] = upper[n:][wins]
+            self.cells += 2 * m  # the probes' children are evaluated cells too
+        self._insert(c_lo[keep], c_hi[keep], s[keep], split[keep], np.concatenate([take, take]))
         self._checked = False
+
+    def _probe(self, parent: np.ndarray, default: np.ndarray, widest: np.ndarray) -> np.ndarray:
+        """Where halving the widest joint beats the family's choice (bool per probed leaf).
+
+        Each choice is scored by the share of the leaf's excess over the attained value
+        that its worse child removes, ``(parent − child)/(parent − attained)``; the
+        widest joint wins by at least :data:`PROBE_MARGIN` of it. A leaf with an
+        unbounded parent takes the widest joint only where it alone gives finite children.
+        """
+        excess = parent - self.best
+        with np.errstate(invalid="ignore", divide="ignore"):
+            gain = (default - widest) / excess
+        finite = np.isfinite(parent) & (excess > 0)
+        return np.where(finite, gain >= PROBE_MARGIN,
+                        ~np.isfinite(parent) & np.isfinite(widest) & ~np.isfinite(default))
 
     def _evaluate(self, c_lo: np.ndarray, c_hi: np.ndarray,
                   parents: np.ndarray | None = None) -> None:
+        s, split = self._bounds(c_lo, c_hi)
+        self._insert(c_lo, c_hi, s, split, parents)
+
+    def _bounds(self, c_lo: np.ndarray, c_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cells' bounds of sign·λ and split shares; the attained value raised on the way."""
         c = 0.5 * c_lo + 0.5 * c_hi
         r = np.maximum(iv.up(c_hi - c), iv.up(c - c_lo))  # c ± r contains [c_lo, c_hi]
         sign = self.sign
@@ -360,8 +410,13 @@ class BranchAndBound:
         k = int(np.argmax(f))
         if f[k] > self.best:
             self.best, self.best_q = float(f[k]), c[k].copy()
+        return s, b.split
+
+    def _insert(self, c_lo: np.ndarray, c_hi: np.ndarray, s: np.ndarray, split: np.ndarray,
+                parents: np.ndarray | None) -> None:
+        """Add the cells as leaves, with their bounds (a parent's where it is tighter)."""
         d = len(self.lo)
-        while self._size + len(c) > len(self._score):
+        while self._size + len(c_lo) > len(self._score):
             grow = len(self._score)
             self._lows = np.vstack([self._lows, np.empty((grow, d))])
             self._highs = np.vstack([self._highs, np.empty((grow, d))])
@@ -369,7 +424,7 @@ class BranchAndBound:
             self._score = np.concatenate([self._score, np.empty(grow)])
             self._alive = np.concatenate([self._alive, np.zeros(grow, dtype=bool)])
             self._witness = np.concatenate([self._witness, np.empty(grow, dtype=np.intp)])
-        idx = np.arange(self._size, self._size + len(c))
+        idx = np.arange(self._size, self._size + len(c_lo))
         witness = idx.copy()
         if parents is not None:
             # A parent's bound holds on its children: keep it where theirs is looser.
@@ -379,11 +434,20 @@ class BranchAndBound:
         self._lows[idx], self._highs[idx], self._score[idx] = c_lo, c_hi, s
         self._witness[idx] = witness
         self._alive[idx] = True
-        self._share[idx] = b.split
+        self._share[idx] = split
         for i, v in zip(idx.tolist(), s.tolist(), strict=True):
             heapq.heappush(self._heap, (-v, i))
-        self._size += len(c)
-        self.cells += len(c)
+        self._size += len(c_lo)
+        self.cells += len(c_lo)
+
+
+def _halves(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two halves of each cell ``[lo, hi]`` along its ``axis``: (lows, highs), lefts first."""
+    rows = np.arange(len(lo))
+    cut = 0.5 * lo[rows, axis] + 0.5 * hi[rows, axis]  # a float inside the cell
+    left_hi, right_lo = hi.copy(), lo.copy()
+    left_hi[rows, axis], right_lo[rows, axis] = cut, cut
+    return np.vstack([lo, right_lo]), np.vstack([left_hi, hi])
 
 
 def prove(model: MassModel | CellFamily, q_min: np.ndarray, q_max: np.ndarray, quantity: str, *,

@@ -44,6 +44,10 @@ class CellFamily(Protocol):
     active: tuple[int, ...]
     half_turn: tuple[bool, ...]
     """Per joint, the quantity is π-periodic in it (:func:`~rctcert.prove.lift.half_turns`)."""
+    probe: bool
+    """Whether the search should also try halving a leaf's widest joint where the family's
+    split share names another (:data:`rctcert.prove.bnb.PROBE`): where the shares measure
+    how the quantity varies rather than how loose the bound is."""
 
     @property
     def symmetries(self) -> tuple[Symmetry, ...]:
@@ -111,6 +115,9 @@ class Family:
     Each member's λ_min bound is raised to its spec's :attr:`MatrixSpec.floor`.
 
     """
+
+    probe = False
+    """The Taylor remainder's shares choose well (:data:`rctcert.prove.bnb.PROBE`)."""
 
     def __init__(self, models: Sequence[MassModel], *, specs: Sequence[MatrixSpec] = (),
                  bounders: Sequence[CellBounder] | None = None):

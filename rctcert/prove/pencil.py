@@ -148,6 +148,13 @@ class PencilFamily:
 
     """
 
+    probe = True
+    """The shares (the spread of the combinations' t along each joint's options) measure
+    how t varies, not how loose the bound is: on ur5's worst leaves at 60 s they named q6
+    (children's worse bound 3.77) where halving q2, as wide, gave 1.62 (the centre 1.52).
+    With probing (:data:`rctcert.prove.bnb.PROBE`) ur5's κ_relax search alone reaches
+    50 % at 60 s instead of 127 %."""
+
     def __init__(self, spec: PencilSpec):
         self.spec = spec
         self.specs = (spec,)

@@ -118,6 +118,10 @@ class VelocityFamily:
 
     """
 
+    probe = False
+    """The first-order form's shares choose well (:data:`rctcert.prove.bnb.PROBE`): on
+    ‖ΔC‖'s worst ur5 leaves they named the best joint or one within 3 % of it."""
+
     def __init__(self, spec: VelocitySpec):
         self.spec = spec
         self.specs = (spec,)

@@ -314,6 +314,11 @@ class WFamily:
 
     """
 
+    probe = False
+    """Not worth its cost here (:data:`rctcert.prove.bnb.PROBE`): ur5's ‖w‖ at 60 s, 4 449
+    with probing against 4 299 without (``bench_prove.py --w-only --floor 0.0154532
+    --probe on|off``); its worst leaves wait for μ, which one halving rarely gives."""
+
     def __init__(self, spec: WSpec):
         self.spec = spec
         self.specs = (spec,)
