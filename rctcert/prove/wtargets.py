@@ -21,6 +21,7 @@ and C_p depend on the position in a way no vertex argument covers, and above
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -115,26 +116,50 @@ def mass_terms(models: Models) -> list[Term]:
     return terms
 
 
-def friction_bound(models: Models) -> float:
-    """A float ≥ ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max (N·m), the engine's φ."""
+def friction_bound(models: Models, joints: Sequence[int] | None = None) -> float:
+    """A float ≥ ‖viscous ∘ q̇_max‖ + ‖coulomb‖ + d_max (N·m), the engine's φ.
+
+    Over ``joints`` (default: all): a block's friction and the whole disturbance bound.
+    """
     p = models.problem
-    viscous = iv.up(np.abs(p.viscous) * p.qdot_max)  # the products rounded up too
-    return sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb),
+    idx = list(range(p.robot.dof)) if joints is None else list(joints)
+    viscous = iv.up(np.abs(p.viscous[idx]) * p.qdot_max[idx])  # the products rounded up too
+    return sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb[idx]),
                    float(p.spec.uncertainty.disturbance)])
+
+
+def _numbers(models: Models, joints: Sequence[int]) -> dict[str, Any]:
+    """The WSpec fields of the joints ``joints`` that are numbers, not graphs.
+
+    The q̈_d vertices, ‖q̇_d‖, φ, the friction box and d: the whole robot's for
+    :func:`w_spec`, a block's for :func:`w_blocks` (the same fields, one source).
+    """
+    p, idx = models.problem, list(joints)
+    return dict(accel_vertices=box_vertices(p.qd_ddot_max[idx]),
+                qd_dot_norm=vector_norm_upper(p.qd_dot_max[idx]),
+                friction=friction_bound(models, idx),
+                friction_box=(p.viscous * p.qdot_max + p.coulomb)[idx],
+                disturbance=float(p.spec.uncertainty.disturbance))
 
 
 def w_spec(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None) -> WSpec:
     """The ‖w‖ search of a Problem, given the σ search's members and the ΔC search's spec."""
-    p = models.problem
-    accel, grav = accel_terms(models), gravity_terms(models)
     return WSpec.of(
         "norm inequality of w: (A + D |qd_dot| + B + friction) / sigma", models.q,
         sigma=sigma, sigma_factor=models.f_down, mass_scale=models.x, dc=dc,
-        accel=accel, accel_vertices=box_vertices(p.qd_ddot_max), gravity=grav,
-        qd_dot_norm=vector_norm_upper(p.qd_dot_max), friction=friction_bound(models),
-        friction_box=p.viscous * p.qdot_max + p.coulomb,
-        disturbance=float(p.spec.uncertainty.disturbance), revolute=models.revolute,
-        upper=models.upper(), upper_factor=models.f_up, mass=mass_terms(models))
+        accel=accel_terms(models), gravity=gravity_terms(models), revolute=models.revolute,
+        upper=models.upper(), upper_factor=models.f_up, mass=mass_terms(models),
+        **_numbers(models, range(models.problem.robot.dof)))
+
+
+def _part(terms: Sequence[tuple[ca.Function, float]], joints: Sequence[int]
+          ) -> list[tuple[ca.Function, float]]:
+    """Each weighted term's block ``joints``, the terms that vanish on it left out.
+
+    See :func:`~rctcert.prove.blocks.restrict`.
+    """
+    restricted = [(restrict(f, joints), w) for f, w in terms]
+    return [(f, w) for f, w in restricted if not vanishes(f)]
 
 
 def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | None
@@ -166,33 +191,26 @@ def w_blocks(models: Models, sigma: Sequence[MatrixSpec], dc: VelocitySpec | Non
                         *(f for f, _ in mass)])
     if len(blocks) == 1:
         return None
-    d = float(p.spec.uncertainty.disturbance)
     out = []
     for joints in blocks:
         idx = list(joints)
-        vertices = box_vertices(p.qd_ddot_max[idx])
-        if len(vertices) > MAX_ACCEL_VERTICES:
+        numbers = _numbers(models, idx)
+        if len(numbers["accel_vertices"]) > MAX_ACCEL_VERTICES:
             return None
         label = "joints " + ", ".join(p.joint_names[j] for j in idx)
         b_sigma = tuple(block_spec(s, joints, label) for s in sigma)
         b_dc = block_spec(dc, joints, label) if dc is not None else None
-        b_accel = [(restrict(f, idx), w) for f, w in accel]
-        b_grav = [(restrict(f, idx), w) for f, w in grav]
-        b_accel = [(f, w) for f, w in b_accel if not vanishes(f)]
-        b_grav = [(f, w) for f, w in b_grav if not vanishes(f)]
-        b_mass = [(g, w) for g, w in ((restrict(f, idx), w) for f, w in mass) if not vanishes(g)]
-        viscous = iv.up(np.abs(p.viscous[idx]) * p.qdot_max[idx])
+        b_accel, b_grav, b_mass = (_part(t, idx) for t in (accel, grav, mass))
         out.append((joints, WSpec(
             f"norm inequality of w: (A + D |qd_dot| + B + friction) / sigma, {label}",
             sigma=b_sigma, sigma_factor=models.f_down, mass_scale=models.x,  # type: ignore[arg-type]
             dc=b_dc, accel=tuple(f for f, _ in b_accel),  # type: ignore[arg-type]
             accel_weights=tuple(float(w) for _, w in b_accel),
-            accel_vertices=tuple(tuple(float(v) for v in row) for row in vertices),
+            accel_vertices=tuple(tuple(float(v) for v in row) for row in numbers["accel_vertices"]),
             gravity=tuple(f for f, _ in b_grav), gravity_weights=tuple(float(w) for _, w in b_grav),
-            qd_dot_norm=vector_norm_upper(p.qd_dot_max[idx]),
-            friction=sum_up([vector_norm_upper(viscous), vector_norm_upper(p.coulomb[idx]), d]),
-            friction_box=tuple(float(h) for h in (p.viscous * p.qdot_max + p.coulomb)[idx]),
-            disturbance=d, revolute=tuple(models.revolute[j] for j in idx),
+            qd_dot_norm=numbers["qd_dot_norm"], friction=numbers["friction"],
+            friction_box=tuple(float(h) for h in numbers["friction_box"]),
+            disturbance=numbers["disturbance"], revolute=tuple(models.revolute[j] for j in idx),
             upper=tuple(restrict(f, idx) for f in upper), upper_factor=models.f_up,
             mass=tuple(f for f, _ in b_mass), mass_weights=tuple(float(w) for _, w in b_mass))))
     return out
