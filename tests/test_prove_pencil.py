@@ -198,3 +198,34 @@ def test_with_armature_the_difference_bound_holds_and_beats_the_ratio(monkeypatc
             q = np.zeros(p.robot.dof)
             q[list(fam.active)] = centre[k] + rng.uniform(-0.5, 0.5, d)
             assert reference(p, models, "nominal", q) <= bound[k] * (1 + 1e-12)
+
+
+def test_a_probed_search_tiles_its_box_and_its_leaves_hold() -> None:
+    """The pencil asks the search to probe its widest joint (rctcert.prove.bnb.PROBE).
+
+    On a ur5 box of ±0.6 rad, 1 500 cells: some leaves kept the widest joint's halves
+    (probes' children are counted beyond the 1 + 2·splits of the kept ones), the leaves
+    tile the box, and pinocchio's κ at random points of a leaf never exceeds its bound.
+    """
+    from rctcert.prove.bnb import LAMBDA_MAX, BranchAndBound
+
+    p, models, _ = setting("nominal")
+    spec = dataclasses.replace(PencilSpec.of("kappa relax", models.q, models.controller(),
+                                             models.upper(), models.revolute), floor=0.015)
+    fam = PencilFamily(spec)
+    assert fam.probe
+    centre = np.array([0.0, -1.9, 1.9, -0.5, 1.0, 0.4])
+    run = BranchAndBound(fam, centre - 0.6, centre + 0.6, LAMBDA_MAX, gap=1e-6, batch=64)
+    run.run(max_cells=1500)
+    proof = run.result()
+    lo, hi, bounds = proof.leaves
+    d_lo, d_hi = proof.domain
+    assert proof.cells > 1 + 2 * (len(bounds) - 1)
+    assert np.all((lo >= d_lo) & (hi <= d_hi))
+    assert np.prod(hi - lo, axis=1).sum() == pytest.approx(np.prod(d_hi - d_lo), rel=1e-12)
+    assert bounds.max() == proof.bound >= proof.attained
+    rng = np.random.default_rng(23)
+    for k in rng.choice(len(bounds), 60, replace=False):
+        q = np.zeros(p.robot.dof)
+        q[list(proof.joints)] = rng.uniform(lo[k], hi[k])
+        assert reference(p, models, "nominal", q) <= bounds[k] * (1 + 1e-12)
