@@ -13,7 +13,9 @@ import pinocchio as pin
 import pytest
 
 from rctcert.problem import resolve
+from rctcert.prove import bnb
 from rctcert.prove import intervals as iv
+from rctcert.prove.bnb import LAMBDA_MAX, BranchAndBound
 from rctcert.prove.lift import charged
 from rctcert.prove.pencil import PencilFamily, PencilSpec, _estimates, _positive_eigenbasis
 from rctcert.prove.targets import Models, with_payload
@@ -200,27 +202,34 @@ def test_with_armature_the_difference_bound_holds_and_beats_the_ratio(monkeypatc
             assert reference(p, models, "nominal", q) <= bound[k] * (1 + 1e-12)
 
 
-def test_a_probed_search_tiles_its_box_and_its_leaves_hold() -> None:
+def test_a_probed_search_tiles_its_box_and_its_leaves_hold(monkeypatch) -> None:
     """The pencil asks the search to probe its widest joint (rctcert.prove.bnb.PROBE).
 
-    On a ur5 box of ±0.6 rad, 1 500 cells: some leaves kept the widest joint's halves
-    (probes' children are counted beyond the 1 + 2·splits of the kept ones), the leaves
-    tile the box, and pinocchio's κ at random points of a leaf never exceeds its bound.
+    On a ur5 box of ±0.6 rad, 1 500 cells: probes were evaluated (counted beyond the
+    1 + 2·splits of the kept children) and some won (the partition is not the one without
+    probing), the leaves tile the box, and pinocchio's κ at random points of a leaf never
+    exceeds its bound.
     """
-    from rctcert.prove.bnb import LAMBDA_MAX, BranchAndBound
-
     p, models, _ = setting("nominal")
     spec = dataclasses.replace(PencilSpec.of("kappa relax", models.q, models.controller(),
                                              models.upper(), models.revolute), floor=0.015)
     fam = PencilFamily(spec)
     assert fam.probe
     centre = np.array([0.0, -1.9, 1.9, -0.5, 1.0, 0.4])
-    run = BranchAndBound(fam, centre - 0.6, centre + 0.6, LAMBDA_MAX, gap=1e-6, batch=64)
-    run.run(max_cells=1500)
-    proof = run.result()
+
+    def search():
+        run = BranchAndBound(fam, centre - 0.6, centre + 0.6, LAMBDA_MAX, gap=1e-6, batch=64)
+        run.run(max_cells=1500)
+        return run.result()
+
+    proof = search()
+    monkeypatch.setattr(bnb, "PROBE", False)
+    plain = search()
     lo, hi, bounds = proof.leaves
     d_lo, d_hi = proof.domain
     assert proof.cells > 1 + 2 * (len(bounds) - 1)
+    assert plain.cells == 1 + 2 * (len(plain.leaves[2]) - 1)
+    assert lo.shape != plain.leaves[0].shape or not np.array_equal(lo, plain.leaves[0])
     assert np.all((lo >= d_lo) & (hi <= d_hi))
     assert np.prod(hi - lo, axis=1).sum() == pytest.approx(np.prod(d_hi - d_lo), rel=1e-12)
     assert bounds.max() == proof.bound >= proof.attained

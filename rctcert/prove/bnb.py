@@ -353,33 +353,36 @@ class BranchAndBound:
         """Halve the ``batch`` worst leaves, each along its own split joint.
 
         The joint is the family's choice (the largest share), unless probing
-        (:data:`PROBE`) finds the widest joint clearly better (:meth:`_probe`).
+        (:data:`PROBE`) finds the widest joint clearly better (:meth:`_widest_wins`).
         """
         take = np.array([heapq.heappop(self._heap)[1]
                          for _ in range(min(self.batch, len(self._heap)))])
         self._alive[take] = False
         p_lo, p_hi = self._lows[take], self._highs[take]
         axis = np.argmax(self._share[take], axis=1)
-        widest = np.argmax(p_hi - p_lo, axis=1)
-        probe = np.flatnonzero(widest != axis) if self.probe else np.zeros(0, dtype=int)
-        leaves = np.concatenate([np.arange(len(take)), probe])  # the second pairs: probes
-        c_lo, c_hi = _halves(p_lo[leaves], p_hi[leaves],
-                             np.concatenate([axis, widest[probe]]))
+        n = len(take)
+        if self.probe:  # the leaves whose widest joint is not the family's choice
+            widest = np.argmax(p_hi - p_lo, axis=1)
+            probe = np.flatnonzero(widest != axis)
+            axis = np.concatenate([axis, widest[probe]])
+        else:
+            probe = np.zeros(0, dtype=int)
+        m, rows = len(probe), np.concatenate([np.arange(n), probe])
+        c_lo, c_hi = _halves(p_lo[rows], p_hi[rows], axis)
         s, split = self._bounds(c_lo, c_hi)
-        n, m = len(take), len(probe)
-        keep = np.arange(2 * n)  # [left children; right children] of every leaf
+        lefts, rights = np.arange(n + m), np.arange(n + m, 2 * (n + m))  # probes' pairs last
+        keep = np.concatenate([lefts[:n], rights[:n]])
         if m:
-            lower, upper = np.arange(n + m), np.arange(n + m, 2 * (n + m))
-            pair = np.maximum(s[lower], s[upper])
-            wins = self._probe(self._score[take[probe]], pair[:n][probe], pair[n:])
-            keep = np.concatenate([lower[:n], upper[:n]])
-            keep[probe[wins]] = lower[n:][wins]
-            keep[n + probe[wins]] = upper[n:][wins]
+            pair = np.maximum(s[lefts], s[rights])
+            wins = self._widest_wins(self._score[take[probe]], pair[:n][probe], pair[n:])
+            keep[probe[wins]] = lefts[n:][wins]
+            keep[n + probe[wins]] = rights[n:][wins]
             self.cells += 2 * m  # the probes' children are evaluated cells too
         self._insert(c_lo[keep], c_hi[keep], s[keep], split[keep], np.concatenate([take, take]))
         self._checked = False
 
-    def _probe(self, parent: np.ndarray, default: np.ndarray, widest: np.ndarray) -> np.ndarray:
+    def _widest_wins(self, parent: np.ndarray, default: np.ndarray, widest: np.ndarray
+                     ) -> np.ndarray:
         """Where halving the widest joint beats the family's choice (bool per probed leaf).
 
         Each choice is scored by the share of the leaf's excess over the attained value
