@@ -4,7 +4,7 @@
                                      [--velocity-only | --w-only | --only SEARCH]
                                      [--no-symmetry] [--no-split]
                                      [--region-radius R] [--floor S] [--no-difference]
-                                     [--probe on|off]
+                                     [--probe on|off] [--lift-dc R]
                                      [--no-blocks] [robot ...]
 
 For each robot (default ur5) it resolves the shipped spec (specs/<robot>.toml; a path
@@ -29,6 +29,9 @@ symmetries of rctcert.prove.symmetry, for an A/B in one run.
 (rctcert.prove.wbound, form 3): the norm and energy forms alone, as before it, for an A/B.
 ``--probe on|off`` probes the widest joint at every split of every search, or of none
 (rctcert.prove.bnb.PROBE; by default only the families that ask for it, κ_relax's pencil).
+
+``--lift-dc R`` lifts ‖w‖'s ΔC norms on cells no wider than R rad
+(rctcert.prove.wbound.LIFT_DC_RADIUS), for an A/B.
 
 ``--velocity-only`` runs only the searches of the velocity constants (Cc_max, Mcdot_max,
 dC_max; rctcert.prove.ctargets), the budget split evenly between them, to measure them
@@ -215,7 +218,13 @@ def main() -> None:
     ap.add_argument("--probe", choices=("on", "off"), default=None,
                     help="probe the widest joint at every split of every search, or of "
                     "none (default: the families that ask for it; rctcert.prove.bnb.PROBE)")
+    ap.add_argument("--lift-dc", type=float, default=None,
+                    help="widest cell half-width (rad) on which ‖w‖'s ΔC norms are lifted "
+                    "(rctcert.prove.wbound.LIFT_DC_RADIUS)")
     args = ap.parse_args()
+    if args.lift_dc is not None:
+        import rctcert.prove.wbound as wbound
+        wbound.LIFT_DC_RADIUS = args.lift_dc
     if args.probe is not None:
         import rctcert.prove.bnb as bnb
         bnb.PROBE = args.probe == "on"
