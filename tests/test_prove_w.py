@@ -490,3 +490,36 @@ def test_a_joint_wider_than_wide_is_split_first_the_widest_first() -> None:
     assert np.argmax(split[0]) == 0 and split[0, 0] > split[0, 1] > 0
     assert np.argmax(split[1]) == 1 and split[1, 0] == 0
     assert np.all(np.isfinite(split[2])) and np.all(split[2] >= 0) and split[2].sum() > 0
+
+
+def test_cells_with_lifted_delta_c_hold_and_are_tighter(monkeypatch) -> None:
+    """ur5's ‖w‖ on 0.45 rad cells, which lift ΔC's norms too (wbound.LIFT_DC_RADIUS): each
+    cell's bound is above the true ‖w‖ at random states inside it (pinocchio, test_w_bound's
+    brute force) and above W at random points, and it is at most, on most cells well
+    below, the bound with ΔC's mean-value form alone (LIFT_DC_RADIUS at 0.3, as before)."""
+    from test_w_bound import brute_force_w
+
+    from rctcert.prove import wbound
+    from rctcert.prove.proofset import with_floor
+
+    p = problem("ur5")
+    radius = 0.45
+    assert wbound.LIFT_DC_RADIUS >= radius
+    floor = 0.8 * 0.015  # below ur5's inf λ_min(M_nom) = 0.01583 (proven 0.01507)
+    fam = WFamily(with_floor(plan(Models(p))[W_KEY], floor).specs[0])  # type: ignore[arg-type]
+    act = list(fam.active)
+    rng = np.random.default_rng(8)
+    centres = rng.uniform(-np.pi, np.pi, (8, len(act)))
+    radii = np.full_like(centres, radius)
+    lifted = fam(centres, radii).lam_max
+    monkeypatch.setattr(wbound, "LIFT_DC_RADIUS", 0.3)
+    mean_value = fam(centres, radii).lam_max
+    assert np.all(np.isfinite(lifted)) and np.all(lifted <= mean_value)
+    assert np.mean(lifted < 0.9 * mean_value) >= 0.5
+    q = np.zeros(p.robot.dof)
+    for k, c in enumerate(centres):
+        for j in range(12):
+            q[act] = c + rng.uniform(-radius, radius, len(act))
+            assert fam.value(q) <= lifted[k], (c, lifted[k])
+            if j < 2:
+                assert brute_force_w(p, q, 40, seed=k) <= lifted[k], (c, lifted[k])

@@ -301,15 +301,17 @@ workers), against the shares alone: 20 s 11 205 / 10 209, 60 s 4 299 / 7 489, 15
 1 775 / 5 334; every joint widest first (no threshold) 2 299 at 150 s, 0.3 rad 2 359
 (cells within LIFT_DC_RADIUS cost 6×). Without the symmetries' quarter turn (one more
 level to split) it was 9 462 against 9 287 at 60 s."""
-LIFT_DC_RADIUS = 0.3
-"""Widest cell half-width (rad) on which ΔC's norms are lifted too (6× the cost of the
-rest of the lifted bound on ur5; on wider cells the mean-value form of D is kept). On
-ur5's flat frontier of 0.39 rad cells (200 s, one process) ΔC's mean-value part is half
-of the energy form's bound (948 of 1 858), and lifting it gives 1 021–1 130 at 61 ms a
-cell against 38; but lifting it on every cell up to 0.5 rad left ‖w‖ at 2 118 after
-150 s, up to 0.8 at 4 427, against 1 720 at 0.3 (``bench_prove.py --w-only --floor
-0.0154532 --budget 150 --workers 2 --lift-dc R``), and lifting it only once on each leaf
-up to 0.4 rad about to be split left 1 605 after 300 s against 1 453 without."""
+LIFT_DC_RADIUS = 0.5
+"""Widest cell half-width (rad) on which ΔC's norms are lifted too (the mean-value form of
+D is kept on wider cells). On ur5's flat frontier of 0.39 rad cells (200 s, one process)
+ΔC's mean-value part is half of the energy form's bound (948 of 1 858), and lifting it
+gives 1 021–1 130 at 61 ms a cell against 38. So the search is slower early and better
+once the frontier is there: ur5's ‖w‖ alone (``bench_prove.py --w-only --floor
+0.0154532 --workers 2 --lift-dc R``) after 150 s 2 118 at 0.5 against 1 720 at 0.3
+(4 427 at 0.8), after 300 s 1 206 against 1 453 (its share of a 600 s proof is about
+300 s); panda_armature's (``--floor 0.089995``, its 600 s share about 110 s) 3 331
+against 3 528. Lifting ΔC only once on each leaf up to 0.4 rad about to be split, from
+0.3, left 1 605 after 300 s."""
 
 
 class WFamily:
