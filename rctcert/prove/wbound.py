@@ -310,8 +310,8 @@ once the frontier is there: ur5's ‖w‖ alone (``bench_prove.py --w-only --flo
 0.0154532 --workers 2 --lift-dc R``) after 150 s 2 118 at 0.5 against 1 720 at 0.3
 (4 427 at 0.8), after 300 s 1 206 against 1 453 (its share of a 600 s proof is about
 300 s); panda_armature's (``--floor 0.089995``, its 600 s share about 110 s) 3 331
-against 3 528. Lifting ΔC only once on each leaf up to 0.4 rad about to be split, from
-0.3, left 1 605 after 300 s."""
+against 3 528. Keeping 0.3 and lifting ΔC only once, on each leaf up to 0.4 rad about to
+be split, left 1 605 after 300 s (CHANGELOG, "tried and not kept")."""
 
 
 class WFamily:
